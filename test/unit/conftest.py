@@ -1,0 +1,45 @@
+"""Shared fixtures of the core's unit tests (no roscore needed)."""
+
+import os
+import sys
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(REPO, "src"))
+
+settings.register_profile(
+    "ci", max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.register_profile(
+    "long", max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+MAPS_DIR = os.environ.get(
+    "POLYTOPE_PLANNER_MAPS", os.path.join(os.path.dirname(REPO), "shared", "maps")
+)
+
+#: shared map_server maps: name -> yaml path relative to MAPS_DIR
+SHARED_MAPS = {
+    "tb3_world": "tb3_world/map.yaml",
+    "aws_bookstore": "aws_bookstore/map.yaml",
+    "aws_small_house": "aws_small_house/map.yaml",
+    "nav2_depot": "nav2_depot/depot.yaml",
+    "willow_2010": "willow_2010/willow-2010-02-18-0.10.yaml",
+    "nav2_planner_bench_100by100_20": "nav2_planner_bench_100by100_20/100by100_20.yaml",
+}
+
+
+def shared_map_path(name):
+    """Absolute yaml path of a shared map; skips the test when ../shared/maps is absent."""
+    path = os.path.join(MAPS_DIR, SHARED_MAPS[name])
+    if not os.path.exists(path):
+        pytest.skip("shared map %s not found at %s (set POLYTOPE_PLANNER_MAPS)" % (name, path))
+    return path
+
+
+@pytest.fixture(params=sorted(SHARED_MAPS))
+def shared_map_yaml(request):
+    return shared_map_path(request.param)
