@@ -1,0 +1,54 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>polytope_planner</name>
+  <version>0.1.0</version>
+  <description>
+    Global path planner for mobile robots: builds a map of convex polytopes from an occupancy
+    grid, finds the shortest corridor of connected polytopes and plans a clamped B-spline whose
+    equivalent Bezier control points are kept inside the polytopes (Nguyen et al., "Navigation
+    with polytopes and B-spline path planner"). Includes ROS nodes and a nav_core plugin.
+  </description>
+  <maintainer email="dev@polytope-planner.invalid">polytope_planner developers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+  <buildtool_depend condition="$ROS_PYTHON_VERSION == 3">python3-setuptools</buildtool_depend>
+
+  <build_depend>message_generation</build_depend>
+  <depend>std_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>roscpp</depend>
+  <depend>pluginlib</depend>
+  <depend>nav_core</depend>
+  <depend>costmap_2d</depend>
+  <depend>tf2_ros</depend>
+  <depend>tf2_geometry_msgs</depend>
+
+  <exec_depend>message_runtime</exec_depend>
+  <exec_depend>rospy</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>jsk_recognition_msgs</exec_depend>
+  <exec_depend>map_server</exec_depend>
+  <exec_depend>move_base</exec_depend>
+  <exec_depend>rviz</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-numpy</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-opencv</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-shapely</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-scipy</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-yaml</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-matplotlib</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-pyomo-pip</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-cyipopt-pip</exec_depend>
+  <exec_depend>coinor-libipopt-dev</exec_depend>
+
+  <test_depend>rostest</test_depend>
+  <test_depend>rosunit</test_depend>
+  <test_depend condition="$ROS_PYTHON_VERSION == 3">python3-pytest</test_depend>
+  <test_depend condition="$ROS_PYTHON_VERSION == 3">python3-hypothesis</test_depend>
+
+  <export>
+    <nav_core plugin="${prefix}/bgp_plugin.xml"/>
+  </export>
+</package>
