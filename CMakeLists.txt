@@ -24,6 +24,9 @@ catkin_package(
   CATKIN_DEPENDS message_runtime std_msgs geometry_msgs nav_msgs
 )
 
+# >>> C++ move_base bridge (owned by the bridge work; see src/cpp) >>>
+# <<< C++ move_base bridge <<<
+
 #############
 ## Install ##
 #############
