@@ -35,6 +35,7 @@ catkin_install_python(PROGRAMS
   scripts/bspline_path_planner_node
   scripts/map_yaml_publisher
   scripts/polytope-plan
+  scripts/static_tf_publisher
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 install(DIRECTORY launch config
