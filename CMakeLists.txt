@@ -47,5 +47,5 @@ install(DIRECTORY launch config
 #############
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
-  add_rostest(test/rostest/node_smoke.test)
+  add_rostest(test/rostest/planner_nodes.test)
 endif()

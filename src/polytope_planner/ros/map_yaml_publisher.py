@@ -1,0 +1,71 @@
+"""ROS node ``map_yaml_publisher``: map_server's job where map_server is not installed.
+
+Reads a map_server yaml (image, resolution, origin, negate, occupied_thresh, free_thresh, mode)
+with the core's loader and publishes it as a latched nav_msgs/OccupancyGrid, like map_server.
+
+Published topics
+    ``map`` (nav_msgs/OccupancyGrid, latched) and ``map_metadata`` (nav_msgs/MapMetaData,
+    latched).
+
+Services
+    ``static_map`` (nav_msgs/GetMap) - the same grid, as map_server offers it.
+
+Parameters (private)
+    ``~map_file`` (str) - the yaml; empty: the package's generated demo map.
+    ``~frame_id`` (str, default "map").
+    ``~republish_period`` (s, default 0: never) - publish the same map again, with a new stamp,
+    every period (for tests of map replacement).
+"""
+
+import rospy
+from nav_msgs.msg import MapMetaData, OccupancyGrid
+from nav_msgs.srv import GetMap, GetMapResponse
+
+from ..errors import PolytopePlannerError
+from ..gridmap import load_map_yaml
+from ..mapgen import demo_map
+from . import conversions as conv
+
+__all__ = ["main"]
+
+
+def load_grid_msg(map_file, frame_id):
+    if map_file:
+        grid = load_map_yaml(map_file, unknown_as_obstacle=False, frame_id=frame_id)
+    else:
+        grid = demo_map()
+    return conv.gridmap_to_occupancy_grid(grid, values=getattr(grid, "values", None))
+
+
+def main(argv=None):
+    rospy.init_node("map_server", argv=argv)
+    map_file = rospy.get_param("~map_file", "")
+    frame_id = rospy.get_param("~frame_id", "map")
+    period = float(rospy.get_param("~republish_period", 0.0))
+    try:
+        msg = load_grid_msg(map_file, frame_id)
+    except PolytopePlannerError as exc:
+        rospy.logfatal("map_yaml_publisher: cannot load %r: %s", map_file, exc)
+        return 1
+    pub = rospy.Publisher("map", OccupancyGrid, queue_size=1, latch=True)
+    pub_meta = rospy.Publisher("map_metadata", MapMetaData, queue_size=1, latch=True)
+
+    def publish():
+        msg.header.stamp = rospy.Time.now()
+        msg.info.map_load_time = msg.header.stamp
+        pub.publish(msg)
+        pub_meta.publish(msg.info)
+
+    rospy.Service("static_map", GetMap, lambda _req: GetMapResponse(map=msg))
+    publish()
+    rospy.loginfo(
+        "map_yaml_publisher: %s (%dx%d, %.3f m/cell)",
+        map_file or "demo map",
+        msg.info.width,
+        msg.info.height,
+        msg.info.resolution,
+    )
+    if period > 0:
+        rospy.Timer(rospy.Duration(period), lambda _e: publish())
+    rospy.spin()
+    return 0
