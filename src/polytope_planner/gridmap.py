@@ -1,0 +1,464 @@
+"""Occupancy grids in metres: loading map_server / OccupancyGrid / MovingAI maps, clearance.
+
+A :class:`GridMap` holds boolean masks in ``nav_msgs/OccupancyGrid`` order: row 0 is the row at
+the map origin (y up in the grid frame), column = x. Cell ``(row r, col c)`` covers
+``[c, c+1] x [r, r+1]`` in cell units, and
+
+    world = origin_xy + R(yaw) @ (resolution * [x_cell, y_cell])
+
+so the centre of cell ``(r, c)`` is at cell coordinates ``(c + 0.5, r + 0.5)``.
+
+Image files of map_server (pgm/png) store the top image row first; :func:`load_map_yaml` flips
+them, exactly as map_server does, so that row 0 is at the origin.
+
+Clearance (:meth:`GridMap.clearance`) is the exact Euclidean distance from a point to the
+nearest occupied cell *square*, where everything outside the grid counts as occupied (a robot
+never leaves the map). Points inside an occupied cell or outside the grid have clearance 0.
+"""
+
+import logging
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Sequence, Tuple
+
+import numpy as np
+
+from .errors import InvalidMapError, InvalidParameterError, MapFileError
+
+__all__ = [
+    "GridMap",
+    "MAP_MODES",
+    "load_map_yaml",
+    "grid_from_occupancy",
+    "grid_from_image",
+    "load_movingai_map",
+]
+
+LOG = logging.getLogger("polytope_planner")
+
+#: valid values of the map_server ``mode`` key
+MAP_MODES = ("trinary", "scale", "raw")
+
+#: MovingAI terrain characters that are passable (the others are obstacles)
+MOVINGAI_PASSABLE = frozenset(".GS")
+
+
+def _validate_resolution(resolution) -> float:
+    try:
+        res = float(resolution)
+    except (TypeError, ValueError) as exc:
+        raise InvalidMapError("resolution must be a number, got %r" % (resolution,)) from exc
+    if not math.isfinite(res) or res <= 0.0:
+        raise InvalidMapError("resolution must be finite and > 0 m/cell, got %r" % (resolution,))
+    return res
+
+
+def _validate_origin(origin) -> Tuple[float, float, float]:
+    try:
+        vals = [float(v) for v in origin]
+    except (TypeError, ValueError) as exc:
+        raise InvalidMapError(
+            "origin must be (x, y) or (x, y, yaw) numbers, got %r" % (origin,)
+        ) from exc
+    if len(vals) == 2:
+        vals.append(0.0)
+    if len(vals) != 3:
+        raise InvalidMapError("origin must be (x, y) or (x, y, yaw), got %r" % (origin,))
+    if not all(math.isfinite(v) for v in vals):
+        raise InvalidMapError("origin must be finite, got %r" % (origin,))
+    return (vals[0], vals[1], vals[2])
+
+
+@dataclass(frozen=True, eq=False)
+class GridMap:
+    """A boolean occupancy grid with its pose in the map frame.
+
+    Attributes
+    ----------
+    occupied : (H, W) bool array, True = obstacle (unknown cells included when the grid was
+        made with ``unknown_as_obstacle=True``); row 0 is at the origin, column = x.
+    unknown : (H, W) bool array, True = unknown cell (value -1 in an OccupancyGrid).
+    resolution : metres per cell.
+    origin : (x, y, yaw) of the corner of cell (0, 0) in the map frame (yaw in rad).
+    frame_id : frame of the coordinates.
+    """
+
+    occupied: np.ndarray
+    unknown: np.ndarray
+    resolution: float
+    origin: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    frame_id: str = "map"
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        occ = np.ascontiguousarray(self.occupied, dtype=bool)
+        if occ.ndim != 2 or occ.size == 0:
+            raise InvalidMapError(
+                "occupied must be a non-empty 2D array, got shape %r" % (np.shape(self.occupied),)
+            )
+        unk = np.ascontiguousarray(self.unknown, dtype=bool)
+        if unk.shape != occ.shape:
+            raise InvalidMapError("unknown has shape %r, occupied %r" % (unk.shape, occ.shape))
+        object.__setattr__(self, "occupied", occ)
+        object.__setattr__(self, "unknown", unk)
+        object.__setattr__(self, "resolution", _validate_resolution(self.resolution))
+        object.__setattr__(self, "origin", _validate_origin(self.origin))
+
+    # ------------------------------------------------------------------ basic properties
+    @property
+    def height(self) -> int:
+        return int(self.occupied.shape[0])
+
+    @property
+    def width(self) -> int:
+        return int(self.occupied.shape[1])
+
+    @property
+    def shape(self) -> Tuple[int, int]:
+        return self.occupied.shape
+
+    @property
+    def free(self) -> np.ndarray:
+        """(H, W) bool, True where the cell is neither occupied nor (counted as) an obstacle."""
+        return ~self.occupied
+
+    @property
+    def lethal(self) -> np.ndarray:
+        """(H, W) bool: occupied cells that are not unknown (the real obstacles)."""
+        return self.occupied & ~self.unknown
+
+    def obstacle_mask(self, unknown_as_obstacle: bool = True) -> np.ndarray:
+        """Obstacle cells with unknown cells counted as obstacles or as free."""
+        if unknown_as_obstacle:
+            return self.occupied | self.unknown
+        return self.occupied & ~self.unknown
+
+    def _rotation(self) -> np.ndarray:
+        c, s = math.cos(self.origin[2]), math.sin(self.origin[2])
+        return np.array([[c, -s], [s, c]])
+
+    # ------------------------------------------------------------------ transforms
+    def cells_to_world(self, xy_cells) -> np.ndarray:
+        """(k, 2) cell-unit coordinates ``[x_cell, y_cell]`` -> (k, 2) world ``[x, y]``."""
+        p = np.asarray(xy_cells, dtype=float).reshape(-1, 2)
+        return p @ (self.resolution * self._rotation()).T + np.asarray(self.origin[:2])
+
+    def world_to_cells(self, xy) -> np.ndarray:
+        """(k, 2) world ``[x, y]`` -> (k, 2) cell-unit coordinates ``[x_cell, y_cell]``."""
+        p = np.asarray(xy, dtype=float).reshape(-1, 2) - np.asarray(self.origin[:2])
+        return (p @ self._rotation()) / self.resolution
+
+    def cell_to_world(self, rc) -> np.ndarray:
+        """(k, 2) float ``[row, col]`` -> (k, 2) world ``[x, y]``.
+
+        Integer indices give the corner of the cell; cell centres are at ``+0.5``.
+        """
+        rc = np.asarray(rc, dtype=float).reshape(-1, 2)
+        return self.cells_to_world(rc[:, ::-1])
+
+    def world_to_cell(self, xy) -> np.ndarray:
+        """(k, 2) world ``[x, y]`` -> (k, 2) float ``[row, col]`` (floor gives the index)."""
+        return self.world_to_cells(xy)[:, ::-1]
+
+    # ------------------------------------------------------------------ clearance
+    def _boundary_tree(self):
+        """KD-tree over the centres of the obstacle cells that touch a free cell (8-nbhd),
+        including a ring of virtual obstacle cells just outside the grid."""
+        tree = self._cache.get("tree")
+        if tree is None:
+            from scipy.spatial import cKDTree
+
+            occ = np.pad(self.occupied, 1, constant_values=True)
+            free = ~occ
+            near = np.zeros_like(free)
+            # obstacle cells with a free cell among their 8 neighbours
+            fp = np.pad(free, 1, constant_values=False)
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    if dr or dc:
+                        near |= fp[1 + dr : 1 + dr + occ.shape[0], 1 + dc : 1 + dc + occ.shape[1]]
+            rows, cols = np.nonzero(occ & near)
+            centres = np.column_stack([cols - 1 + 0.5, rows - 1 + 0.5])  # cell units
+            tree = cKDTree(centres) if len(centres) else None
+            self._cache["tree"] = tree
+            self._cache["tree_pts"] = centres
+        return tree
+
+    def clearance_cells(self, xy_cells) -> np.ndarray:
+        """Exact distance, in cells, from cell-unit points to the nearest obstacle square."""
+        p = np.asarray(xy_cells, dtype=float).reshape(-1, 2)
+        out = np.zeros(len(p))
+        if len(p) == 0:
+            return out
+        h, w = self.shape
+        ok = np.all(np.isfinite(p), axis=1)
+        ok &= (p[:, 0] >= 0) & (p[:, 0] <= w) & (p[:, 1] >= 0) & (p[:, 1] <= h)
+        idx = np.nonzero(ok)[0]
+        if len(idx) == 0:
+            return out
+        q = p[idx]
+        c = np.clip(np.floor(q).astype(np.int64), 0, [w - 1, h - 1])
+        inside_occ = self.occupied[c[:, 1], c[:, 0]]
+        tree = self._boundary_tree()
+        if tree is None:  # no obstacle at all cannot happen (outside ring); keep safe
+            return out
+        pts = self._cache["tree_pts"]
+
+        def sqdist(points, centres):
+            d = np.maximum(np.abs(points - centres) - 0.5, 0.0)
+            return np.sqrt(np.sum(d * d, axis=-1))
+
+        k = min(16, len(pts))
+        dist_c, nn = tree.query(q, k=k)
+        dist_c = dist_c.reshape(len(q), k)
+        nn = nn.reshape(len(q), k)
+        dsq = sqdist(q[:, None, :], pts[nn])
+        best = dsq.min(axis=1)
+        # any square closer than `best` has its centre within best + sqrt(2)/2
+        bound = best + math.sqrt(0.5)
+        unsure = np.nonzero(dist_c[:, -1] < bound)[0]
+        for i in unsure:  # rare: dense obstacle boundaries; exact ball query
+            cand = tree.query_ball_point(q[i], bound[i] + 1e-9)
+            best[i] = sqdist(q[i][None, :], pts[cand]).min()
+        best[inside_occ] = 0.0
+        out[idx] = best
+        return out
+
+    def clearance(self, xy) -> np.ndarray:
+        """(k,) metres from each world point to the nearest obstacle cell square.
+
+        Exact Euclidean distance to the squares of the obstacle cells (``occupied``), with the
+        outside of the grid counted as obstacle; 0.0 inside an obstacle cell or outside the grid.
+        """
+        return self.clearance_cells(self.world_to_cells(xy)) * self.resolution
+
+    def distance_field(self) -> np.ndarray:
+        """(H, W) metres from each cell centre to the nearest obstacle cell *centre*
+        (exact Euclidean distance transform; the outside of the grid counts as obstacle)."""
+        import cv2
+
+        free = np.pad(~self.occupied, 1, constant_values=False).astype(np.uint8)
+        d = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        return d[1:-1, 1:-1].astype(float) * self.resolution
+
+    def is_free(self, xy) -> np.ndarray:
+        """(k,) bool: the world point lies in a free cell of the grid."""
+        c = np.floor(self.world_to_cells(xy)).astype(np.int64)
+        h, w = self.shape
+        ok = (c[:, 0] >= 0) & (c[:, 0] < w) & (c[:, 1] >= 0) & (c[:, 1] < h)
+        out = np.zeros(len(c), dtype=bool)
+        out[ok] = ~self.occupied[c[ok, 1], c[ok, 0]]
+        return out
+
+
+# ---------------------------------------------------------------------- constructors
+def grid_from_occupancy(
+    data,
+    width: int,
+    height: int,
+    resolution: float,
+    origin: Sequence[float] = (0.0, 0.0, 0.0),
+    frame_id: str = "map",
+    unknown_as_obstacle: bool = True,
+    occupied_thresh: int = 65,
+) -> GridMap:
+    """A :class:`GridMap` from ``nav_msgs/OccupancyGrid``-style data.
+
+    ``data`` is row-major from the origin (row 0 at the origin), values -1 (unknown) or 0..100;
+    a cell is occupied when its value is ``>= occupied_thresh``; values outside -1..100 are
+    treated as unknown.
+    """
+    try:
+        w, h = int(width), int(height)
+    except (TypeError, ValueError) as exc:
+        raise InvalidMapError(
+            "width/height must be integers, got %r x %r" % (width, height)
+        ) from exc
+    if w <= 0 or h <= 0:
+        raise InvalidMapError("grid is empty: width=%r, height=%r" % (width, height))
+    res = _validate_resolution(resolution)
+    org = _validate_origin(origin)
+    arr = np.asarray(data)
+    if arr.size != w * h:
+        raise InvalidMapError(
+            "data has %d values but width x height = %d x %d = %d" % (arr.size, w, h, w * h)
+        )
+    if not (0 <= occupied_thresh <= 100):
+        raise InvalidParameterError(
+            "occupied_thresh must be in 0..100, got %r" % (occupied_thresh,)
+        )
+    vals = arr.reshape(h, w).astype(np.int16)
+    unknown = (vals < 0) | (vals > 100)
+    occupied = (vals >= occupied_thresh) & ~unknown
+    if unknown_as_obstacle:
+        occupied = occupied | unknown
+    return GridMap(occupied, unknown, res, org, frame_id)
+
+
+def grid_from_image(
+    image: np.ndarray,
+    resolution: float,
+    origin: Sequence[float] = (0.0, 0.0, 0.0),
+    negate: bool = False,
+    occupied_thresh: float = 0.65,
+    free_thresh: float = 0.196,
+    mode: str = "trinary",
+    frame_id: str = "map",
+    unknown_as_obstacle: bool = True,
+) -> GridMap:
+    """A :class:`GridMap` from a map_server image (top row first), as map_server reads it.
+
+    ``image`` is (H, W) or (H, W, C) uint8 (C = 2 or 4 has an alpha channel last).
+    """
+    if mode not in MAP_MODES:
+        raise MapFileError("unknown map mode %r; valid modes: %s" % (mode, ", ".join(MAP_MODES)))
+    img = np.asarray(image)
+    if img.ndim not in (2, 3) or img.size == 0:
+        raise InvalidMapError("map image must be a non-empty 2D image, got shape %r" % (img.shape,))
+    if img.dtype != np.uint8:
+        if img.dtype.kind == "u":  # 16-bit images: scale to 8 bits
+            img = (img.astype(np.float64) * 255.0 / np.iinfo(img.dtype).max).round()
+        img = np.clip(img, 0, 255).astype(np.uint8)
+    if img.ndim == 2:
+        img = img[:, :, None]
+    nch = img.shape[2]
+    has_alpha = nch in (2, 4)
+    # map_server: integer average of the colour channels (alpha excluded unless trinary)
+    nav = nch - 1 if (has_alpha and mode != "trinary") else nch
+    if nav == 1:
+        colour = img[:, :, 0]
+    else:
+        colour = (img[:, :, :nav].astype(np.int32).sum(axis=2) // nav).astype(np.uint8)
+    # value of each possible colour byte, then one table look-up per pixel
+    c = np.arange(256, dtype=np.float64)
+    if negate:
+        c = 255.0 - c
+    if mode == "raw":
+        lut = c.astype(np.int16)
+        lut[lut > 100] = -1
+    else:
+        occ = (255.0 - c) / 255.0
+        lut = np.full(256, -1, dtype=np.int16)
+        if mode == "scale":
+            ratio = (occ - free_thresh) / max(occupied_thresh - free_thresh, 1e-12)
+            lut[:] = (99.0 * ratio).astype(np.int16)
+        lut[occ > occupied_thresh] = 100
+        lut[occ < free_thresh] = 0
+    value = lut[colour]
+    if mode == "scale" and has_alpha:
+        value[img[:, :, nch - 1] == 0] = -1  # fully transparent pixels are unknown
+    value = value[::-1]  # image rows are top-down; grid row 0 is at the origin
+    h, w = value.shape
+    # In scale/raw maps, a cell counts as occupied from the occupancy value 65 (costmap's
+    # usual lethal threshold); trinary maps hold only -1/0/100.
+    return grid_from_occupancy(
+        value.ravel(), w, h, resolution, origin, frame_id, unknown_as_obstacle, 65
+    )
+
+
+def _read_image(path: str) -> np.ndarray:
+    import cv2
+
+    img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise MapFileError("cannot read map image %r" % (path,))
+    if img.ndim == 3:  # OpenCV gives BGR(A); map_server averages channels, keep alpha last
+        if img.shape[2] == 3:
+            img = img[:, :, ::-1]
+        elif img.shape[2] == 4:
+            img = img[:, :, [2, 1, 0, 3]]
+    return img
+
+
+def load_map_yaml(path: str, unknown_as_obstacle: bool = True, frame_id: str = "map") -> GridMap:
+    """Load a map_server map (yaml + pgm/png).
+
+    Keys: ``image`` (relative to the yaml; an absolute path that does not exist falls back to
+    the file of that name beside the yaml, with a warning), ``resolution``, ``origin``
+    ``[x, y, yaw]``, ``negate``, ``occupied_thresh``, ``free_thresh``, ``mode``
+    (``trinary`` default, ``scale``, ``raw``).
+    """
+    import yaml
+
+    try:
+        with open(path) as f:
+            meta = yaml.safe_load(f)
+    except OSError as exc:
+        raise MapFileError("cannot read map yaml %r: %s" % (path, exc)) from exc
+    except yaml.YAMLError as exc:
+        raise MapFileError("malformed map yaml %r: %s" % (path, exc)) from exc
+    if not isinstance(meta, dict):
+        raise MapFileError("map yaml %r is not a mapping: %r" % (path, meta))
+    for key in ("image", "resolution", "origin"):
+        if key not in meta:
+            raise MapFileError("map yaml %r lacks the key %r" % (path, key))
+    image = meta["image"]
+    if not isinstance(image, str) or not image:
+        raise MapFileError("map yaml %r: image must be a file name, got %r" % (path, image))
+    base = os.path.dirname(os.path.abspath(path))
+    img_path = image if os.path.isabs(image) else os.path.join(base, image)
+    if not os.path.exists(img_path):
+        beside = os.path.join(base, os.path.basename(image))
+        if os.path.isabs(image) and os.path.exists(beside):
+            LOG.warning("map image %r not found; using %r beside the yaml %r", image, beside, path)
+            img_path = beside
+        else:
+            raise MapFileError("map image %r of %r not found" % (image, path))
+    mode = meta.get("mode", "trinary")
+    if mode not in MAP_MODES:
+        raise MapFileError(
+            "map yaml %r: unknown mode %r; valid modes: %s" % (path, mode, ", ".join(MAP_MODES))
+        )
+    try:
+        res = float(meta["resolution"])
+        origin = [float(v) for v in meta["origin"]]
+        negate = bool(int(meta.get("negate", 0)))
+        occ_th = float(meta.get("occupied_thresh", 0.65))
+        free_th = float(meta.get("free_thresh", 0.196))
+    except (TypeError, ValueError) as exc:
+        raise MapFileError("map yaml %r has a malformed value: %s" % (path, exc)) from exc
+    img = _read_image(img_path)
+    try:
+        return grid_from_image(
+            img, res, origin, negate, occ_th, free_th, mode, frame_id, unknown_as_obstacle
+        )
+    except InvalidMapError as exc:
+        raise InvalidMapError("map %r: %s" % (path, exc)) from exc
+
+
+def load_movingai_map(
+    path: str,
+    resolution: float = 0.05,
+    origin: Sequence[float] = (0.0, 0.0, 0.0),
+    frame_id: str = "map",
+) -> GridMap:
+    """Load a MovingAI ``.map`` grid (``type``/``height``/``width``/``map`` header).
+
+    ``.``, ``G`` and ``S`` are passable, every other character is an obstacle. One character
+    is one cell of ``resolution`` metres; the first text line is the top row (flipped so that
+    row 0 is at the origin, like a map_server image).
+    """
+    try:
+        with open(path) as f:
+            lines = f.read().splitlines()
+    except OSError as exc:
+        raise MapFileError("cannot read MovingAI map %r: %s" % (path, exc)) from exc
+    header = {}
+    k = 0
+    while k < len(lines) and lines[k].strip().lower() != "map":
+        parts = lines[k].split()
+        if len(parts) == 2:
+            header[parts[0].lower()] = parts[1]
+        k += 1
+    try:
+        h, w = int(header["height"]), int(header["width"])
+    except (KeyError, ValueError) as exc:
+        raise MapFileError("MovingAI map %r has no valid height/width header" % (path,)) from exc
+    rows = lines[k + 1 : k + 1 + h]
+    if len(rows) != h or any(len(r) < w for r in rows):
+        raise MapFileError("MovingAI map %r: expected %d rows of %d cells" % (path, h, w))
+    chars = np.array([list(r[:w]) for r in rows])
+    passable = np.isin(chars, list(MOVINGAI_PASSABLE))
+    occ = ~passable[::-1]
+    return GridMap(occ, np.zeros_like(occ), resolution, tuple(origin), frame_id)
