@@ -25,6 +25,10 @@ from .polytope_map import PolytopeMap
 
 __all__ = ["main", "build_parser", "result_to_dict"]
 
+#: start and goal of ``--demo`` (metres in mapgen.demo_map(): bottom-left room -> top-right room)
+DEMO_START = (0.6, 3.6, 0.0)
+DEMO_GOAL = (9.3, 6.8, 1.57)
+
 
 def build_parser():
     p = argparse.ArgumentParser(
@@ -177,12 +181,11 @@ def _run(args):
         raise SystemExit("polytope-plan: error: give a map yaml or --demo (not both)")
     config = _config(args)
     if args.demo:
-        from .mapgen import demo_map, demo_start_goal
+        from .mapgen import demo_map
 
         grid = demo_map()
         if args.start is None and args.goal is None:
-            s, g = demo_start_goal()
-            args.start, args.goal = list(s), list(g)
+            args.start, args.goal = list(DEMO_START), list(DEMO_GOAL)
     else:
         grid = load_map_yaml(args.map, unknown_as_obstacle=config.map.unknown_as_obstacle)
     pmap = PolytopeMap.load(args.load_polytopes) if args.load_polytopes else None

@@ -36,14 +36,14 @@ def config_defaults():
     for opts in (cfg.map, cfg.sequence, cfg.path):
         for f in dataclasses.fields(opts):
             value = getattr(opts, f.name)
-            if isinstance(value, (bool, int, float, str)):
-                out[f.name] = value
+            if value is None or isinstance(value, (bool, int, float, str)):
+                out[f.name] = value  # None: "automatic" (e.g. one cell), settable in metres
     return out
 
 
 def planner_config_from_params(params):
     """PlannerConfig of a flat parameter dict; raises InvalidParameterError with the key."""
     try:
-        return PlannerConfig.from_dict(params)
+        return PlannerConfig.from_dict({k: v for k, v in params.items() if v is not None})
     except (TypeError, ValueError) as exc:
         raise InvalidParameterError("invalid planner parameter: %s" % exc) from exc
