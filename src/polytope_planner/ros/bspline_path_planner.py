@@ -73,7 +73,9 @@ NODE_DEFAULTS = {
 }
 
 
-Planned = collections.namedtuple("Planned", "header result planner path_msg")
+Planned = collections.namedtuple("Planned", "header result planner map_stamp path_msg")
+#: what a request plans on, replaced as a whole when a new map is ready
+MapState = collections.namedtuple("MapState", "planner stamp")
 
 
 class NodeError(PolytopePlannerError):
@@ -93,8 +95,7 @@ class BSplinePathPlannerNode:
         self.params = read_params(defaults)
         self.config = planner_config_from_params(self.params)
         self.global_frame = self.params["global_frame"]
-        # (planner, stamp) replaced as a whole: a request plans on one consistent snapshot
-        self._planner = None
+        self._state = None  # MapState: a request plans on one consistent snapshot
         self._grids = {}  # stamp -> grid, waiting for their polytope map (topic mode)
         self._plan_lock = threading.Lock()  # IPOPT (MUMPS) solves one problem at a time
         self._initial_pose = None
@@ -134,12 +135,12 @@ class BSplinePathPlannerNode:
             grid = conv.occupancy_grid_to_gridmap(msg, self.config.map.unknown_as_obstacle)
         except PolytopePlannerError as exc:
             rospy.logerr("%s: ignoring a malformed map: %s", rospy.get_name(), exc)
-            self._planner = None
+            self._state = None
             return
         if self.params["use_polytope_map_topic"]:
             self._grids = {msg.header.stamp: grid}
         else:
-            self.worker.submit(grid)
+            self.worker.submit((grid, msg.header.stamp))
 
     def _on_polytope_map(self, msg):
         grid = self._grids.get(msg.header.stamp)
@@ -161,24 +162,25 @@ class BSplinePathPlannerNode:
                 rospy.get_name(),
                 pmap.stats.get("error", "no polytope"),
             )
-            self._planner = None
+            self._state = None
             return
-        self._set_planner(PolytopePlanner(grid, self.config, pmap=pmap))
+        self._set_state(MapState(PolytopePlanner(grid, self.config, pmap=pmap), msg.header.stamp))
 
-    def _build_from_grid(self, grid):
+    def _build_from_grid(self, item):
+        grid, stamp = item
         try:
             planner = PolytopePlanner(grid, self.config)
         except PolytopePlannerError as exc:
             rospy.logerr("%s: cannot build the polytope map: %s", rospy.get_name(), exc)
-            self._planner = None
+            self._state = None
             return
         rospy.loginfo(
             "%s: %d polytopes in %.1f ms", rospy.get_name(), len(planner.pmap), planner.map_ms
         )
-        self._set_planner(planner)
+        self._set_state(MapState(planner, stamp))
 
-    def _set_planner(self, planner):
-        self._planner = planner
+    def _set_state(self, state):
+        self._state = state
         if self.params["replan_on_map_change"] and self._current_goal is not None:
             self._on_goal(self._current_goal)
 
@@ -255,9 +257,10 @@ class BSplinePathPlannerNode:
         use_goal_heading=None,
     ):
         """Plan; returns a :class:`Planned` or raises PolytopePlannerError."""
-        planner = self._planner
-        if planner is None:
+        state = self._state
+        if state is None:
             raise NodeError("no map yet (or the last map was invalid)", STATUS_NO_MAP)
+        planner = state.planner
         frame = planner.grid.frame_id or self.global_frame
         if start_ps is None or not start_ps.header.frame_id:
             start, start_yaw = self.robot_pose(frame)
@@ -295,7 +298,7 @@ class BSplinePathPlannerNode:
         if len(yaws):
             yaws[-1] = goal_yaw
         path_msg = conv.points_to_path_msg(result.path.points, yaws, header)
-        return Planned(header, result, planner, path_msg)
+        return Planned(header, result, planner, state.stamp, path_msg)
 
     def publish(self, planned):
         header, result = planned.header, planned.result
@@ -381,6 +384,7 @@ class BSplinePathPlannerNode:
         resp.path = planned.path_msg
         resp.control_points = [conv.Point(float(x), float(y), 0.0) for x, y in path.control_points]
         resp.sequence = [int(k) for k in result.sequence.indices]
+        resp.map_stamp = planned.map_stamp
         resp.method = path.method
         resp.length = float(path.length)
         resp.min_clearance = float(path.min_clearance)
