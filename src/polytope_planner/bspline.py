@@ -1,0 +1,303 @@
+"""Clamped uniform B-splines and their piecewise Bézier form (notes §2, §3 and §5).
+
+A clamped uniform B-spline of degree ``d`` with ``n >= d + 1`` control points ``P_1..P_n`` on
+``[t_s, t_f]`` has the knot vector ``d + 1`` copies of ``t_s``, ``n - d - 1`` uniform interior
+knots and ``d + 1`` copies of ``t_f`` (9)-(12); it has ``m = n - d`` intervals of length
+``Delta = (t_f - t_s) / m``. Every interval is a degree-``d`` Bézier curve (13); the Bézier
+points of all intervals, stacked with the shared end points once, are ``nbar = m d + 1`` points
+(17) (see :mod:`polytope_planner.conversion` for the matrix ``A(d, n)``).
+
+Arrays of points are ``(k, 2)`` (one row per point; the paper writes ``P`` as ``2 x n``).
+Everything here is vectorised with numpy; degrees ``1..5`` are supported
+(:data:`MAX_DEGREE`).
+
+>>> P = np.array([[0., 0.], [1., 2.], [3., 2.], [4., 0.]])
+>>> evaluate(P, 3, [0.0, 1.0]).tolist()
+[[0.0, 0.0], [4.0, 0.0]]
+"""
+
+from functools import lru_cache
+from typing import Tuple
+
+import numpy as np
+
+from .errors import InvalidParameterError
+
+__all__ = [
+    "MIN_DEGREE",
+    "MAX_DEGREE",
+    "validate_degree",
+    "validate_count",
+    "clamped_uniform_knots",
+    "find_spans",
+    "basis_functions",
+    "basis_matrix",
+    "evaluate",
+    "derivative_control_points",
+    "bernstein_matrix",
+    "bezier_evaluate",
+    "bezier_samples",
+    "bezier_derivative_points",
+    "bezier_derivative_evaluate",
+    "derivative_gram_matrix",
+    "cost_matrix",
+    "bezier_arc_length",
+]
+
+MIN_DEGREE = 1
+MAX_DEGREE = 5
+
+
+def validate_degree(d) -> int:
+    """Return ``d`` as an int or raise :class:`InvalidParameterError` (valid: 1..5)."""
+    if isinstance(d, bool) or not isinstance(d, (int, np.integer)):
+        raise InvalidParameterError(
+            "degree must be an integer in %d..%d, got %r" % (MIN_DEGREE, MAX_DEGREE, d)
+        )
+    if not MIN_DEGREE <= int(d) <= MAX_DEGREE:
+        raise InvalidParameterError(
+            "degree must be in %d..%d, got %r" % (MIN_DEGREE, MAX_DEGREE, d)
+        )
+    return int(d)
+
+
+def validate_count(n, d: int) -> int:
+    """Return ``n`` as an int or raise :class:`InvalidParameterError` unless ``n >= d + 1``."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or int(n) < d + 1:
+        raise InvalidParameterError(
+            "number of control points must be an integer >= degree + 1 = %d, got %r" % (d + 1, n)
+        )
+    return int(n)
+
+
+def clamped_uniform_knots(n: int, d: int, t_s: float = 0.0, t_f: float = 1.0) -> np.ndarray:
+    """The ``n + d + 1`` clamped uniform knots of a degree-``d`` spline with ``n`` points.
+
+    >>> clamped_uniform_knots(5, 2).tolist()
+    [0.0, 0.0, 0.0, 0.3333333333333333, 0.6666666666666666, 1.0, 1.0, 1.0]
+    """
+    d = validate_degree(d)
+    n = validate_count(n, d)
+    return t_s + (t_f - t_s) * _knots(n, d)
+
+
+def _knots(n: int, d: int) -> np.ndarray:
+    """Clamped uniform knots on [0, 1], no validation (``d = 0`` allowed)."""
+    m = n - d
+    return np.clip(np.arange(n + d + 1) - d, 0, m).astype(float) / m
+
+
+def find_spans(t, n: int, d: int) -> np.ndarray:
+    """0-based span ``s`` (``knots[s] <= t < knots[s+1]``, ``d <= s <= n - 1``) of each ``t``.
+
+    ``t`` is on ``[0, 1]``; the end ``t = 1`` belongs to the last span. Uniform knots make
+    this a floor, no search needed.
+    """
+    m = n - d
+    t = np.asarray(t, dtype=float)
+    j = np.floor(t * m).astype(np.int64)
+    return np.clip(j, 0, m - 1) + d
+
+
+def basis_functions(t, n: int, d: int) -> Tuple[np.ndarray, np.ndarray]:
+    """Non-zero basis values at ``t`` (on ``[0, 1]``): ``(spans (k,), N (k, d + 1))``.
+
+    ``N[:, r]`` is the value of basis function ``spans - d + r`` (Cox-de Boor, NURBS book
+    A2.2, vectorised over ``t``).
+    """
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    knots = _knots(n, d)
+    spans = find_spans(t, n, d)
+    N = np.zeros((t.size, d + 1))
+    N[:, 0] = 1.0
+    if d == 0:
+        return spans, N
+    left = np.empty((t.size, d + 1))
+    right = np.empty((t.size, d + 1))
+    for j in range(1, d + 1):
+        left[:, j] = t - knots[spans + 1 - j]
+        right[:, j] = knots[spans + j] - t
+        saved = np.zeros(t.size)
+        for r in range(j):
+            temp = N[:, r] / (right[:, r + 1] + left[:, j - r])
+            N[:, r] = saved + right[:, r + 1] * temp
+            saved = left[:, j - r] * temp
+        N[:, j] = saved
+    return spans, N
+
+
+def basis_matrix(t, n: int, d: int) -> np.ndarray:
+    """Dense ``(k, n)`` matrix of all ``n`` basis functions of degree ``d`` at ``t``."""
+    spans, N = basis_functions(t, n, d)
+    B = np.zeros((spans.size, n))
+    cols = spans[:, None] - d + np.arange(d + 1)[None, :]
+    np.put_along_axis(B, cols, N, axis=1)
+    return B
+
+
+def derivative_control_points(P, d: int) -> np.ndarray:
+    """Control points ``Q_i = d (P_{i+1} - P_i) / (xi_{i+d+1} - xi_{i+1})`` of the derivative.
+
+    The derivative of a clamped uniform degree-``d`` spline on ``[0, 1]`` is the clamped
+    uniform degree-``d - 1`` spline with these ``n - 1`` points ([1] (18)).
+    """
+    P = np.asarray(P, dtype=float)
+    n = P.shape[0]
+    knots = _knots(n, d)
+    den = knots[d + 1 : n + d] - knots[1:n]
+    return d * np.diff(P, axis=0) / den[:, None]
+
+
+def evaluate(control_points, d: int, t, der: int = 0) -> np.ndarray:
+    """Points (or the ``der``-th derivative) of the clamped uniform B-spline at ``t``.
+
+    ``control_points`` is ``(n, k)``; ``t`` on ``[0, 1]``; returns ``(len(t), k)``.
+    """
+    d = validate_degree(d)
+    P = np.asarray(control_points, dtype=float)
+    if P.ndim == 1:
+        P = P[:, None]
+    validate_count(P.shape[0], d)
+    if der < 0:
+        raise InvalidParameterError("derivative order must be >= 0, got %r" % (der,))
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    if der > d:
+        return np.zeros((t.size, P.shape[1]))
+    deg = d
+    for _ in range(der):
+        P = derivative_control_points(P, deg)
+        deg -= 1
+    n = P.shape[0]
+    spans, N = basis_functions(t, n, deg)
+    idx = spans[:, None] - deg + np.arange(deg + 1)[None, :]
+    return np.einsum("kr,krc->kc", N, P[idx])
+
+
+@lru_cache(maxsize=64)
+def _binomials(d: int) -> np.ndarray:
+    from math import comb
+
+    return np.array([comb(d, k) for k in range(d + 1)], dtype=float)
+
+
+def bernstein_matrix(d: int, u) -> np.ndarray:
+    """``(k, d + 1)`` Bernstein polynomials ``C(d, r) u^r (1 - u)^(d - r)`` at ``u`` in [0, 1]."""
+    u = np.atleast_1d(np.asarray(u, dtype=float))[:, None]
+    r = np.arange(d + 1)[None, :]
+    return _binomials(d)[None, :] * u**r * (1.0 - u) ** (d - r)
+
+
+def _as_intervals(bezier_points, d: int) -> np.ndarray:
+    Pb = np.asarray(bezier_points, dtype=float)
+    nbar = Pb.shape[0]
+    if (nbar - 1) % d != 0 or nbar < d + 1:
+        raise InvalidParameterError(
+            "number of Bezier points must be m * degree + 1, got %d for degree %d" % (nbar, d)
+        )
+    m = (nbar - 1) // d
+    idx = np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]
+    return Pb[idx]  # (m, d + 1, k)
+
+
+def bezier_evaluate(bezier_points, d: int, t) -> np.ndarray:
+    """Evaluate the stacked piecewise-Bézier curve (``m d + 1`` points) at global ``t``.
+
+    Interval ``j`` covers ``t`` in ``[j / m, (j + 1) / m]``; it is the same curve as the
+    B-spline whose Bézier points these are.
+    """
+    d = validate_degree(d)
+    segs = _as_intervals(bezier_points, d)
+    m = segs.shape[0]
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    j = np.clip(np.floor(t * m).astype(np.int64), 0, m - 1)
+    u = t * m - j
+    return np.einsum("kr,krc->kc", bernstein_matrix(d, u), segs[j])
+
+
+def bezier_samples(bezier_points, d: int, per_interval: int) -> np.ndarray:
+    """``(m, per_interval, k)`` points at ``u = linspace(0, 1, per_interval)`` of each interval."""
+    segs = _as_intervals(bezier_points, d)
+    Bm = bernstein_matrix(d, np.linspace(0.0, 1.0, per_interval))
+    return np.einsum("sr,mrc->msc", Bm, segs)
+
+
+def bezier_derivative_points(bezier_points, d: int) -> np.ndarray:
+    """Per-interval Bézier points of the derivative w.r.t. the global ``t``: ``(m, d, k)``.
+
+    Interval ``j`` of ``z'`` is the degree ``d - 1`` Bézier curve with points
+    ``d m (Pbar_{jd+r+1} - Pbar_{jd+r})``, ``r = 0..d-1`` (constant when ``d = 1``).
+    """
+    segs = _as_intervals(bezier_points, d)
+    return d * segs.shape[0] * np.diff(segs, axis=1)
+
+
+def bezier_derivative_evaluate(bezier_points, d: int, t) -> np.ndarray:
+    """First derivative ``z'(t)`` of the stacked piecewise-Bézier curve at global ``t``."""
+    d = validate_degree(d)
+    dq = bezier_derivative_points(bezier_points, d)
+    m = dq.shape[0]
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    j = np.clip(np.floor(t * m).astype(np.int64), 0, m - 1)
+    u = t * m - j
+    return np.einsum("kr,krc->kc", bernstein_matrix(d - 1, u), dq[j])
+
+
+@lru_cache(maxsize=256)
+def _gauss_legendre(k: int) -> Tuple[np.ndarray, np.ndarray]:
+    x, w = np.polynomial.legendre.leggauss(k)
+    return 0.5 * (x + 1.0), 0.5 * w
+
+
+@lru_cache(maxsize=512)
+def derivative_gram_matrix(n: int, d: int) -> np.ndarray:
+    """Gram matrix ``G_ij = int_0^1 B_{i,d-1} B_{j,d-1} dt`` of the derivative basis.
+
+    ``(n - 1) x (n - 1)``, exact: Gauss-Legendre with ``d`` points per interval integrates the
+    degree ``2d - 2`` products exactly (notes §5). Cached, read-only.
+    """
+    d = validate_degree(d)
+    n = validate_count(n, d)
+    m = n - d
+    x, w = _gauss_legendre(d)
+    t = ((np.arange(m)[:, None] + x[None, :]) / m).ravel()
+    wt = np.tile(w / m, m)
+    spans, N = basis_functions(t, n - 1, d - 1)
+    G = np.zeros((n - 1, n - 1))
+    cols = spans[:, None] - (d - 1) + np.arange(d)[None, :]
+    contrib = wt[:, None, None] * N[:, :, None] * N[:, None, :]
+    np.add.at(G, (cols[:, :, None], cols[:, None, :]), contrib)
+    G.setflags(write=False)
+    return G
+
+
+@lru_cache(maxsize=512)
+def cost_matrix(n: int, d: int) -> np.ndarray:
+    """``H`` (``n x n``, symmetric PSD) with ``int_0^1 |z'(t)|^2 dt = sum_c P_c^T H P_c``.
+
+    ``H = D^T G D`` where ``D`` maps the control points to the derivative control points
+    ([1] (35)-(37); notes §5). Cached, read-only.
+    """
+    d = validate_degree(d)
+    n = validate_count(n, d)
+    knots = clamped_uniform_knots(n, d)
+    den = knots[d + 1 : n + d] - knots[1:n]
+    D = np.zeros((n - 1, n))
+    r = np.arange(n - 1)
+    D[r, r] = -d / den
+    D[r, r + 1] = d / den
+    H = D.T @ derivative_gram_matrix(n, d) @ D
+    H = 0.5 * (H + H.T)
+    H.setflags(write=False)
+    return H
+
+
+def bezier_arc_length(bezier_points, d: int, points_per_interval: int = 16) -> float:
+    """Arc length of the piecewise-Bézier curve by Gauss-Legendre quadrature per interval."""
+    segs = _as_intervals(bezier_points, d)
+    x, w = _gauss_legendre(points_per_interval)
+    if d == 1:
+        return float(np.linalg.norm(np.diff(segs, axis=1)[:, 0, :], axis=1).sum())
+    dB = bernstein_matrix(d - 1, x)  # (g, d)
+    dq = d * np.diff(segs, axis=1)  # derivative w.r.t. local u, (m, d, k)
+    vel = np.einsum("gr,mrc->mgc", dB, dq)
+    return float(np.einsum("g,mg->", w, np.linalg.norm(vel, axis=2)))

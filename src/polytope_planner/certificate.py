@@ -1,0 +1,188 @@
+"""Certificates of planned paths: nothing uncertified is ever returned.
+
+A path (its stacked Bézier points, degree ``d`` and the set each interval is assigned to) is
+certified by three independent checks, all vectorised:
+
+1. **containment**: the ``d + 1`` Bézier points of every interval lie in the interval's
+   extended polytope ``X_k = S_{k,k+1}`` within ``tol`` (1e-9 m). By the convex hull
+   property (19) the interval then lies in ``X_k``; end points equal the start and the goal.
+2. **union**: dense samples of every interval (evaluated from the Bézier form) lie in
+   ``S_k ∪ S_{k+1}`` within ``union_tol``. This follows from 1. because ``X_k ⊂ S_k ∪ S_{k+1}``;
+   it is checked anyway, as an independent guard on the geometry.
+3. **clearance** (when a grid is given): the same samples, spaced at most half a cell apart,
+   have ``grid.clearance >= safety_offset - resolution`` (the polytopes keep ``o_p`` from the
+   obstacles of the grid, up to one cell of rasterisation).
+
+:func:`certify_path` raises :class:`~polytope_planner.errors.CertificateError` naming the
+failed check and the amount; it returns a :class:`Certificate` with the figures otherwise.
+"""
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+
+from .bspline import bernstein_matrix
+from .corridor import ConvexSet, Corridor
+from .errors import CertificateError
+
+__all__ = ["Certificate", "certify_path", "sample_intervals", "padded_halfspaces"]
+
+CONTAINMENT_TOL = 1e-9
+UNION_TOL = 1e-7
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Figures of a passed certificate (metres; ``nan`` when a check was not run).
+
+    ``containment_violation``: largest Bézier-point violation of its assigned set;
+    ``union_violation``: largest sample distance outside ``S_k ∪ S_{k+1}`` (half-space
+    measure); ``endpoint_error``; ``min_clearance`` / ``required_clearance`` (grid only);
+    ``samples``: number of curve samples; ``checks``: names of the checks run.
+    """
+
+    containment_violation: float
+    union_violation: float
+    endpoint_error: float
+    min_clearance: float
+    required_clearance: float
+    samples: int
+    checks: Tuple[str, ...]
+    time_ms: float
+
+
+def padded_halfspaces(sets: Sequence[ConvexSet]) -> Tuple[np.ndarray, np.ndarray]:
+    """``(len(sets), R, 2)`` rows and ``(len(sets), R)`` offsets, padded with ``0 <= 1``."""
+    R = max(s.b.size for s in sets)
+    A = np.zeros((len(sets), R, 2))
+    b = np.ones((len(sets), R))
+    for k, s in enumerate(sets):
+        A[k, : s.b.size] = s.A
+        b[k, : s.b.size] = s.b
+    return A, b
+
+
+def sample_intervals(segs: np.ndarray, max_spacing: float, min_per_interval: int = 8):
+    """Samples of each Bézier interval ``segs`` (``(m, d + 1, 2)``), at most ``max_spacing``
+    apart along the control polygon (an upper bound of the arc length).
+
+    Returns ``(points (k, 2), interval (k,), u (k,))``.
+    """
+    m, dp1, _ = segs.shape
+    d = dp1 - 1
+    poly_len = np.linalg.norm(np.diff(segs, axis=1), axis=2).sum(axis=1)  # (m,)
+    cnt = np.maximum(min_per_interval, np.ceil(poly_len / max_spacing).astype(np.int64) + 1)
+    total = int(cnt.sum())
+    interval = np.repeat(np.arange(m), cnt)
+    first = np.repeat(np.cumsum(cnt) - cnt, cnt)
+    u = (np.arange(total) - first) / np.repeat(cnt - 1, cnt)
+    Bm = bernstein_matrix(d, u)
+    pts = np.einsum("kr,krc->kc", Bm, segs[interval])
+    return pts, interval, u
+
+
+def certify_path(
+    bezier_points: np.ndarray,
+    degree: int,
+    corridor: Corridor,
+    slots: np.ndarray,
+    start,
+    goal,
+    grid=None,
+    safety_offset: Optional[float] = None,
+    tol: float = CONTAINMENT_TOL,
+    union_tol: float = UNION_TOL,
+) -> Tuple[Certificate, np.ndarray]:
+    """Certify a path or raise :class:`CertificateError`.
+
+    Returns the :class:`Certificate` and the clearance of each sample (empty without grid).
+    ``slots[j]`` is the sequence position whose extended polytope holds interval ``j``.
+    """
+    t0 = time.perf_counter()
+    d = int(degree)
+    Pb = np.asarray(bezier_points, dtype=float)
+    slots = np.asarray(slots, dtype=np.int64)
+    m = slots.size
+    if Pb.shape != (m * d + 1, 2) or not np.all(np.isfinite(Pb)):
+        raise CertificateError(
+            "malformed path: %s Bezier points for %d intervals of degree %d (or non-finite)"
+            % (Pb.shape, m, d)
+        )
+    checks = ["endpoints", "containment", "union"]
+    idx = np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]
+    segs = Pb[idx]  # (m, d + 1, 2)
+    end_err = max(
+        float(np.linalg.norm(Pb[0] - np.asarray(start, dtype=float))),
+        float(np.linalg.norm(Pb[-1] - np.asarray(goal, dtype=float))),
+    )
+    if end_err > 1e-9:
+        raise CertificateError("path end points are %.3g m from the start/goal" % end_err)
+
+    # 1. containment of the Bezier points in the assigned extended polytopes
+    XA, Xb = padded_halfspaces(corridor.extended)
+    viol = np.einsum("jpc,jrc->jpr", segs, XA[slots]) - Xb[slots][:, None, :]
+    per_interval = viol.max(axis=(1, 2))
+    cont = float(per_interval.max())
+    if cont > tol:
+        j = int(np.argmax(per_interval))
+        raise CertificateError(
+            "interval %d: Bezier point %.3g m outside its extended polytope (slot %d, "
+            "polytope %d); tolerance %.1g m"
+            % (j, cont, slots[j], corridor.polytope_ids[slots[j]], tol)
+        )
+
+    # 2. dense samples inside S_k ∪ S_{k+1}
+    res = float(getattr(grid, "resolution", 0.0) or 0.0) if grid is not None else 0.0
+    spacing = 0.5 * res if res > 0 else max(1e-3, 0.01 * float(np.ptp(Pb, axis=0).max() + 1e-9))
+    pts, interval, _ = sample_intervals(segs, spacing)
+    SA, Sb = padded_halfspaces(corridor.polytopes)
+    q = corridor.q
+    k1 = slots[interval]
+    k2 = np.minimum(k1 + 1, q - 1)
+    v1 = (np.einsum("kc,krc->kr", pts, SA[k1]) - Sb[k1]).max(axis=1)
+    v2 = (np.einsum("kc,krc->kr", pts, SA[k2]) - Sb[k2]).max(axis=1)
+    vu = np.minimum(v1, v2)
+    union = float(vu.max())
+    if union > union_tol:
+        i = int(np.argmax(vu))
+        raise CertificateError(
+            "curve sample %s (interval %d) is %.3g m outside polytopes %d and %d"
+            % (
+                pts[i],
+                interval[i],
+                union,
+                corridor.polytope_ids[k1[i]],
+                corridor.polytope_ids[k2[i]],
+            )
+        )
+
+    # 3. clearance against the grid's obstacles
+    min_clear = math.nan
+    required = math.nan
+    clear = np.zeros(0)
+    if grid is not None:
+        checks.append("clearance")
+        clear = np.asarray(grid.clearance(pts), dtype=float)
+        min_clear = float(clear.min())
+        if safety_offset is not None and math.isfinite(float(safety_offset)):
+            required = float(safety_offset) - res
+            if min_clear < required - 1e-9:
+                i = int(np.argmin(clear))
+                raise CertificateError(
+                    "curve sample %s has clearance %.4f m < safety offset %.4f m - one cell "
+                    "%.4f m" % (pts[i], min_clear, float(safety_offset), res)
+                )
+    cert = Certificate(
+        containment_violation=cont,
+        union_violation=union,
+        endpoint_error=end_err,
+        min_clearance=min_clear,
+        required_clearance=required,
+        samples=int(pts.shape[0]),
+        checks=tuple(checks),
+        time_ms=1e3 * (time.perf_counter() - t0),
+    )
+    return cert, clear

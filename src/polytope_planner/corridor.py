@@ -1,0 +1,295 @@
+"""Transition zones and extended polytopes of a polytope sequence (paper (6)-(8)).
+
+For consecutive polytopes ``S_k``, ``S_{k+1}`` sharing the portal segment ``E_k``:
+
+- ``T_k = S_{k+1} ∩ (S_k | E_k)`` (6), where ``(S_k | E_k)`` drops the half-space(s) of
+  ``S_k`` on the line of ``E_k``;
+- ``X_k = S_{k,k+1} = S_k ∪ T_k`` (7), computed as the convex hull of the vertices of ``S_k``
+  and ``T_k``; ``X_q = S_q``.
+
+T-junctions. ``S_k ∪ T_k`` is convex iff the edge of ``S_k`` on the portal line lies in
+``S_{k+1}``: a segment from ``p ∈ S_k`` to ``t ∈ T_k`` crosses the line of ``E_k`` at a point
+of that edge, which must be in ``S_{k+1}``. When ``S_k``'s edge is (within ``tol``) inside the
+shared segment the construction above is exact. Otherwise (``S_k``'s edge extends beyond the
+portal) this module uses the conservative valid choice ``X_k = S_k`` and a degenerate
+``T_k = E_k`` (the portal segment): Proposition 1 only needs ``T_k`` non-empty with
+``T_k ⊂ X_k ∩ X_{k+1}``, ``X_k`` convex and inside the safe region, which holds. The
+optimisation then makes the Bézier point joining the two polytopes lie on the portal (an
+equality), see :mod:`polytope_planner.optimisation`. The map builder avoids T-junctions, so
+this case is rare.
+
+Every set is stored both as half-spaces ``A x <= b`` (unit rows) and as ccw vertices.
+"""
+
+from dataclasses import dataclass
+from typing import List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .errors import InvalidParameterError
+from .polytope_map import halfspaces_from_vertices
+
+__all__ = [
+    "ConvexSet",
+    "Corridor",
+    "build_corridor",
+    "clip_polygon",
+    "convex_hull",
+    "portal_crossings",
+]
+
+#: absolute tolerance (m) of the geometric tests (portal containment, collinearity)
+GEOM_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class ConvexSet:
+    """A convex polygon ``A x <= b`` with its ccw ``vertices``; ``segment`` when degenerate.
+
+    A degenerate set (``segment = True``) is a segment whose two end points are
+    ``vertices``; its half-spaces are the line (both orientations) and the two end caps.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    vertices: np.ndarray
+    segment: bool = False
+
+    def violation(self, points) -> np.ndarray:
+        """Largest half-space violation (m, ``<= 0`` inside) of each of the ``(k, 2)`` points."""
+        P = np.atleast_2d(np.asarray(points, dtype=float))
+        return (P @ self.A.T - self.b[None, :]).max(axis=1)
+
+    @property
+    def interior_point(self) -> np.ndarray:
+        """The vertex mean: in the interior of a polygon, the midpoint of a segment."""
+        return self.vertices.mean(axis=0)
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """Geometry of a sequence ``S_1..S_q`` for the optimisation.
+
+    Attributes
+    ----------
+    polytope_ids : indices into ``pmap.polytopes`` (``S_1..S_q``).
+    polytopes : the ``S_k`` as :class:`ConvexSet`.
+    extended : ``X_k = S_{k,k+1}`` for ``k = 1..q`` (``X_q = S_q``).
+    transitions : ``T_k`` for ``k = 1..q-1``.
+    tjunction : per portal, True when ``S_k``'s edge extends beyond the shared segment (the
+        fall-back ``X_k = S_k``, ``T_k = E_k`` was used).
+    portals : per portal, the shared segment ``(a, b)`` as a ``(2, 2)`` array.
+    """
+
+    polytope_ids: Tuple[int, ...]
+    polytopes: Tuple[ConvexSet, ...]
+    extended: Tuple[ConvexSet, ...]
+    transitions: Tuple[ConvexSet, ...]
+    tjunction: Tuple[bool, ...]
+    portals: Tuple[np.ndarray, ...]
+
+    @property
+    def q(self) -> int:
+        return len(self.polytope_ids)
+
+
+def clip_polygon(vertices: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Clip a convex ccw polygon by the half-planes ``A x <= b`` (Sutherland-Hodgman)."""
+    V = [tuple(v) for v in np.asarray(vertices, dtype=float).tolist()]
+    for (ax, ay), c in zip(np.asarray(A, dtype=float).tolist(), np.asarray(b).tolist()):
+        if not V:
+            break
+        s = [ax * x + ay * y - c for x, y in V]  # > 0 outside
+        if max(s) <= 0.0:
+            continue
+        if min(s) > 0.0:
+            return np.zeros((0, 2))
+        out = []
+        k = len(V)
+        for i in range(k):
+            j = (i + 1) % k
+            si, sj = s[i], s[j]
+            if si <= 0.0:
+                out.append(V[i])
+            if (si <= 0.0) != (sj <= 0.0):
+                lam = si / (si - sj)
+                out.append(
+                    (V[i][0] + lam * (V[j][0] - V[i][0]), V[i][1] + lam * (V[j][1] - V[i][1]))
+                )
+        V = out
+    return _dedupe(np.array(V, dtype=float).reshape(-1, 2))
+
+
+def _dedupe(V: np.ndarray, tol: float = GEOM_TOL) -> np.ndarray:
+    if V.shape[0] < 2:
+        return V
+    keep = np.linalg.norm(V - np.roll(V, 1, axis=0), axis=1) > tol
+    if not keep.any():
+        return V[:1]
+    return V[keep]
+
+
+def convex_hull(points, tol: float = GEOM_TOL) -> np.ndarray:
+    """Counter-clockwise convex hull (Andrew's monotone chain); collinear points (within
+    ``tol`` metres of the hull edge) are dropped."""
+    P = sorted(set(map(tuple, np.asarray(points, dtype=float).reshape(-1, 2).tolist())))
+    if len(P) <= 2:
+        return np.array(P, dtype=float).reshape(-1, 2)
+
+    def keep_left(chain, p):
+        # pop while chain[-2] -> chain[-1] -> p does not turn left by more than tol
+        while len(chain) >= 2:
+            (ox, oy), (ax, ay) = chain[-2], chain[-1]
+            ex, ey = ax - ox, ay - oy
+            cr = ex * (p[1] - oy) - ey * (p[0] - ox)
+            if cr > tol * max(1e-300, (ex * ex + ey * ey) ** 0.5, abs(p[0] - ox) + abs(p[1] - oy)):
+                break
+            chain.pop()
+        chain.append(p)
+
+    lower: List[Tuple[float, float]] = []
+    for p in P:
+        keep_left(lower, p)
+    upper: List[Tuple[float, float]] = []
+    for p in reversed(P):
+        keep_left(upper, p)
+    return np.array(lower[:-1] + upper[:-1], dtype=float)
+
+
+def _polygon_set(vertices: np.ndarray) -> ConvexSet:
+    V = convex_hull(vertices)
+    if V.shape[0] < 3:
+        raise InvalidParameterError("degenerate polygon with %d distinct vertices" % V.shape[0])
+    A, b = halfspaces_from_vertices(V)
+    return ConvexSet(A=A, b=b, vertices=V)
+
+
+def _segment_set(a: np.ndarray, b: np.ndarray) -> ConvexSet:
+    u = b - a
+    L = float(np.linalg.norm(u))
+    u = u / L
+    nrm = np.array([u[1], -u[0]])
+    A = np.array([nrm, -nrm, u, -u])
+    bb = np.array([nrm @ a, -(nrm @ a), u @ b, -(u @ a)])
+    return ConvexSet(A=A, b=bb, vertices=np.array([a, b], dtype=float), segment=True)
+
+
+def _polytope_set(poly) -> ConvexSet:
+    A = np.asarray(poly.A, dtype=float)
+    b = np.asarray(poly.b, dtype=float)
+    ok = np.all(np.isfinite(A), axis=1) & np.isfinite(b)
+    return ConvexSet(A=A[ok], b=b[ok], vertices=np.asarray(poly.vertices, dtype=float))
+
+
+def _edge_rows(S: ConvexSet, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Mask of the rows of ``S`` whose line contains the segment ``[a, b]``."""
+    scale = max(1.0, float(np.abs(S.vertices).max()))
+    tol = 1e-7 * scale
+    return (np.abs(S.A @ a - S.b) <= tol) & (np.abs(S.A @ b - S.b) <= tol)
+
+
+def build_corridor(pmap, indices: Sequence[int], portals: Optional[Sequence] = None) -> Corridor:
+    """Transition zones and extended polytopes of the sequence ``indices`` of ``pmap``.
+
+    ``portals`` (optional) are the :class:`~polytope_planner.polytope_map.Portal` between
+    consecutive polytopes (looked up in ``pmap`` when omitted).
+    """
+    idx = tuple(int(i) for i in indices)
+    if len(idx) == 0:
+        raise InvalidParameterError("empty polytope sequence")
+    for i in idx:
+        if not 0 <= i < len(pmap.polytopes):
+            raise InvalidParameterError(
+                "polytope index %d out of range 0..%d" % (i, len(pmap.polytopes) - 1)
+            )
+    S = tuple(_polytope_set(pmap.polytopes[i]) for i in idx)
+    q = len(idx)
+    ext: List[ConvexSet] = []
+    trans: List[ConvexSet] = []
+    tj: List[bool] = []
+    segs: List[np.ndarray] = []
+    for k in range(q - 1):
+        portal = portals[k] if portals is not None else None
+        if portal is None:
+            portal = pmap.portal_between(idx[k], idx[k + 1])
+        if portal is None:
+            raise InvalidParameterError(
+                "polytopes %d and %d of the sequence are not neighbours" % (idx[k], idx[k + 1])
+            )
+        if {int(portal.i), int(portal.j)} != {idx[k], idx[k + 1]}:
+            raise InvalidParameterError(
+                "portal %d-%d does not join polytopes %d and %d"
+                % (portal.i, portal.j, idx[k], idx[k + 1])
+            )
+        pa = np.asarray(portal.a, dtype=float)
+        pb = np.asarray(portal.b, dtype=float)
+        segs.append(np.array([pa, pb]))
+        Sk, Sn = S[k], S[k + 1]
+        on_line = _edge_rows(Sk, pa, pb)
+        if not on_line.any():
+            raise InvalidParameterError(
+                "portal %s-%s is not on an edge of polytope %d" % (pa, pb, idx[k])
+            )
+        # S_k's edge on the portal line: its vertices on that line
+        nrm = Sk.A[on_line][0]
+        c = Sk.b[on_line][0]
+        scale = max(1.0, float(np.abs(Sk.vertices).max()))
+        vline = Sk.vertices[np.abs(Sk.vertices @ nrm - c) <= 1e-7 * scale]
+        u = (pb - pa) / max(np.linalg.norm(pb - pa), 1e-300)
+        s = (vline - pa) @ u
+        L = float((pb - pa) @ u)
+        inside = bool(s.min() >= -GEOM_TOL * scale and s.max() <= L + GEOM_TOL * scale)
+        if inside:
+            T_v = clip_polygon(Sn.vertices, Sk.A[~on_line], Sk.b[~on_line])
+            try:
+                T = _polygon_set(T_v)
+                X = _polygon_set(np.concatenate([Sk.vertices, T.vertices]))
+            except InvalidParameterError:
+                inside = False
+        if not inside:
+            T = _segment_set(pa, pb)
+            X = Sk
+        ext.append(X)
+        trans.append(T)
+        tj.append(not inside)
+    ext.append(S[-1])
+    return Corridor(
+        polytope_ids=idx,
+        polytopes=S,
+        extended=tuple(ext),
+        transitions=tuple(trans),
+        tjunction=tuple(tj),
+        portals=tuple(segs),
+    )
+
+
+def portal_crossings(corridor: Corridor, polyline: Optional[np.ndarray]) -> np.ndarray:
+    """``(q - 1, 2)``: where ``polyline`` crosses each portal (the midpoint when it does not)."""
+    out = np.array([0.5 * (s[0] + s[1]) for s in corridor.portals]).reshape(-1, 2)
+    if polyline is None:
+        return out
+    L = np.asarray(polyline, dtype=float).reshape(-1, 2)
+    if L.shape[0] < 2:
+        return out
+    p0, p1 = L[:-1], L[1:]
+    for k, seg in enumerate(corridor.portals):
+        a, b = seg
+        e = b - a
+        r = p1 - p0
+        den = r[:, 0] * e[1] - r[:, 1] * e[0]
+        w = a[None, :] - p0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (w[:, 0] * e[1] - w[:, 1] * e[0]) / den
+            s = (w[:, 0] * r[:, 1] - w[:, 1] * r[:, 0]) / den
+        ok = (np.abs(den) > 1e-15) & (t >= -1e-9) & (t <= 1 + 1e-9) & (s >= -1e-9) & (s <= 1 + 1e-9)
+        if ok.any():
+            i = int(np.flatnonzero(ok)[0])
+            out[k] = a + np.clip(s[i], 0.0, 1.0) * e
+        else:
+            # polyline vertex on the portal (funnel corner): nearest polyline vertex
+            proj = np.clip(((L - a) @ e) / max(e @ e, 1e-300), 0.0, 1.0)
+            dist = np.linalg.norm(L - (a + proj[:, None] * e), axis=1)
+            i = int(np.argmin(dist))
+            if dist[i] < 1e-6:
+                out[k] = a + proj[i] * e
+    return out

@@ -1,0 +1,815 @@
+"""The path optimisation problem (28) and its solvers (notes §4, §5).
+
+Design
+------
+The problem is a convex QP in the B-spline control points ``P_1..P_n``:
+
+    min  int_0^1 |z'(t)|^2 dt = sum_c P_c^T H P_c           (H: exact Gram matrix, notes §5)
+    s.t. P_1 = P_s, P_n = P_f                                 (22)
+         constrained points inside their convex sets           (23)-(24) or (25)
+
+The fixed end points are eliminated, so the variables are ``x = [x_2..x_{n-1}, y_2..y_{n-1}]``
+and the QP is ``min 1/2 x^T Q x + f^T x + const`` s.t. ``A_in x <= b_in``, ``A_eq x = b_eq``,
+built directly with numpy / scipy.sparse (the fast path, :func:`build_problem`). IPOPT solves it
+through ``cyipopt.Problem`` with the exact constant Hessian and constant Jacobian, warm started
+at the algebraic feasible point (25) when the method has one (:func:`solve_problem`).
+
+The same formulation as a Pyomo ``ConcreteModel`` (:func:`build_pyomo_model`) is the
+inspectable, extensible reference; a unit test checks that its objective and constraints
+(via ``pyomo.repn.generate_standard_repn``) equal the direct matrices and that HiGHS through
+Pyomo reaches the same optimum. Solvers: ``"ipopt"`` (default: cyipopt on the direct matrices),
+``"highs"`` (highspy on the direct matrices), ``"pyomo_ipopt"`` (the Pyomo model's standard
+representation handed to cyipopt; Pyomo's own cyipopt/ipopt interfaces need PyNumero's ASL or an
+``ipopt`` executable, neither available here) and ``"pyomo_highs"`` (Pyomo ``appsi_highs``).
+
+Constrained points and their sets (method by method; ``q`` polytopes, ``X_k = S_{k,k+1}``):
+
+- ``bezier_min``: ``n = q + d``; the Bézier points of interval ``j`` in ``X_j``.
+- ``bezier_guarantee`` (default): ``n = d (q - 1) + 2``; interval 1 in ``X_1``, intervals
+  ``d (k - 2) + 2 .. d (k - 1) + 1`` in ``X_k`` (``k = 2..q-1``), the last in ``X_q = S_q``.
+- ``bspline_guarantee``: same ``n``; ``P_{(k-1)d+2} .. P_{kd+1}`` in ``T_k`` (25).
+
+A Bézier point shared by two intervals of different sets ``X_k``, ``X_{k+1}`` is constrained to
+their intersection ``T_k`` (8), with ``T_k``'s own half-spaces (fewer rows). A degenerate
+(T-junction) ``T_k`` is the portal segment: its line becomes one equality, its ends two
+inequalities. Inequalities are tightened by ``margin`` (1e-7 m) so that solver round-off
+still passes the 1e-9 containment certificate.
+"""
+
+import time
+from dataclasses import dataclass, field
+from typing import Dict, Optional, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from .bspline import cost_matrix, validate_degree
+from .conversion import conversion_blocks, to_bezier
+from .corridor import ConvexSet, Corridor, portal_crossings
+from .errors import InvalidParameterError, InvalidPointError
+
+__all__ = [
+    "METHODS",
+    "SOLVERS",
+    "DEFAULT_MARGIN",
+    "num_control_points",
+    "interval_slots",
+    "PathProblem",
+    "SolveResult",
+    "build_problem",
+    "algebraic_control_points",
+    "solve_problem",
+    "build_pyomo_model",
+    "qp_from_pyomo",
+    "IPOPT_OPTIONS",
+]
+
+METHODS = ("bezier_guarantee", "bezier_min", "bspline_guarantee")
+SOLVERS = ("ipopt", "highs", "pyomo_ipopt", "pyomo_highs")
+DEFAULT_MARGIN = 1e-7
+_INF = 2e19  # IPOPT's infinity
+
+
+def _check_method(method: str) -> str:
+    if method not in METHODS:
+        raise InvalidParameterError(
+            "unknown method %r; valid methods: %s" % (method, ", ".join(METHODS))
+        )
+    return method
+
+
+def num_control_points(method: str, d: int, q: int) -> int:
+    """``n`` of ``method`` for degree ``d`` and ``q`` polytopes (``d + 1`` when ``q = 1``).
+
+    >>> num_control_points("bezier_guarantee", 2, 17)   # Table I: n = 34, nbar = 65
+    34
+    """
+    _check_method(method)
+    d = validate_degree(d)
+    if q < 1:
+        raise InvalidParameterError("sequence length q must be >= 1, got %r" % (q,))
+    if q == 1:
+        return d + 1
+    if method == "bezier_min":
+        return q + d
+    return d * (q - 1) + 2
+
+
+def interval_slots(method: str, d: int, q: int) -> np.ndarray:
+    """Sequence position (0-based ``k``, set ``X_k``) each interval is assigned to."""
+    n = num_control_points(method, d, q)
+    m = n - d
+    if q == 1:
+        return np.zeros(m, dtype=np.int64)
+    if method == "bezier_min":
+        return np.arange(m, dtype=np.int64)
+    slots = np.empty(m, dtype=np.int64)
+    slots[0] = 0
+    slots[1 : m - 1] = 1 + (np.arange(m - 2) // d)
+    slots[m - 1] = q - 1
+    return slots
+
+
+@dataclass
+class PathProblem:
+    """A built instance of (28): geometry, assignment and the QP matrices.
+
+    The QP is ``min 1/2 x^T Q x + f^T x + const`` s.t. ``A_in x <= b_in``, ``A_eq x = b_eq``
+    over ``x = [x_2..x_{n-1}, y_2..y_{n-1}]`` (metres). ``b_in`` is already tightened by
+    ``margin``. Constraint rows come from *constrained points*: point ``p`` is
+    ``sum_s point_weights[p, s] * P[point_support[p, s]]``; inequality row ``r`` reads
+    ``ineq_a[r] . point(ineq_point[r]) <= ineq_b[r] - margin`` (likewise ``eq_*``).
+    """
+
+    degree: int
+    n: int
+    method: str
+    start: np.ndarray
+    goal: np.ndarray
+    corridor: Corridor
+    slots: np.ndarray
+    blocks: np.ndarray
+    H: np.ndarray
+    Q: sp.csc_matrix
+    f: np.ndarray
+    const: float
+    A_in: sp.csr_matrix
+    b_in: np.ndarray
+    A_eq: sp.csr_matrix
+    b_eq: np.ndarray
+    point_support: np.ndarray
+    point_weights: np.ndarray
+    ineq_point: np.ndarray
+    ineq_a: np.ndarray
+    ineq_b: np.ndarray
+    eq_point: np.ndarray
+    eq_a: np.ndarray
+    eq_b: np.ndarray
+    margin: float
+    x_feasible: Optional[np.ndarray] = None
+    x_guess: Optional[np.ndarray] = None
+    timings_ms: Dict[str, float] = field(default_factory=dict)
+
+    @property
+    def num_variables(self) -> int:
+        return 2 * (self.n - 2)
+
+    @property
+    def q(self) -> int:
+        return self.corridor.q
+
+    def control_points(self, x: np.ndarray) -> np.ndarray:
+        """``(n, 2)`` control points from the variable vector ``x``."""
+        k = self.n - 2
+        P = np.empty((self.n, 2))
+        P[0] = self.start
+        P[-1] = self.goal
+        P[1:-1, 0] = x[:k]
+        P[1:-1, 1] = x[k:]
+        return P
+
+    def variables(self, P: np.ndarray) -> np.ndarray:
+        """The variable vector ``x`` of the ``(n, 2)`` control points ``P``."""
+        P = np.asarray(P, dtype=float)
+        return np.concatenate([P[1:-1, 0], P[1:-1, 1]])
+
+    def bezier_points(self, x: np.ndarray) -> np.ndarray:
+        return to_bezier(self.control_points(x), self.degree)
+
+    def cost(self, x: np.ndarray) -> float:
+        """``int_0^1 |z'|^2`` at ``x`` (exact)."""
+        P = self.control_points(x)
+        return float(np.einsum("ic,ij,jc->", P, self.H, P))
+
+    def max_violation(self, x: np.ndarray, tightened: bool = False) -> float:
+        """Largest violation (m) of the inequalities (``tightened``: of ``b_in``) and of the
+        equalities, at ``x``."""
+        v = 0.0
+        if self.A_in.shape[0]:
+            b = self.b_in if tightened else self.b_in + self.margin
+            v = max(v, float(np.max(self.A_in @ x - b)))
+        if self.A_eq.shape[0]:
+            v = max(v, float(np.max(np.abs(self.A_eq @ x - self.b_eq))))
+        return v
+
+
+# --------------------------------------------------------------------------- assembly
+def _constrained_points(method: str, d: int, n: int, corridor: Corridor, blocks, slots):
+    """Constrained points of ``method``: ``(support (p, d+1), weights (p, d+1), sets (p,))``,
+    point ``p`` being ``sum_s weights[p, s] P[support[p, s]]`` and ``sets[p]`` its
+    :class:`ConvexSet`."""
+    q = corridor.q
+    if method == "bspline_guarantee" and q > 1:
+        idx = np.arange(1, n - 1)
+        support = np.repeat(idx[:, None], d + 1, axis=1)
+        weights = np.zeros((n - 2, d + 1))
+        weights[:, 0] = 1.0
+        sets = [corridor.transitions[k] for k in (idx - 1) // d]
+        return support, weights, sets
+    m = n - d
+    nbar = m * d + 1
+    g = np.arange(nbar)
+    j = np.minimum(g // d, m - 1)
+    k = g - j * d
+    support = j[:, None] + np.arange(d + 1)[None, :]
+    weights = blocks[j, :, k]  # (nbar, d + 1)
+    first = slots[j]
+    prev = np.where((k == 0) & (j > 0), slots[np.maximum(j - 1, 0)], first)
+    # a Bezier point joining an interval of X_k to one of X_{k+1} must be in
+    # X_k ∩ X_{k+1} = T_k (8): use T_k's own (fewer) half-spaces
+    sets = [
+        corridor.extended[a] if a == b else corridor.transitions[min(a, b)]
+        for a, b in zip(first.tolist(), prev.tolist())
+    ]
+    return support, weights, sets
+
+
+def _point_rows(sets: Sequence[ConvexSet]):
+    """Half-space rows of every constrained point: (ineq_point, ineq_a, ineq_b, eq_point,
+    eq_a, eq_b). A degenerate (segment) set gives one equality (its line) and two end caps."""
+    uniq = {}
+    for s in sets:
+        uniq.setdefault(id(s), s)
+    fam = list(uniq.values())
+    pos = {id(s): i for i, s in enumerate(fam)}
+    which = np.array([pos[id(s)] for s in sets], dtype=np.int64)
+    ineqA, ineqb, eqA, eqb = [], [], [], []
+    for s in fam:
+        if s.segment:  # rows: line, -line, cap b, cap a (see corridor._segment_set)
+            ineqA.append(s.A[2:])
+            ineqb.append(s.b[2:])
+            eqA.append(s.A[:1])
+            eqb.append(s.b[:1])
+        else:
+            ineqA.append(s.A)
+            ineqb.append(s.b)
+            eqA.append(np.zeros((0, 2)))
+            eqb.append(np.zeros(0))
+
+    def gather(As, bs):
+        cnt = np.array([b.size for b in bs], dtype=np.int64)
+        off = np.concatenate([[0], np.cumsum(cnt)])[:-1]
+        allA = np.concatenate(As, axis=0)
+        allb = np.concatenate(bs, axis=0)
+        c = cnt[which]
+        rows = np.repeat(off[which], c) + np.arange(c.sum()) - np.repeat(np.cumsum(c) - c, c)
+        return np.repeat(np.arange(which.size), c), allA[rows], allb[rows]
+
+    ip, ia, ib = gather(ineqA, ineqb)
+    ep, ea, eb = gather(eqA, eqb)
+    return ip, ia, ib, ep, ea, eb
+
+
+def _assemble(n, support, weights, point_of_row, rows_a, rows_b, start, goal):
+    """Linear rows ``a . point <= b`` -> sparse rows over x plus the constant part."""
+    R = point_of_row.size
+    k = n - 2
+    if R == 0:
+        return sp.csr_matrix((0, 2 * k)), np.zeros(0), np.zeros(0, dtype=bool)
+    sup = support[point_of_row]  # (R, s)
+    w = weights[point_of_row]  # (R, s)
+    s = sup.shape[1]
+    # constant part from P_1, P_n
+    const = np.zeros(R)
+    for fixed, P in ((0, start), (n - 1, goal)):
+        wf = np.where(sup == fixed, w, 0.0).sum(axis=1)
+        const += wf * (rows_a @ P)
+    var = (sup > 0) & (sup < n - 1) & (w != 0.0)
+    rr = np.repeat(np.arange(R)[:, None], s, axis=1)
+    cx = sup - 1
+    vals_x = w * rows_a[:, 0:1]
+    vals_y = w * rows_a[:, 1:2]
+    rows = np.concatenate([rr[var], rr[var]])
+    cols = np.concatenate([cx[var], cx[var] + k])
+    vals = np.concatenate([vals_x[var], vals_y[var]])
+    M = sp.csr_matrix((vals, (rows, cols)), shape=(R, 2 * k))
+    M.sum_duplicates()
+    M.eliminate_zeros()
+    has_var = np.diff(M.indptr) > 0
+    return M, rows_b - const, has_var
+
+
+def algebraic_control_points(
+    corridor: Corridor, d: int, start, goal, polyline=None, lam: float = 0.25
+) -> np.ndarray:
+    """The feasible point (25): ``P_1 = P_s``, ``P_n = P_f`` and ``d`` points in each ``T_k``.
+
+    The ``d`` points of ``T_k`` coincide at ``x_k + lam (c_k - x_k)``: ``x_k`` is where
+    ``polyline`` (the shortest corridor path, when given) crosses portal ``k`` (else the portal
+    midpoint), ``c_k`` the vertex mean of ``T_k``; for ``0 < lam <= 1`` the point is in the
+    (relative) interior of ``T_k``. Any such choice is a valid path (proof of Prop. 1).
+    """
+    q = corridor.q
+    x = portal_crossings(corridor, polyline)
+    pts = [np.asarray(start, dtype=float)]
+    for k in range(q - 1):
+        T = corridor.transitions[k]
+        c = T.interior_point
+        y = x[k] + lam * (c - x[k])
+        if T.violation(y)[0] > 0.0:  # crossing not on T_k's boundary (round-off): use c
+            y = c
+        pts.extend([y] * d)
+    pts.append(np.asarray(goal, dtype=float))
+    return np.array(pts)
+
+
+def _polyline_guess(n: int, start, goal, polyline) -> np.ndarray:
+    """``n`` points spread by arc length along ``polyline`` (start -> goal)."""
+    L = np.asarray(polyline if polyline is not None else [start, goal], dtype=float)
+    L = np.vstack([np.asarray(start, dtype=float), L[1:-1], np.asarray(goal, dtype=float)])
+    seg = np.linalg.norm(np.diff(L, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] <= 0:
+        return np.repeat(L[:1], n, axis=0)
+    u = np.linspace(0.0, s[-1], n)
+    return np.column_stack([np.interp(u, s, L[:, 0]), np.interp(u, s, L[:, 1])])
+
+
+def _as_point(p, name: str) -> np.ndarray:
+    a = np.asarray(p, dtype=float).reshape(-1)
+    if a.shape != (2,) or not np.all(np.isfinite(a)):
+        raise InvalidPointError("%s must be a finite 2D point, got %r" % (name, p))
+    return a
+
+
+def build_problem(
+    corridor: Corridor,
+    start,
+    goal,
+    degree: int = 3,
+    method: str = "bezier_guarantee",
+    polyline=None,
+    margin: float = DEFAULT_MARGIN,
+) -> PathProblem:
+    """Build (28) for ``corridor`` (see :func:`polytope_planner.corridor.build_corridor`).
+
+    ``polyline`` (optional, the shortest corridor path) only shapes the starting points.
+    """
+    t0 = time.perf_counter()
+    d = validate_degree(degree)
+    _check_method(method)
+    P_s = _as_point(start, "start")
+    P_f = _as_point(goal, "goal")
+    if np.allclose(P_s, P_f, rtol=0.0, atol=1e-9):
+        raise InvalidPointError("start and goal coincide at %s: no path to plan" % (P_s,))
+    q = corridor.q
+    for name, p, S in (
+        ("start", P_s, corridor.polytopes[0]),
+        ("goal", P_f, corridor.polytopes[-1]),
+    ):
+        v = float(S.violation(p)[0])
+        if v > 1e-8:
+            raise InvalidPointError(
+                "%s %s is %.3g m outside its polytope %d"
+                % (name, p, v, corridor.polytope_ids[0 if name == "start" else -1])
+            )
+    n = num_control_points(method, d, q)
+    slots = interval_slots(method, d, q)
+    blocks = conversion_blocks(d, n)
+    H = cost_matrix(n, d)
+    # objective: sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c)
+    HII = H[1:-1, 1:-1]
+    HIB = H[1:-1][:, [0, n - 1]]
+    HBB = H[np.ix_([0, n - 1], [0, n - 1])]
+    Pb = np.vstack([P_s, P_f])  # (2, 2): rows = fixed points
+    Hs = sp.csc_matrix(2.0 * HII)
+    Q = sp.block_diag([Hs, Hs], format="csc")
+    Q.eliminate_zeros()  # block_diag keeps explicit zeros: IPOPT would see a dense Hessian
+    f = np.concatenate([2.0 * HIB @ Pb[:, 0], 2.0 * HIB @ Pb[:, 1]])
+    const = float(sum(Pb[:, c] @ HBB @ Pb[:, c] for c in range(2)))
+    t1 = time.perf_counter()
+
+    if q == 1:
+        support = np.zeros((0, d + 1), dtype=np.int64)
+        weights = np.zeros((0, d + 1))
+        ineq_point = eq_point = np.zeros(0, dtype=np.int64)
+        ineq_a = eq_a = np.zeros((0, 2))
+        ineq_b = eq_b = np.zeros(0)
+    else:
+        support, weights, sets = _constrained_points(method, d, n, corridor, blocks, slots)
+        ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b = _point_rows(sets)
+    A_in, rhs_in, var_in = _assemble(n, support, weights, ineq_point, ineq_a, ineq_b, P_s, P_f)
+    A_eq, rhs_eq, var_eq = _assemble(n, support, weights, eq_point, eq_a, eq_b, P_s, P_f)
+    # rows without variables (e.g. Pbar_1 = P_s) must hold as constants
+    bad = (~var_in) & (rhs_in < -1e-8)
+    bad_eq = (~var_eq) & (np.abs(rhs_eq) > 1e-8)
+    if bad.any() or bad_eq.any():
+        raise InvalidPointError("start or goal outside the set its Bezier point is assigned to")
+    ineq_point, ineq_a, ineq_b = ineq_point[var_in], ineq_a[var_in], ineq_b[var_in]
+    eq_point, eq_a, eq_b = eq_point[var_eq], eq_a[var_eq], eq_b[var_eq]
+    A_in, b_in = A_in[var_in], rhs_in[var_in] - margin
+    A_eq, b_eq = A_eq[var_eq], rhs_eq[var_eq]
+    t2 = time.perf_counter()
+
+    x_feasible = None
+    if q > 1 and method != "bezier_min":
+        Pf = algebraic_control_points(corridor, d, P_s, P_f, polyline)
+        x_feasible = np.concatenate([Pf[1:-1, 0], Pf[1:-1, 1]])
+    G = _polyline_guess(n, P_s, P_f, polyline)
+    x_guess = np.concatenate([G[1:-1, 0], G[1:-1, 1]])
+    if q == 1:
+        x_feasible = x_guess.copy()  # straight segment, evenly spaced: the optimum
+    t3 = time.perf_counter()
+    return PathProblem(
+        degree=d,
+        n=n,
+        method=method,
+        start=P_s,
+        goal=P_f,
+        corridor=corridor,
+        slots=slots,
+        blocks=blocks,
+        H=H,
+        Q=Q,
+        f=f,
+        const=const,
+        A_in=A_in.tocsr(),
+        b_in=b_in,
+        A_eq=A_eq.tocsr(),
+        b_eq=b_eq,
+        point_support=support,
+        point_weights=weights,
+        ineq_point=ineq_point,
+        ineq_a=ineq_a,
+        ineq_b=ineq_b,
+        eq_point=eq_point,
+        eq_a=eq_a,
+        eq_b=eq_b,
+        margin=float(margin),
+        x_feasible=x_feasible,
+        x_guess=x_guess,
+        timings_ms={
+            "cost_ms": 1e3 * (t1 - t0),
+            "constraints_ms": 1e3 * (t2 - t1),
+            "start_point_ms": 1e3 * (t3 - t2),
+        },
+    )
+
+
+# --------------------------------------------------------------------------- solvers
+@dataclass(frozen=True)
+class SolveResult:
+    """Outcome of one solve: ``x`` (None on failure), ``ok``, ``status`` (solver's words),
+    ``infeasible`` (the solver proved it), ``iterations``, ``time_ms``, ``solver``."""
+
+    x: Optional[np.ndarray]
+    ok: bool
+    status: str
+    infeasible: bool
+    iterations: int
+    time_ms: float
+    solver: str
+
+
+class _IpoptQP:
+    """cyipopt callbacks of ``min 1/2 x^T Q x + f^T x`` s.t. ``A x`` in ``[cl, cu]``."""
+
+    def __init__(self, Q, f, A):
+        self.Q = sp.csr_matrix(Q)
+        self.f = f
+        self.A = sp.coo_matrix(A)
+        self.A_csr = sp.csr_matrix(A)
+        low = sp.tril(sp.coo_matrix(Q)).tocoo()
+        self._hrow, self._hcol, self._hval = low.row, low.col, low.data
+        self._jstruct = (self.A.row, self.A.col)
+        self.iterations = 0
+
+    def objective(self, x):
+        return 0.5 * float(x @ (self.Q @ x)) + float(self.f @ x)
+
+    def gradient(self, x):
+        return self.Q @ x + self.f
+
+    def constraints(self, x):
+        return self.A_csr @ x
+
+    def jacobianstructure(self):
+        return self._jstruct
+
+    def jacobian(self, x):
+        return self.A.data
+
+    def hessianstructure(self):
+        return self._hrow, self._hcol
+
+    def hessian(self, x, lagrange, obj_factor):
+        return obj_factor * self._hval
+
+    def intermediate(self, alg_mod, iter_count, *args):
+        self.iterations = iter_count
+        return True
+
+
+_IPOPT_STATUS_OK = (0, 1)  # Solve_Succeeded, Solved_To_Acceptable_Level
+_IPOPT_INFEASIBLE = (2,)  # Infeasible_Problem_Detected
+
+
+#: IPOPT options of every solve (``tol`` and ``max_cpu_time`` come from the call). The QP is
+#: convex with a constant Hessian and Jacobian; Mehrotra's predictor-corrector, AMD ordering
+#: in MUMPS and no minimum iterative refinement are the fastest measured settings here.
+#: ``bound_relax_factor = 0`` keeps IPOPT from relaxing the (already tightened) rows.
+IPOPT_OPTIONS = {
+    "print_level": 0,
+    "sb": "yes",
+    "constr_viol_tol": 1e-9,
+    "acceptable_tol": 1e-7,
+    "hessian_constant": "yes",
+    "jac_c_constant": "yes",
+    "jac_d_constant": "yes",
+    "mu_strategy": "adaptive",
+    "mehrotra_algorithm": "yes",
+    "mumps_pivot_order": 0,
+    "min_refinement_steps": 0,
+    "bound_relax_factor": 0.0,
+    "max_iter": 3000,
+}
+
+
+def _solve_ipopt_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, label="ipopt", options=None):
+    import cyipopt
+
+    t0 = time.perf_counter()
+    N = Q.shape[0]
+    A = sp.vstack([A_in, A_eq], format="coo")
+    cl = np.concatenate([np.full(A_in.shape[0], -_INF), b_eq])
+    cu = np.concatenate([b_in, b_eq])
+    cb = _IpoptQP(Q, f, A)
+    if A.shape[0] == 0:  # unconstrained: IPOPT needs m >= 0 but be explicit
+        x = np.asarray(sp.linalg.spsolve(sp.csc_matrix(Q), -f)).reshape(-1)
+        return SolveResult(
+            x, True, "unconstrained", False, 0, 1e3 * (time.perf_counter() - t0), label
+        )
+    nlp = cyipopt.Problem(
+        n=N,
+        m=A.shape[0],
+        problem_obj=cb,
+        lb=np.full(N, -_INF),
+        ub=np.full(N, _INF),
+        cl=cl,
+        cu=cu,
+    )
+    opts = dict(IPOPT_OPTIONS)
+    opts.update(options or {})
+    opts["tol"] = float(tol)
+    opts["max_cpu_time"] = max(float(time_limit), 1e-3)
+    for key, val in opts.items():
+        nlp.add_option(key, val)
+    try:
+        x, info = nlp.solve(np.asarray(x0, dtype=float))
+    finally:
+        nlp.close()
+    status = int(info["status"])
+    msg = info["status_msg"]
+    if isinstance(msg, bytes):
+        msg = msg.decode("utf-8", "replace")
+    ok = status in _IPOPT_STATUS_OK and np.all(np.isfinite(x))
+    return SolveResult(
+        x=np.asarray(x, dtype=float) if ok else None,
+        ok=bool(ok),
+        status="%s (%d)" % (msg, status),
+        infeasible=status in _IPOPT_INFEASIBLE,
+        iterations=cb.iterations,
+        time_ms=1e3 * (time.perf_counter() - t0),
+        solver=label,
+    )
+
+
+def _solve_highs_qp(Q, f, A_in, b_in, A_eq, b_eq, time_limit, label="highs"):
+    import highspy
+
+    t0 = time.perf_counter()
+    N = Q.shape[0]
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("time_limit", max(float(time_limit), 1e-3))
+    # HiGHS's QP solver accepts primal infeasibilities up to its tolerance (1e-7): tighten the
+    # rows by that much more so the result is still inside the margin-tightened sets.
+    feas_tol = 1e-7
+    h.setOptionValue("primal_feasibility_tolerance", feas_tol)
+    h.setOptionValue("dual_feasibility_tolerance", 1e-9)
+    b_in = np.asarray(b_in) - feas_tol
+    inf = highspy.kHighsInf
+    h.addVars(N, np.full(N, -inf), np.full(N, inf))
+    h.changeColsCost(N, np.arange(N, dtype=np.int32), np.asarray(f, dtype=float))
+    A = sp.vstack([A_in, A_eq], format="csr")
+    lower = np.concatenate([np.full(A_in.shape[0], -inf), b_eq])
+    upper = np.concatenate([b_in, b_eq])
+    if A.shape[0]:
+        h.addRows(
+            A.shape[0],
+            lower,
+            upper,
+            A.nnz,
+            A.indptr.astype(np.int32),
+            A.indices.astype(np.int32),
+            A.data.astype(float),
+        )
+    # HiGHS: the lower triangle, column-wise
+    Ql = sp.tril(sp.csc_matrix(Q), format="csc")
+    h.passHessian(
+        N,
+        Ql.nnz,
+        highspy.HessianFormat.kTriangular,
+        Ql.indptr.astype(np.int32),
+        Ql.indices.astype(np.int32),
+        Ql.data.astype(float),
+    )
+    h.run()
+    ms = h.getModelStatus()
+    name = h.modelStatusToString(ms)
+    ok = ms == highspy.HighsModelStatus.kOptimal
+    x = np.array(h.getSolution().col_value, dtype=float) if ok else None
+    infeasible = ms == highspy.HighsModelStatus.kInfeasible
+    info = h.getInfo()
+    iters = int(getattr(info, "qp_iteration_count", 0) or 0)
+    return SolveResult(
+        x=x,
+        ok=bool(ok),
+        status=name,
+        infeasible=bool(infeasible),
+        iterations=iters,
+        time_ms=1e3 * (time.perf_counter() - t0),
+        solver=label,
+    )
+
+
+def solve_problem(
+    problem: PathProblem,
+    solver: str = "ipopt",
+    time_limit: float = 1.0,
+    tol: float = 1e-9,
+) -> SolveResult:
+    """Solve ``problem`` with ``solver`` (one of :data:`SOLVERS`); never raises on solver
+    failure (``ok`` is False then)."""
+    if solver not in SOLVERS:
+        raise InvalidParameterError(
+            "unknown solver %r; valid solvers: %s" % (solver, ", ".join(SOLVERS))
+        )
+    x0 = problem.x_feasible if problem.x_feasible is not None else problem.x_guess
+    if problem.q == 1:
+        return SolveResult(x0.copy(), True, "straight segment", False, 0, 0.0, "none")
+    if solver == "ipopt":
+        return _solve_ipopt_qp(
+            problem.Q, problem.f, problem.A_in, problem.b_in, problem.A_eq, problem.b_eq,
+            x0, time_limit, tol,
+        )  # fmt: skip
+    if solver == "highs":
+        return _solve_highs_qp(
+            problem.Q, problem.f, problem.A_in, problem.b_in, problem.A_eq, problem.b_eq,
+            time_limit,
+        )  # fmt: skip
+    t0 = time.perf_counter()
+    model = build_pyomo_model(problem)
+    if solver == "pyomo_ipopt":
+        qp = qp_from_pyomo(model, problem)
+        res = _solve_ipopt_qp(
+            qp["Q"], qp["f"], qp["A_in"], qp["b_in"], qp["A_eq"], qp["b_eq"],
+            x0, max(1e-3, time_limit - (time.perf_counter() - t0)), tol, label=solver,
+        )  # fmt: skip
+        return SolveResult(
+            res.x, res.ok, res.status, res.infeasible, res.iterations,
+            1e3 * (time.perf_counter() - t0), solver,
+        )  # fmt: skip
+    return _solve_pyomo_highs(model, problem, time_limit, t0)
+
+
+# --------------------------------------------------------------------------- Pyomo model
+def build_pyomo_model(problem: PathProblem):
+    """The problem (28) as a ``pyomo.environ.ConcreteModel`` to inspect or extend.
+
+    Components: ``P[i, c]`` control points (``i = 0..n-1``, ``c = 0, 1``; ``P[0, :]`` and
+    ``P[n-1, :]`` are fixed to the start and the goal), ``point[p, c]`` the constrained points
+    (Bézier points, or B-spline points for ``bspline_guarantee``) as expressions of ``P``,
+    ``inside[r]`` the tightened half-space rows ``a_r . point <= b_r - margin``, ``on_line[r]``
+    the equalities, and ``cost`` = ``int_0^1 |z'|^2`` (the exact Gram form). Solve it with any
+    Pyomo QP solver (``appsi_highs`` here) or with :func:`solve_problem`
+    (``solver="pyomo_ipopt"``).
+    """
+    import pyomo.environ as pyo
+
+    n, d = problem.n, problem.degree
+    m = pyo.ConcreteModel(name="bspline_path_%s_d%d_n%d" % (problem.method, d, n))
+    m.I = pyo.RangeSet(0, n - 1)
+    m.C = pyo.RangeSet(0, 1)
+    m.P = pyo.Var(m.I, m.C, initialize=0.0)
+    P0 = problem.control_points(
+        problem.x_feasible if problem.x_feasible is not None else problem.x_guess
+    )
+    for i in range(n):
+        for c in range(2):
+            m.P[i, c].value = float(P0[i, c])
+    for c in range(2):
+        m.P[0, c].fix(float(problem.start[c]))
+        m.P[n - 1, c].fix(float(problem.goal[c]))
+    m.margin = pyo.Param(initialize=problem.margin, mutable=True)
+    used = np.unique(np.concatenate([problem.ineq_point, problem.eq_point]))
+    m.Pts = pyo.Set(initialize=[int(p) for p in used])
+    sup, wts = problem.point_support, problem.point_weights
+
+    def point_rule(mdl, p, c):
+        return sum(float(w) * mdl.P[int(i), c] for i, w in zip(sup[p], wts[p]) if w != 0.0)
+
+    m.point = pyo.Expression(m.Pts, m.C, rule=point_rule)
+    m.R_in = pyo.RangeSet(0, problem.ineq_point.size - 1)
+    m.R_eq = pyo.RangeSet(0, problem.eq_point.size - 1)
+
+    def in_rule(mdl, r):
+        p = int(problem.ineq_point[r])
+        a = problem.ineq_a[r]
+        return (
+            float(a[0]) * mdl.point[p, 0] + float(a[1]) * mdl.point[p, 1]
+            <= float(problem.ineq_b[r]) - mdl.margin
+        )
+
+    def eq_rule(mdl, r):
+        p = int(problem.eq_point[r])
+        a = problem.eq_a[r]
+        return float(a[0]) * mdl.point[p, 0] + float(a[1]) * mdl.point[p, 1] == float(
+            problem.eq_b[r]
+        )
+
+    m.inside = pyo.Constraint(m.R_in, rule=in_rule)
+    m.on_line = pyo.Constraint(m.R_eq, rule=eq_rule)
+    H = problem.H
+    nz = np.argwhere(np.triu(H) != 0.0)
+    m.cost = pyo.Objective(
+        expr=sum(
+            (1.0 if i == j else 2.0) * float(H[i, j]) * m.P[int(i), c] * m.P[int(j), c]
+            for i, j in nz
+            for c in range(2)
+        ),
+        sense=pyo.minimize,
+    )
+    return m
+
+
+def _var_index(model, problem: PathProblem) -> Dict[int, int]:
+    k = problem.n - 2
+    return {id(model.P[i, c]): (i - 1) + c * k for i in range(1, problem.n - 1) for c in (0, 1)}
+
+
+def qp_from_pyomo(model, problem: PathProblem) -> Dict[str, object]:
+    """The standard representation of ``model`` (:func:`build_pyomo_model`) as the QP matrices
+    ``Q, f, const, A_in, b_in, A_eq, b_eq`` over the variables of ``problem``."""
+    from pyomo.repn import generate_standard_repn
+
+    idx = _var_index(model, problem)
+    N = problem.num_variables
+    repn = generate_standard_repn(model.cost.expr, compute_values=True, quadratic=True)
+    qr, qc, qv = [], [], []
+    for (v1, v2), coef in zip(repn.quadratic_vars, repn.quadratic_coefs):
+        i, j = idx[id(v1)], idx[id(v2)]
+        qr += [i, j]
+        qc += [j, i]
+        qv += [coef, coef]  # 1/2 x^T Q x with Q_ij + Q_ji = 2 coef
+    Q = sp.csc_matrix((qv, (qr, qc)), shape=(N, N))
+    f = np.zeros(N)
+    for v, coef in zip(repn.linear_vars, repn.linear_coefs):
+        f[idx[id(v)]] += coef
+    const = float(repn.constant)
+
+    def rows(con_block, equality):
+        rr, cc, vv, rhs = [], [], [], []
+        for r, con in enumerate(con_block.values()):
+            rp = generate_standard_repn(con.body, compute_values=True)
+            for v, coef in zip(rp.linear_vars, rp.linear_coefs):
+                rr.append(r)
+                cc.append(idx[id(v)])
+                vv.append(coef)
+            bound = pyo_value(con.upper)
+            rhs.append(bound - float(rp.constant))
+        M = sp.csr_matrix((vv, (rr, cc)), shape=(len(con_block), N))
+        return M, np.array(rhs, dtype=float)
+
+    from pyomo.environ import value as pyo_value
+
+    A_in, b_in = rows(model.inside, False)
+    A_eq, b_eq = rows(model.on_line, True)
+    return {"Q": Q, "f": f, "const": const, "A_in": A_in, "b_in": b_in, "A_eq": A_eq, "b_eq": b_eq}
+
+
+def _solve_pyomo_highs(model, problem: PathProblem, time_limit: float, t0: float) -> SolveResult:
+    import pyomo.environ as pyo
+    from pyomo.contrib.appsi.solvers.highs import Highs
+
+    opt = Highs()
+    opt.config.time_limit = max(1e-3, float(time_limit))
+    opt.config.load_solution = False
+    opt.config.stream_solver = False
+    res = opt.solve(model)
+    cond = str(res.termination_condition)
+    ok = "optimal" in cond.lower()
+    x = None
+    if ok:
+        res.solution_loader.load_vars()
+        P = np.array([[pyo.value(model.P[i, c]) for c in range(2)] for i in range(problem.n)])
+        x = problem.variables(P)
+    return SolveResult(
+        x=x,
+        ok=ok,
+        status=cond,
+        infeasible="infeasible" in cond.lower(),
+        iterations=0,
+        time_ms=1e3 * (time.perf_counter() - t0),
+        solver="pyomo_highs",
+    )

@@ -1,0 +1,401 @@
+"""Third pipeline stage: a certified minimal-length B-spline path through a polytope sequence.
+
+This is the seed's ``bspline_path_planner_polytope_map`` (paper Section V-C) without ROS:
+:func:`plan_path` takes the polytope map, a sequence (:class:`polytope_planner.sequence.
+PolytopeSequence` or any object with ``indices``, ``portals``, ``start``, ``goal`` and
+optionally ``polyline``), an optional grid for the clearance certificate and
+:class:`PathOptions`, and returns a :class:`BSplinePath`.
+
+Methods (notes §4): ``bezier_guarantee`` (default, Prop. 1, always feasible), ``bezier_min``
+([1], fewest control points; if it fails it is retried as ``bezier_guarantee``) and
+``bspline_guarantee`` ((25) as constraints). If the solver fails or hits the time limit, the
+algebraic feasible point (25) is returned (``method = "algebraic"``). ``requested_method``,
+``method`` and ``fallback_reason`` say what happened. Every returned path has passed
+:func:`polytope_planner.certificate.certify_path`; a path that fails it is replaced by the
+algebraic point, and if that fails too, :class:`~polytope_planner.errors.CertificateError` is
+raised. With ``q = 1`` (start and goal in one polytope) the path is the straight segment.
+
+>>> from polytope_planner.polytope_map import Polytope, PolytopeMap
+>>> pm = PolytopeMap([Polytope.from_vertices([[0, 0], [4, 0], [4, 2], [0, 2]])], [])
+>>> class Seq:  # any object with these attributes works as a sequence
+...     indices, portals = (0,), ()
+...     start, goal, polyline = np.array([0.5, 1.0]), np.array([3.5, 1.0]), None
+>>> path = plan_path(pm, Seq(), options=PathOptions(degree=2))
+>>> round(path.length, 9), path.method
+(3.0, 'bezier_guarantee')
+"""
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Dict, Optional, Tuple
+
+import numpy as np
+
+from .bspline import (
+    bernstein_matrix,
+    bezier_arc_length,
+    bezier_derivative_points,
+    clamped_uniform_knots,
+    validate_degree,
+)
+from .certificate import Certificate, certify_path
+from .corridor import Corridor, build_corridor
+from .errors import CertificateError, InvalidParameterError, InvalidPointError
+from .optimisation import (
+    DEFAULT_MARGIN,
+    METHODS,
+    SOLVERS,
+    PathProblem,
+    build_problem,
+    solve_problem,
+)
+
+__all__ = [
+    "PathOptions",
+    "BSplinePath",
+    "plan_path",
+    "sample_path",
+    "path_poses",
+    "METHODS",
+    "SOLVERS",
+]
+
+
+def _positive(name: str, value, allow_inf: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(
+            "%s must be a positive number, got %r" % (name, value)
+        ) from None
+    if not (v > 0 and (math.isfinite(v) or (allow_inf and v == math.inf))):
+        raise InvalidParameterError("%s must be a positive number, got %r" % (name, value))
+    return v
+
+
+@dataclass(frozen=True)
+class PathOptions:
+    """Options of :func:`plan_path` (validated on construction).
+
+    degree : B-spline degree, 1..5 (default 3).
+    method : ``"bezier_guarantee"`` (default) | ``"bezier_min"`` | ``"bspline_guarantee"``.
+    solver : ``"ipopt"`` (default, cyipopt) | ``"highs"`` | ``"pyomo_ipopt"`` | ``"pyomo_highs"``.
+    sample_spacing : spacing of the returned path points along the curve, metres (0.05).
+    time_limit : seconds for the optimisation (IPOPT ``max_cpu_time``; default 1.0); when it
+        is exceeded the algebraic feasible point is returned.
+    tol : solver tolerance (IPOPT ``tol``; default 1e-9).
+    margin : the half-spaces are tightened by this much (metres, default 1e-7) so solver
+        round-off stays inside the 1e-9 containment certificate.
+    """
+
+    degree: int = 3
+    method: str = "bezier_guarantee"
+    solver: str = "ipopt"
+    sample_spacing: float = 0.05
+    time_limit: float = 1.0
+    tol: float = 1e-9
+    margin: float = DEFAULT_MARGIN
+
+    def __post_init__(self):
+        validate_degree(self.degree)
+        if self.method not in METHODS:
+            raise InvalidParameterError(
+                "unknown method %r; valid methods: %s" % (self.method, ", ".join(METHODS))
+            )
+        if self.solver not in SOLVERS:
+            raise InvalidParameterError(
+                "unknown solver %r; valid solvers: %s" % (self.solver, ", ".join(SOLVERS))
+            )
+        _positive("sample_spacing", self.sample_spacing)
+        _positive("time_limit", self.time_limit, allow_inf=True)
+        _positive("tol", self.tol)
+        if not (math.isfinite(float(self.margin)) and 0.0 <= float(self.margin) < 1e-3):
+            raise InvalidParameterError("margin must be in [0, 1e-3) m, got %r" % (self.margin,))
+
+
+@dataclass(frozen=True)
+class BSplinePath:
+    """A certified path.
+
+    Attributes
+    ----------
+    points : (k, 2) points on the curve, ``sample_spacing`` apart along it (start and goal
+        included).
+    headings : (k,) tangent heading (yaw, rad) of each point, from the derivative.
+    control_points : (n, 2) B-spline control points ``P_1..P_n`` (clamped uniform on [0, 1]).
+    knots : (n + d + 1,) the knot vector.
+    bezier_points : (nbar, 2) stacked Bézier points, ``nbar = (n - d) d + 1``.
+    interval_polytopes : (n - d,) polytope index (into ``pmap.polytopes``) of the polytope
+        ``S_k`` whose extended polytope ``S_{k,k+1}`` holds each interval.
+    interval_slots : (n - d,) the same as positions ``k`` (0-based) in the sequence.
+    degree, method, requested_method, fallback_reason (None when the requested method
+    produced the path), cost (``int_0^1 |z'|^2``), length (arc length, m), min_clearance (m
+    to the grid's obstacles; nan without grid), solver, solver_status, timings_ms,
+    certificate.
+    """
+
+    points: np.ndarray
+    headings: np.ndarray
+    control_points: np.ndarray
+    knots: np.ndarray
+    bezier_points: np.ndarray
+    interval_polytopes: np.ndarray
+    interval_slots: np.ndarray
+    degree: int
+    method: str
+    requested_method: str
+    fallback_reason: Optional[str]
+    cost: float
+    length: float
+    min_clearance: float
+    solver: str
+    solver_status: str
+    timings_ms: Dict[str, float] = field(default_factory=dict)
+    certificate: Optional[Certificate] = None
+
+    @property
+    def yaw(self) -> np.ndarray:
+        """Alias of :attr:`headings`."""
+        return self.headings
+
+    @property
+    def poses(self) -> np.ndarray:
+        """(k, 3) ``[x, y, yaw]`` of the path points."""
+        return path_poses(self)
+
+
+def path_poses(path: BSplinePath) -> np.ndarray:
+    """(k, 3) ``[x, y, yaw]`` per path point (for nav_msgs/Path)."""
+    return np.column_stack([path.points, path.headings])
+
+
+def sample_path(
+    bezier_points: np.ndarray, degree: int, spacing: float
+) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points ``spacing`` metres apart along the curve, with tangent headings.
+
+    Returns ``(points (k, 2), yaw (k,), t (k,))``; the first and last points are the curve's
+    end points. Headings come from the derivative; where it vanishes (coincident control
+    points) the chord direction between neighbouring points is used.
+    """
+    d = int(degree)
+    Pb = np.asarray(bezier_points, dtype=float)
+    m = (Pb.shape[0] - 1) // d
+    idx = np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]
+    segs = Pb[idx]
+    # dense arc-length table from a fine sampling (chords converge to the arc length)
+    poly_len = np.linalg.norm(np.diff(segs, axis=1), axis=2).sum(axis=1)
+    fine = int(min(2000, max(8, math.ceil(float(poly_len.max()) / (0.25 * spacing)) + 1)))
+    u = np.linspace(0.0, 1.0, fine)
+    Bm = bernstein_matrix(d, u)
+    dense = np.einsum("sr,mrc->msc", Bm, segs)  # (m, fine, 2)
+    tt = (np.arange(m)[:, None] + u[None, :]) / m
+    dense = np.concatenate([dense[:, :-1].reshape(-1, 2), dense[-1:, -1]], axis=0)
+    tt = np.concatenate([tt[:, :-1].ravel(), [1.0]])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
+    L = s[-1]
+    k = max(2, int(math.floor(L / spacing)) + 1)
+    targets = np.linspace(0.0, L, k) if L / (k - 1) <= spacing * (1 + 1e-9) else None
+    if targets is None:
+        k += 1
+        targets = np.linspace(0.0, L, k)
+    t = np.interp(targets, s, tt)
+    t[0], t[-1] = 0.0, 1.0
+    j = np.clip(np.floor(t * m).astype(np.int64), 0, m - 1)
+    uu = t * m - j
+    pts = np.einsum("kr,krc->kc", bernstein_matrix(d, uu), segs[j])
+    pts[0], pts[-1] = Pb[0], Pb[-1]
+    dq = bezier_derivative_points(Pb, d)  # (m, d, 2)
+    vel = np.einsum("kr,krc->kc", bernstein_matrix(d - 1, uu), dq[j])
+    speed = np.linalg.norm(vel, axis=1)
+    chord = np.gradient(pts, axis=0) if pts.shape[0] > 1 else vel
+    scale = max(1e-12, float(np.median(speed)) if speed.size else 1.0)
+    use = np.where((speed > 1e-9 * scale)[:, None], vel, chord)
+    yaw = np.arctan2(use[:, 1], use[:, 0])
+    return pts, yaw, t
+
+
+def _sequence_fields(sequence):
+    try:
+        indices = tuple(int(i) for i in sequence.indices)
+        start = np.asarray(sequence.start, dtype=float).reshape(-1)
+        goal = np.asarray(sequence.goal, dtype=float).reshape(-1)
+    except AttributeError as exc:
+        raise InvalidParameterError(
+            "sequence needs indices, portals, start and goal: %s" % exc
+        ) from exc
+    portals = tuple(getattr(sequence, "portals", ()) or ())
+    polyline = getattr(sequence, "polyline", None)
+    for name, p in (("start", start), ("goal", goal)):
+        if p.shape != (2,) or not np.all(np.isfinite(p)):
+            raise InvalidPointError(
+                "%s must be a finite 2D point, got %r" % (name, getattr(sequence, name))
+            )
+    if len(indices) == 0:
+        raise InvalidParameterError("empty polytope sequence")
+    if portals and len(portals) != len(indices) - 1:
+        raise InvalidParameterError(
+            "sequence has %d polytopes but %d portals" % (len(indices), len(portals))
+        )
+    return indices, portals or None, start, goal, polyline
+
+
+def _blend_into(problem: PathProblem, x: np.ndarray) -> Tuple[np.ndarray, float]:
+    """Move ``x`` toward the algebraic feasible point just enough to satisfy every
+    (untightened) constraint (convexity makes the segment feasible near that point).
+    Returns ``(x', theta)``."""
+    xf = problem.x_feasible
+    if xf is None or problem.A_in.shape[0] == 0:
+        return x, 0.0
+    b = problem.b_in + problem.margin
+    r = problem.A_in @ x
+    rf = problem.A_in @ xf
+    bad = r > b
+    if not bad.any():
+        return x, 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = (r[bad] - b[bad] + 1e-12) / (r[bad] - rf[bad])
+    need = need[np.isfinite(need) & (need > 0)]
+    theta = float(min(1.0, need.max())) if need.size else 1.0
+    return x + theta * (xf - x), theta
+
+
+def _safety_offset(pmap) -> Optional[float]:
+    params = getattr(pmap, "params", None) or {}
+    v = params.get("safety_offset")
+    try:
+        return None if v is None else float(v)
+    except (TypeError, ValueError):
+        return None
+
+
+def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -> BSplinePath:
+    """Plan and certify the minimal-``int |z'|^2`` B-spline path through ``sequence``.
+
+    ``grid`` (a :class:`~polytope_planner.gridmap.GridMap`, optional) enables the clearance
+    certificate (``o_p`` from ``pmap.params["safety_offset"]``). Raises
+    :class:`InvalidParameterError` / :class:`InvalidPointError` on bad input,
+    :class:`CertificateError` if no path (not even the algebraic point) can be certified.
+    """
+    t_all = time.perf_counter()
+    if not isinstance(options, PathOptions):
+        raise InvalidParameterError("options must be a PathOptions, got %r" % (options,))
+    d = options.degree
+    indices, portals, start, goal, polyline = _sequence_fields(sequence)
+    if np.allclose(start, goal, rtol=0.0, atol=1e-9):
+        raise InvalidPointError("start and goal coincide at %s: no path to plan" % (start,))
+    timings: Dict[str, float] = {}
+    t0 = time.perf_counter()
+    corridor = build_corridor(pmap, indices, portals)
+    timings["corridor_ms"] = 1e3 * (time.perf_counter() - t0)
+    o_p = _safety_offset(pmap)
+    deadline = t_all + options.time_limit
+
+    def certify(problem: PathProblem, x: np.ndarray):
+        P = problem.control_points(x)
+        Pb = problem.bezier_points(x)
+        cert, _ = certify_path(
+            Pb, d, corridor, problem.slots, problem.start, problem.goal, grid=grid,
+            safety_offset=o_p,
+        )  # fmt: skip
+        return P, Pb, cert
+
+    requested = options.method
+    reasons = []
+    method = requested
+    problem = None
+    result = None
+    solver_status = ""
+    solver_name = options.solver
+    cert_ms = 0.0
+    build_ms = 0.0
+    solve_ms = 0.0
+    for attempt in (requested, "bezier_guarantee") if requested == "bezier_min" else (requested,):
+        if result is not None:
+            break
+        t0 = time.perf_counter()
+        problem = build_problem(corridor, start, goal, d, attempt, polyline, options.margin)
+        build_ms += 1e3 * (time.perf_counter() - t0)
+        left = deadline - time.perf_counter()
+        if left <= 0:
+            reasons.append("%s: time limit reached before solving" % attempt)
+            solver_status = "not run (time limit)"
+            continue
+        t0 = time.perf_counter()
+        sol = solve_problem(problem, options.solver, left, options.tol)
+        solve_ms += 1e3 * (time.perf_counter() - t0)
+        solver_status = sol.status
+        solver_name = sol.solver
+        if not sol.ok:
+            reasons.append(
+                "%s: %s (%s)"
+                % (attempt, "infeasible" if sol.infeasible else "solver failed", sol.status)
+            )
+            continue
+        x, theta = _blend_into(problem, sol.x)
+        t0 = time.perf_counter()
+        try:
+            result = (x,) + certify(problem, x)
+            method = attempt
+            if theta > 0:
+                solver_status += "; moved %.2g toward the feasible point" % theta
+        except CertificateError as exc:
+            reasons.append("%s: certificate failed (%s)" % (attempt, exc))
+        cert_ms += 1e3 * (time.perf_counter() - t0)
+
+    if result is None:
+        # the algebraic feasible point (25) of the guarantee problem
+        if problem is None or problem.x_feasible is None:
+            t0 = time.perf_counter()
+            problem = build_problem(corridor, start, goal, d, "bezier_guarantee", polyline)
+            build_ms += 1e3 * (time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        try:
+            result = (problem.x_feasible,) + certify(problem, problem.x_feasible)
+        except CertificateError as exc:
+            raise CertificateError(
+                "no certified path: %s; the algebraic feasible point failed too: %s"
+                % ("; ".join(reasons), exc)
+            ) from exc
+        finally:
+            cert_ms += 1e3 * (time.perf_counter() - t0)
+        method = "algebraic"
+
+    x, P, Pb, cert = result
+    t0 = time.perf_counter()
+    pts, yaw, _ = sample_path(Pb, d, options.sample_spacing)
+    length = bezier_arc_length(Pb, d)
+    timings["sampling_ms"] = 1e3 * (time.perf_counter() - t0)
+    timings["build_ms"] = build_ms
+    timings["solve_ms"] = solve_ms
+    timings["certificate_ms"] = cert_ms
+    timings["total_ms"] = 1e3 * (time.perf_counter() - t_all)
+    ids = np.asarray(corridor.polytope_ids, dtype=np.int64)
+    return BSplinePath(
+        points=pts,
+        headings=yaw,
+        control_points=P,
+        knots=clamped_uniform_knots(P.shape[0], d),
+        bezier_points=Pb,
+        interval_polytopes=ids[problem.slots],
+        interval_slots=problem.slots.copy(),
+        degree=d,
+        method=method,
+        requested_method=requested,
+        fallback_reason="; ".join(reasons) if reasons else None,
+        cost=problem.cost(x),
+        length=length,
+        min_clearance=cert.min_clearance,
+        solver=solver_name if method != "algebraic" else "none",
+        solver_status=solver_status,
+        timings_ms=timings,
+        certificate=cert,
+    )
+
+
+def corridor_of(pmap, sequence) -> Corridor:
+    """The :class:`~polytope_planner.corridor.Corridor` (transition zones, extended
+    polytopes) that :func:`plan_path` uses for ``sequence``."""
+    indices, portals, _, _, _ = _sequence_fields(sequence)
+    return build_corridor(pmap, indices, portals)
