@@ -11,11 +11,13 @@ __all__ = [
     "MapError",
     "MapFileError",
     "InvalidMapError",
+    "EmptyMapError",
     "NoFreeSpaceError",
     "OffsetTooLargeError",
     "InvalidPointError",
     "PointTooFarError",
     "NoSequenceError",
+    "GoalUnreachableError",
     "OptimisationError",
     "CertificateError",
 ]
@@ -52,6 +54,12 @@ class InvalidMapError(MapError, ValueError):
     code = 12
 
 
+class EmptyMapError(InvalidMapError):
+    """A polytope map has no polytope (nothing to locate a point in or to plan through)."""
+
+    code = 15
+
+
 class NoFreeSpaceError(MapError):
     """The grid has no free cell."""
 
@@ -80,6 +88,12 @@ class NoSequenceError(PolytopePlannerError):
     """No sequence of connected polytopes joins the start and the goal."""
 
     code = 22
+
+
+class GoalUnreachableError(NoSequenceError):
+    """The goal lies in a region not connected to the start's (and moving it was refused)."""
+
+    code = 23
 
 
 class OptimisationError(PolytopePlannerError):
