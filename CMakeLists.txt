@@ -25,6 +25,77 @@ catkin_package(
 )
 
 # >>> C++ move_base bridge (owned by the bridge work; see src/cpp) >>>
+# The service client (PlanServiceClient) needs only roscpp and the messages and is always
+# built and tested. The move_base plugin (PolytopeGlobalPlanner) is built only when nav_core,
+# costmap_2d and pluginlib are found (ROS Noetic, or a navigation source workspace underlay).
+find_package(roscpp REQUIRED)
+set(POLYTOPE_BRIDGE_WARNINGS -Wall -Wextra)
+
+add_library(${PROJECT_NAME}_client src/cpp/plan_service_client.cpp)
+set_target_properties(${PROJECT_NAME}_client PROPERTIES CXX_STANDARD 14 CXX_STANDARD_REQUIRED ON)
+target_compile_options(${PROJECT_NAME}_client PRIVATE ${POLYTOPE_BRIDGE_WARNINGS})
+target_include_directories(${PROJECT_NAME}_client PUBLIC include ${catkin_INCLUDE_DIRS}
+  ${roscpp_INCLUDE_DIRS})
+target_link_libraries(${PROJECT_NAME}_client ${catkin_LIBRARIES} ${roscpp_LIBRARIES})
+add_dependencies(${PROJECT_NAME}_client ${PROJECT_NAME}_generate_messages_cpp
+  ${catkin_EXPORTED_TARGETS})
+
+find_package(nav_core QUIET)
+find_package(costmap_2d QUIET)
+find_package(pluginlib QUIET)
+if(nav_core_FOUND AND costmap_2d_FOUND AND pluginlib_FOUND)
+  message(STATUS "polytope_planner: building the move_base plugin PolytopeGlobalPlanner "
+    "(nav_core ${nav_core_VERSION})")
+  add_library(polytope_global_planner src/cpp/polytope_global_planner.cpp)
+  set_target_properties(polytope_global_planner PROPERTIES CXX_STANDARD 14 CXX_STANDARD_REQUIRED ON)
+  target_compile_options(polytope_global_planner PRIVATE ${POLYTOPE_BRIDGE_WARNINGS})
+  target_include_directories(polytope_global_planner PRIVATE include ${nav_core_INCLUDE_DIRS}
+    ${costmap_2d_INCLUDE_DIRS} ${pluginlib_INCLUDE_DIRS})
+  target_link_libraries(polytope_global_planner ${PROJECT_NAME}_client ${nav_core_LIBRARIES}
+    ${costmap_2d_LIBRARIES} ${pluginlib_LIBRARIES})
+  install(TARGETS polytope_global_planner
+    ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+    LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+    RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION})
+else()
+  message(STATUS "polytope_planner: nav_core/costmap_2d/pluginlib not found: the move_base plugin "
+    "PolytopeGlobalPlanner is NOT built (only the nav_core-free service client is)")
+endif()
+install(TARGETS ${PROJECT_NAME}_client
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION})
+install(DIRECTORY include/${PROJECT_NAME}/
+  DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(FILES bgp_plugin.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  # the client against an in-process mock service: success, status, timeout, down, raise
+  add_rostest_gtest(test_bridge_client_mock test/rostest/bridge_client_mock.test
+    test/cpp/test_plan_service_client_mock.cpp)
+  # the client against the real bspline_path_planner_node
+  add_rostest_gtest(test_bridge_client_node test/rostest/bridge_client_node.test
+    test/cpp/test_plan_service_client_node.cpp)
+  foreach(t test_bridge_client_mock test_bridge_client_node)
+    set_target_properties(${t} PROPERTIES CXX_STANDARD 14 CXX_STANDARD_REQUIRED ON)
+    target_compile_options(${t} PRIVATE ${POLYTOPE_BRIDGE_WARNINGS})
+    target_link_libraries(${t} ${PROJECT_NAME}_client)
+  endforeach()
+  # the real move_base with the plugin: only where move_base is installed
+  find_package(move_base QUIET)
+  if(TARGET polytope_global_planner AND move_base_FOUND)
+    add_rostest_gtest(test_bridge_move_base test/rostest/bridge_move_base.test
+      test/cpp/test_move_base_plan.cpp)
+    set_target_properties(test_bridge_move_base PROPERTIES CXX_STANDARD 14 CXX_STANDARD_REQUIRED ON)
+    target_compile_options(test_bridge_move_base PRIVATE ${POLYTOPE_BRIDGE_WARNINGS})
+    target_link_libraries(test_bridge_move_base ${PROJECT_NAME}_client)
+    add_dependencies(test_bridge_move_base polytope_global_planner)
+  else()
+    message(STATUS "polytope_planner: move_base or the plugin not available: rostest "
+      "test/rostest/bridge_move_base.test is skipped")
+  endif()
+endif()
 # <<< C++ move_base bridge <<<
 
 #############
