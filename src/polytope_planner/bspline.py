@@ -291,13 +291,33 @@ def cost_matrix(n: int, d: int) -> np.ndarray:
     return H
 
 
-def bezier_arc_length(bezier_points, d: int, points_per_interval: int = 16) -> float:
-    """Arc length of the piecewise-Bézier curve by Gauss-Legendre quadrature per interval."""
+def _interval_lengths(segs: np.ndarray, d: int, pieces: int, gauss: int) -> np.ndarray:
+    x0, w0 = _gauss_legendre(gauss)
+    x = ((np.arange(pieces)[:, None] + x0[None, :]) / pieces).ravel()
+    w = np.tile(w0 / pieces, pieces)
+    dB = bernstein_matrix(d - 1, x)  # (g, d)
+    dq = d * np.diff(segs, axis=1)  # derivative w.r.t. the local u, (m, d, k)
+    vel = np.einsum("gr,mrc->mgc", dB, dq)
+    return np.linalg.norm(vel, axis=2) @ w
+
+
+def bezier_arc_length(bezier_points, d: int, rtol: float = 1e-10) -> float:
+    """Arc length of the piecewise-Bézier curve.
+
+    Gauss-Legendre quadrature (16 nodes) of ``|z'|`` on 2, 4, 8, ... equal parts of each
+    interval, refined where two successive results differ by more than ``rtol`` (near-cusps,
+    where the speed almost vanishes, need it), up to 256 parts.
+    """
     segs = _as_intervals(bezier_points, d)
-    x, w = _gauss_legendre(points_per_interval)
     if d == 1:
         return float(np.linalg.norm(np.diff(segs, axis=1)[:, 0, :], axis=1).sum())
-    dB = bernstein_matrix(d - 1, x)  # (g, d)
-    dq = d * np.diff(segs, axis=1)  # derivative w.r.t. local u, (m, d, k)
-    vel = np.einsum("gr,mrc->mgc", dB, dq)
-    return float(np.einsum("g,mg->", w, np.linalg.norm(vel, axis=2)))
+    pieces = 2
+    cur = _interval_lengths(segs, d, pieces, 16)
+    todo = np.arange(segs.shape[0])
+    while todo.size and pieces < 256:
+        pieces *= 2
+        fine = _interval_lengths(segs[todo], d, pieces, 16)
+        err = np.abs(fine - cur[todo])
+        cur[todo] = fine
+        todo = todo[err > rtol * np.maximum(fine, 1e-300)]
+    return float(cur.sum())

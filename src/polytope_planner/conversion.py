@@ -268,7 +268,7 @@ def _read_cache(d: int, n: int) -> Optional[np.ndarray]:
         return b
     except FileNotFoundError:
         return None
-    except (OSError, KeyError, ValueError, EOFError) as exc:
+    except Exception as exc:  # truncated zip (BadZipFile), wrong keys, bad header, ...
         _log.warning("recomputing conversion matrix: bad cache file %s (%s)", path, exc)
         return None
 

@@ -20,7 +20,7 @@ inspectable, extensible reference; a unit test checks that its objective and con
 Pyomo reaches the same optimum. Solvers: ``"ipopt"`` (default: cyipopt on the direct matrices),
 ``"highs"`` (highspy on the direct matrices), ``"pyomo_ipopt"`` (the Pyomo model's standard
 representation handed to cyipopt; Pyomo's own cyipopt/ipopt interfaces need PyNumero's ASL or an
-``ipopt`` executable, neither available here) and ``"pyomo_highs"`` (Pyomo ``appsi_highs``).
+``ipopt`` executable, neither available here) and ``"pyomo_highs"`` (Pyomo's ``highs``).
 
 Constrained points and their sets (method by method; ``q`` polytopes, ``X_k = S_{k,k+1}``):
 
@@ -640,7 +640,12 @@ def solve_problem(
     tol: float = 1e-9,
 ) -> SolveResult:
     """Solve ``problem`` with ``solver`` (one of :data:`SOLVERS`); never raises on solver
-    failure (``ok`` is False then)."""
+    failure (``ok`` is False then).
+
+    IPOPT runs Mehrotra's predictor-corrector for the guarantee methods (always feasible);
+    for ``bezier_min``, which may be infeasible, the default adaptive barrier is used because
+    it detects infeasibility (Mehrotra's variant iterates on until the limit).
+    """
     if solver not in SOLVERS:
         raise InvalidParameterError(
             "unknown solver %r; valid solvers: %s" % (solver, ", ".join(SOLVERS))
@@ -648,10 +653,11 @@ def solve_problem(
     x0 = problem.x_feasible if problem.x_feasible is not None else problem.x_guess
     if problem.q == 1:
         return SolveResult(x0.copy(), True, "straight segment", False, 0, 0.0, "none")
+    ipopt_extra = {"mehrotra_algorithm": "no"} if problem.method == "bezier_min" else None
     if solver == "ipopt":
         return _solve_ipopt_qp(
             problem.Q, problem.f, problem.A_in, problem.b_in, problem.A_eq, problem.b_eq,
-            x0, time_limit, tol,
+            x0, time_limit, tol, options=ipopt_extra,
         )  # fmt: skip
     if solver == "highs":
         return _solve_highs_qp(
@@ -665,6 +671,7 @@ def solve_problem(
         res = _solve_ipopt_qp(
             qp["Q"], qp["f"], qp["A_in"], qp["b_in"], qp["A_eq"], qp["b_eq"],
             x0, max(1e-3, time_limit - (time.perf_counter() - t0)), tol, label=solver,
+            options=ipopt_extra,
         )  # fmt: skip
         return SolveResult(
             res.x, res.ok, res.status, res.infeasible, res.iterations,
@@ -682,7 +689,7 @@ def build_pyomo_model(problem: PathProblem):
     (Bézier points, or B-spline points for ``bspline_guarantee``) as expressions of ``P``,
     ``inside[r]`` the tightened half-space rows ``a_r . point <= b_r - margin``, ``on_line[r]``
     the equalities, and ``cost`` = ``int_0^1 |z'|^2`` (the exact Gram form). Solve it with any
-    Pyomo QP solver (``appsi_highs`` here) or with :func:`solve_problem`
+    Pyomo QP solver (``SolverFactory("highs")`` here) or with :func:`solve_problem`
     (``solver="pyomo_ipopt"``).
     """
     import pyomo.environ as pyo
@@ -789,16 +796,21 @@ def qp_from_pyomo(model, problem: PathProblem) -> Dict[str, object]:
 
 
 def _solve_pyomo_highs(model, problem: PathProblem, time_limit: float, t0: float) -> SolveResult:
+    """Pyomo's HiGHS interface (``pyomo.contrib.solver``; the older ``appsi_highs`` handles
+    linear objectives only)."""
     import pyomo.environ as pyo
-    from pyomo.contrib.appsi.solvers.highs import Highs
+    from pyomo.contrib.solver.common.factory import SolverFactory
 
-    opt = Highs()
-    opt.config.time_limit = max(1e-3, float(time_limit))
-    opt.config.load_solution = False
-    opt.config.stream_solver = False
-    res = opt.solve(model)
+    opt = SolverFactory("highs")
+    res = opt.solve(
+        model,
+        time_limit=max(1e-3, float(time_limit)),
+        load_solutions=False,
+        raise_exception_on_nonoptimal_result=False,
+        tee=False,
+    )
     cond = str(res.termination_condition)
-    ok = "optimal" in cond.lower()
+    ok = "convergencecriteriasatisfied" in cond.lower().replace("_", "")
     x = None
     if ok:
         res.solution_loader.load_vars()

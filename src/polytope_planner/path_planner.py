@@ -195,11 +195,9 @@ def sample_path(
     tt = np.concatenate([tt[:, :-1].ravel(), [1.0]])
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
     L = s[-1]
-    k = max(2, int(math.floor(L / spacing)) + 1)
-    targets = np.linspace(0.0, L, k) if L / (k - 1) <= spacing * (1 + 1e-9) else None
-    if targets is None:
-        k += 1
-        targets = np.linspace(0.0, L, k)
+    # equal arc-length steps a little below ``spacing`` (the table is not exact)
+    k = max(2, int(math.ceil(L / (0.99 * spacing))) + 1)
+    targets = np.linspace(0.0, L, k)
     t = np.interp(targets, s, tt)
     t[0], t[-1] = 0.0, 1.0
     j = np.clip(np.floor(t * m).astype(np.int64), 0, m - 1)
@@ -318,6 +316,8 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
         problem = build_problem(corridor, start, goal, d, attempt, polyline, options.margin)
         build_ms += 1e3 * (time.perf_counter() - t0)
         left = deadline - time.perf_counter()
+        if attempt == "bezier_min":  # keep half of the budget for the guaranteed retry
+            left *= 0.5
         if left <= 0:
             reasons.append("%s: time limit reached before solving" % attempt)
             solver_status = "not run (time limit)"
