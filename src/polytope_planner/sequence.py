@@ -72,6 +72,7 @@ __all__ = [
     "PolytopeSequence",
     "find_suitable_zone",
     "find_sequence",
+    "prepare",
     "corridor_shortest_path",
     "oriented_portals",
     "funnel",
@@ -460,6 +461,17 @@ def _index(pmap: PolytopeMap) -> _MapIndex:
         except AttributeError:  # pragma: no cover - a map class with __slots__
             pass
     return idx
+
+
+def prepare(pmap: PolytopeMap) -> None:
+    """Build (once) and cache the per-map structures the queries use.
+
+    :func:`find_sequence` and :func:`find_suitable_zone` do this on their first call; call it
+    right after building or loading a map to keep that one-off cost (tens of ms on large maps)
+    out of the first query. The cache lives on the map object and is rebuilt if its polytope
+    or portal list is replaced.
+    """
+    _index(pmap)
 
 
 # ----------------------------------------------------------------------------- point location

@@ -484,3 +484,13 @@ def test_small_house_goal_in_an_isolated_region():
     assert seq.goal_move.reason == MOVE_GOAL_OTHER_REGION
     assert pm.polytopes[seq.indices[-1]].region == pm.primary_region
     _check_sequence(pm, seq, tol=1e-6)
+
+
+def test_prepare_builds_the_cache_once():
+    from polytope_planner.sequence import _index, prepare
+
+    pm = _two_squares()
+    prepare(pm)
+    idx = _index(pm)
+    prepare(pm)
+    assert _index(pm) is idx
