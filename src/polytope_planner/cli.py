@@ -26,8 +26,8 @@ from .polytope_map import PolytopeMap
 __all__ = ["main", "build_parser", "result_to_dict"]
 
 #: start and goal of ``--demo`` (metres in mapgen.demo_map(): bottom-left room -> top-right room)
-DEMO_START = (0.6, 3.6, 0.0)
-DEMO_GOAL = (9.3, 6.8, 1.57)
+DEMO_START = (0.6, 3.6)
+DEMO_GOAL = (9.3, 6.8)
 
 
 def build_parser():

@@ -21,7 +21,7 @@ from .gridmap import GridMap, load_map_yaml
 from .map_builder import MapBuildOptions, build_polytope_map
 from .path_planner import BSplinePath, PathOptions, plan_path
 from .polytope_map import PolytopeMap
-from .sequence import PolytopeSequence, SequenceOptions, find_sequence
+from .sequence import PolytopeSequence, SequenceOptions, find_sequence, prepare
 
 __all__ = ["PlannerConfig", "PlanResult", "PolytopePlanner", "as_point"]
 
@@ -109,6 +109,9 @@ class PolytopePlanner:
         t0 = time.perf_counter()
         self.pmap = pmap if pmap is not None else build_polytope_map(grid, self.config.map)
         self.map_ms = (time.perf_counter() - t0) * 1e3 if pmap is None else 0.0
+        t1 = time.perf_counter()
+        prepare(self.pmap)  # the per-map query index, so that no query pays for it
+        self.index_ms = (time.perf_counter() - t1) * 1e3
 
     @classmethod
     def from_yaml(cls, path: str, config: Optional[PlannerConfig] = None) -> "PolytopePlanner":

@@ -7,7 +7,10 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.join(REPO, "src"))
+try:  # the catkin devel space (sourced) also provides the generated messages
+    import polytope_planner  # noqa: F401
+except ImportError:  # plain checkout: the core from src/
+    sys.path.insert(0, os.path.join(REPO, "src"))
 
 settings.register_profile(
     "ci", max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow]
