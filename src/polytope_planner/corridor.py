@@ -188,11 +188,65 @@ def _edge_rows(S: ConvexSet, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (np.abs(S.A @ a - S.b) <= tol) & (np.abs(S.A @ b - S.b) <= tol)
 
 
+_CACHE_ATTR = "_polytope_planner_corridor_cache"
+
+
+def _map_cache(pmap) -> dict:
+    """Per-map cache of the polytope sets and of each directed transition; entries hold the
+    polytope objects they were built from and are used only while those are still in place."""
+    cache = getattr(pmap, _CACHE_ATTR, None)
+    if cache is None:
+        cache = {}
+        try:
+            setattr(pmap, _CACHE_ATTR, cache)
+        except AttributeError:  # a map class with __slots__: no caching
+            pass
+    return cache
+
+
+def _cached_polytope_set(pmap, cache: dict, i: int) -> ConvexSet:
+    poly = pmap.polytopes[i]
+    hit = cache.get(("S", i))
+    if hit is not None and hit[0] is poly:
+        return hit[1]
+    S = _polytope_set(poly)
+    cache[("S", i)] = (poly, S)
+    return S
+
+
+def _transition(Sk: ConvexSet, Sn: ConvexSet, pa: np.ndarray, pb: np.ndarray, ik: int):
+    """``(X_k, T_k, tjunction)`` for the portal ``[pa, pb]`` from ``S_k`` to ``S_{k+1}``."""
+    on_line = _edge_rows(Sk, pa, pb)
+    if not on_line.any():
+        raise InvalidParameterError("portal %s-%s is not on an edge of polytope %d" % (pa, pb, ik))
+    # S_k's edge on the portal line: its vertices on that line
+    nrm = Sk.A[on_line][0]
+    c = Sk.b[on_line][0]
+    scale = max(1.0, float(np.abs(Sk.vertices).max()))
+    vline = Sk.vertices[np.abs(Sk.vertices @ nrm - c) <= 1e-7 * scale]
+    u = (pb - pa) / max(np.linalg.norm(pb - pa), 1e-300)
+    s = (vline - pa) @ u
+    L = float((pb - pa) @ u)
+    inside = bool(s.min() >= -GEOM_TOL * scale and s.max() <= L + GEOM_TOL * scale)
+    if inside:
+        T_v = clip_polygon(Sn.vertices, Sk.A[~on_line], Sk.b[~on_line])
+        try:
+            T = _polygon_set(T_v)
+            X = _polygon_set(np.concatenate([Sk.vertices, T.vertices]))
+        except InvalidParameterError:
+            inside = False
+    if not inside:
+        T = _segment_set(pa, pb)
+        X = Sk
+    return X, T, not inside
+
+
 def build_corridor(pmap, indices: Sequence[int], portals: Optional[Sequence] = None) -> Corridor:
     """Transition zones and extended polytopes of the sequence ``indices`` of ``pmap``.
 
     ``portals`` (optional) are the :class:`~polytope_planner.polytope_map.Portal` between
-    consecutive polytopes (looked up in ``pmap`` when omitted).
+    consecutive polytopes (looked up in ``pmap`` when omitted). Each directed transition is
+    computed once per map and cached on the map object.
     """
     idx = tuple(int(i) for i in indices)
     if len(idx) == 0:
@@ -202,7 +256,8 @@ def build_corridor(pmap, indices: Sequence[int], portals: Optional[Sequence] = N
             raise InvalidParameterError(
                 "polytope index %d out of range 0..%d" % (i, len(pmap.polytopes) - 1)
             )
-    S = tuple(_polytope_set(pmap.polytopes[i]) for i in idx)
+    cache = _map_cache(pmap)
+    S = tuple(_cached_polytope_set(pmap, cache, i) for i in idx)
     q = len(idx)
     ext: List[ConvexSet] = []
     trans: List[ConvexSet] = []
@@ -224,34 +279,16 @@ def build_corridor(pmap, indices: Sequence[int], portals: Optional[Sequence] = N
         pa = np.asarray(portal.a, dtype=float)
         pb = np.asarray(portal.b, dtype=float)
         segs.append(np.array([pa, pb]))
-        Sk, Sn = S[k], S[k + 1]
-        on_line = _edge_rows(Sk, pa, pb)
-        if not on_line.any():
-            raise InvalidParameterError(
-                "portal %s-%s is not on an edge of polytope %d" % (pa, pb, idx[k])
-            )
-        # S_k's edge on the portal line: its vertices on that line
-        nrm = Sk.A[on_line][0]
-        c = Sk.b[on_line][0]
-        scale = max(1.0, float(np.abs(Sk.vertices).max()))
-        vline = Sk.vertices[np.abs(Sk.vertices @ nrm - c) <= 1e-7 * scale]
-        u = (pb - pa) / max(np.linalg.norm(pb - pa), 1e-300)
-        s = (vline - pa) @ u
-        L = float((pb - pa) @ u)
-        inside = bool(s.min() >= -GEOM_TOL * scale and s.max() <= L + GEOM_TOL * scale)
-        if inside:
-            T_v = clip_polygon(Sn.vertices, Sk.A[~on_line], Sk.b[~on_line])
-            try:
-                T = _polygon_set(T_v)
-                X = _polygon_set(np.concatenate([Sk.vertices, T.vertices]))
-            except InvalidParameterError:
-                inside = False
-        if not inside:
-            T = _segment_set(pa, pb)
-            X = Sk
+        key = ("T", idx[k], idx[k + 1], pa.tobytes(), pb.tobytes())
+        hit = cache.get(key)
+        if hit is not None and hit[0] is S[k] and hit[1] is S[k + 1]:
+            X, T, junction = hit[2]
+        else:
+            X, T, junction = _transition(S[k], S[k + 1], pa, pb, idx[k])
+            cache[key] = (S[k], S[k + 1], (X, T, junction))
         ext.append(X)
         trans.append(T)
-        tj.append(not inside)
+        tj.append(junction)
     ext.append(S[-1])
     return Corridor(
         polytope_ids=idx,

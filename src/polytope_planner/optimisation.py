@@ -36,6 +36,7 @@ inequalities. Inequalities are tightened by ``margin`` (1e-7 m) so that solver r
 still passes the 1e-9 containment certificate.
 """
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Dict, Optional, Sequence
@@ -62,9 +63,12 @@ __all__ = [
     "build_pyomo_model",
     "qp_from_pyomo",
     "IPOPT_OPTIONS",
+    "HEADING_MIN_LENGTH",
 ]
 
 METHODS = ("bezier_guarantee", "bezier_min", "bspline_guarantee")
+#: smallest ``|P_2 - P_1|`` (m) along a requested start heading (likewise at the goal)
+HEADING_MIN_LENGTH = 1e-3
 SOLVERS = ("ipopt", "highs", "pyomo_ipopt", "pyomo_highs")
 DEFAULT_MARGIN = 1e-7
 _INF = 2e19  # IPOPT's infinity
@@ -325,6 +329,44 @@ def _polyline_guess(n: int, start, goal, polyline) -> np.ndarray:
     return np.column_stack([np.interp(u, s, L[:, 0]), np.interp(u, s, L[:, 1])])
 
 
+def _heading_rows(n, d, P_s, P_f, start_heading, goal_heading, min_len):
+    """Constrained points ``P_2`` / ``P_{n-1}`` with their heading rows:
+    ``[(index, ineq_a, ineq_b, eq_a, eq_b), ...]``."""
+    out = []
+    for index, heading, anchor, sign in (
+        (1, start_heading, P_s, 1.0),
+        (n - 2, goal_heading, P_f, -1.0),
+    ):
+        if heading is None:
+            continue
+        u = np.array([math.cos(heading), math.sin(heading)])
+        nrm = np.array([-u[1], u[0]])
+        # start: u . (P_2 - P_s) >= min_len; goal: u . (P_f - P_{n-1}) >= min_len
+        out.append(
+            (index, -sign * u, -sign * float(u @ anchor) - min_len, nrm, float(nrm @ anchor))
+        )
+    return out
+
+
+def _append_points(arrays, rows):
+    support, weights, ip, ia, ib, ep, ea, eb = arrays
+    d1 = weights.shape[1]
+    for index, a_in, b_in, a_eq, b_eq in rows:
+        p = support.shape[0]
+        sup = np.full((1, d1), index, dtype=np.int64)
+        w = np.zeros((1, d1))
+        w[0, 0] = 1.0
+        support = np.vstack([support.reshape(-1, d1), sup])
+        weights = np.vstack([weights.reshape(-1, d1), w])
+        ip = np.concatenate([ip, [p]]).astype(np.int64)
+        ia = np.vstack([ia.reshape(-1, 2), a_in[None, :]])
+        ib = np.concatenate([ib, [b_in]])
+        ep = np.concatenate([ep, [p]]).astype(np.int64)
+        ea = np.vstack([ea.reshape(-1, 2), a_eq[None, :]])
+        eb = np.concatenate([eb, [b_eq]])
+    return support, weights, ip, ia, ib, ep, ea, eb
+
+
 def _as_point(p, name: str) -> np.ndarray:
     a = np.asarray(p, dtype=float).reshape(-1)
     if a.shape != (2,) or not np.all(np.isfinite(a)):
@@ -340,10 +382,20 @@ def build_problem(
     method: str = "bezier_guarantee",
     polyline=None,
     margin: float = DEFAULT_MARGIN,
+    start_heading: Optional[float] = None,
+    goal_heading: Optional[float] = None,
+    heading_min_length: float = HEADING_MIN_LENGTH,
 ) -> PathProblem:
     """Build (28) for ``corridor`` (see :func:`polytope_planner.corridor.build_corridor`).
 
     ``polyline`` (optional, the shortest corridor path) only shapes the starting points.
+
+    ``start_heading`` / ``goal_heading`` (rad, optional) add linear constraints that make the
+    curve leave the start / reach the goal along that direction:
+    ``P_2 = P_s + s u_s`` and ``P_{n-1} = P_f - s' u_f`` with ``s, s' >= heading_min_length``.
+    They can make any method infeasible (the curve has to turn inside the polytopes); such a
+    problem has no known feasible point (``x_feasible`` is None). With ``q = 1`` and a heading,
+    ``n = max(d + 1, 4)`` and every Bézier point is kept in ``S_1``.
     """
     t0 = time.perf_counter()
     d = validate_degree(degree)
@@ -363,8 +415,15 @@ def build_problem(
                 "%s %s is %.3g m outside its polytope %d"
                 % (name, p, v, corridor.polytope_ids[0 if name == "start" else -1])
             )
+    headings = [h for h in (start_heading, goal_heading) if h is not None]
+    for h in headings:
+        if not math.isfinite(float(h)):
+            raise InvalidParameterError("heading must be finite, got %r" % (h,))
     n = num_control_points(method, d, q)
     slots = interval_slots(method, d, q)
+    if q == 1 and headings:
+        n = max(d + 1, 4)
+        slots = np.zeros(n - d, dtype=np.int64)
     blocks = conversion_blocks(d, n)
     H = cost_matrix(n, d)
     # objective: sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c)
@@ -379,15 +438,22 @@ def build_problem(
     const = float(sum(Pb[:, c] @ HBB @ Pb[:, c] for c in range(2)))
     t1 = time.perf_counter()
 
-    if q == 1:
+    if q == 1 and not headings:  # the straight segment: nothing to constrain
         support = np.zeros((0, d + 1), dtype=np.int64)
         weights = np.zeros((0, d + 1))
         ineq_point = eq_point = np.zeros(0, dtype=np.int64)
         ineq_a = eq_a = np.zeros((0, 2))
         ineq_b = eq_b = np.zeros(0)
     else:
-        support, weights, sets = _constrained_points(method, d, n, corridor, blocks, slots)
+        support, weights, sets = _constrained_points(
+            "bezier_min" if q == 1 else method, d, n, corridor, blocks, slots
+        )
         ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b = _point_rows(sets)
+    if headings:
+        rows = _heading_rows(n, d, P_s, P_f, start_heading, goal_heading, heading_min_length)
+        support, weights, ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b = _append_points(
+            (support, weights, ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b), rows
+        )
     A_in, rhs_in, var_in = _assemble(n, support, weights, ineq_point, ineq_a, ineq_b, P_s, P_f)
     A_eq, rhs_eq, var_eq = _assemble(n, support, weights, eq_point, eq_a, eq_b, P_s, P_f)
     # rows without variables (e.g. Pbar_1 = P_s) must hold as constants
@@ -402,12 +468,16 @@ def build_problem(
     t2 = time.perf_counter()
 
     x_feasible = None
-    if q > 1 and method != "bezier_min":
-        Pf = algebraic_control_points(corridor, d, P_s, P_f, polyline)
-        x_feasible = np.concatenate([Pf[1:-1, 0], Pf[1:-1, 1]])
     G = _polyline_guess(n, P_s, P_f, polyline)
     x_guess = np.concatenate([G[1:-1, 0], G[1:-1, 1]])
-    if q == 1:
+    if q > 1 and method != "bezier_min":
+        Pf = algebraic_control_points(corridor, d, P_s, P_f, polyline)
+        x_alg = np.concatenate([Pf[1:-1, 0], Pf[1:-1, 1]])
+        if headings:
+            x_guess = x_alg  # a good start, but not feasible with the heading rows
+        else:
+            x_feasible = x_alg
+    if q == 1 and not headings:
         x_feasible = x_guess.copy()  # straight segment, evenly spaced: the optimum
     t3 = time.perf_counter()
     return PathProblem(
@@ -642,18 +712,20 @@ def solve_problem(
     """Solve ``problem`` with ``solver`` (one of :data:`SOLVERS`); never raises on solver
     failure (``ok`` is False then).
 
-    IPOPT runs Mehrotra's predictor-corrector for the guarantee methods (always feasible);
-    for ``bezier_min``, which may be infeasible, the default adaptive barrier is used because
-    it detects infeasibility (Mehrotra's variant iterates on until the limit).
+    IPOPT runs Mehrotra's predictor-corrector when the problem has a known feasible point (the
+    guarantee methods without heading rows); otherwise (``bezier_min``, headings), which may be
+    infeasible, the default adaptive barrier is used because it detects infeasibility
+    (Mehrotra's variant iterates on until the limit).
     """
     if solver not in SOLVERS:
         raise InvalidParameterError(
             "unknown solver %r; valid solvers: %s" % (solver, ", ".join(SOLVERS))
         )
     x0 = problem.x_feasible if problem.x_feasible is not None else problem.x_guess
-    if problem.q == 1:
+    if problem.q == 1 and problem.A_in.shape[0] == 0 and problem.A_eq.shape[0] == 0:
         return SolveResult(x0.copy(), True, "straight segment", False, 0, 0.0, "none")
-    ipopt_extra = {"mehrotra_algorithm": "no"} if problem.method == "bezier_min" else None
+    # Mehrotra only where a feasible point is known; it cannot detect infeasibility
+    ipopt_extra = {"mehrotra_algorithm": "no"} if problem.x_feasible is None else None
     if solver == "ipopt":
         return _solve_ipopt_qp(
             problem.Q, problem.f, problem.A_in, problem.b_in, problem.A_eq, problem.b_eq,

@@ -28,7 +28,7 @@ raised. With ``q = 1`` (start and goal in one polytope) the path is the straight
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -44,6 +44,7 @@ from .corridor import Corridor, build_corridor
 from .errors import CertificateError, InvalidParameterError, InvalidPointError
 from .optimisation import (
     DEFAULT_MARGIN,
+    HEADING_MIN_LENGTH,
     METHODS,
     SOLVERS,
     PathProblem,
@@ -87,6 +88,14 @@ class PathOptions:
     tol : solver tolerance (IPOPT ``tol``; default 1e-9).
     margin : the half-spaces are tightened by this much (metres, default 1e-7) so solver
         round-off stays inside the 1e-9 containment certificate.
+    start_heading, goal_heading : optional yaw (rad) to leave the start / reach the goal along
+        (linear constraints on ``P_2`` / ``P_{n-1}``). Best effort: when the constrained
+        problem fails, the heading is dropped, the path says so
+        (``start_heading_honoured`` / ``goal_heading_honoured``, ``fallback_reason``).
+    heading_min_length : the curve's first (last) control leg is at least this long along the
+        heading (m, default 1e-3). Small values keep the request feasible but let the curve
+        turn right after the start; larger ones make it run straight along the heading longer
+        (and fail more often near walls).
     """
 
     degree: int = 3
@@ -96,6 +105,9 @@ class PathOptions:
     time_limit: float = 1.0
     tol: float = 1e-9
     margin: float = DEFAULT_MARGIN
+    start_heading: Optional[float] = None
+    goal_heading: Optional[float] = None
+    heading_min_length: float = HEADING_MIN_LENGTH
 
     def __post_init__(self):
         validate_degree(self.degree)
@@ -110,8 +122,20 @@ class PathOptions:
         _positive("sample_spacing", self.sample_spacing)
         _positive("time_limit", self.time_limit, allow_inf=True)
         _positive("tol", self.tol)
+        _positive("heading_min_length", self.heading_min_length)
         if not (math.isfinite(float(self.margin)) and 0.0 <= float(self.margin) < 1e-3):
             raise InvalidParameterError("margin must be in [0, 1e-3) m, got %r" % (self.margin,))
+        for name in ("start_heading", "goal_heading"):
+            v = getattr(self, name)
+            if v is not None:
+                try:
+                    ok = math.isfinite(float(v))
+                except (TypeError, ValueError):
+                    ok = False
+                if not ok:
+                    raise InvalidParameterError(
+                        "%s must be a finite angle (rad) or None, got %r" % (name, v)
+                    )
 
 
 @dataclass(frozen=True)
@@ -132,7 +156,8 @@ class BSplinePath:
     degree, method, requested_method, fallback_reason (None when the requested method
     produced the path), cost (``int_0^1 |z'|^2``), length (arc length, m), min_clearance (m
     to the grid's obstacles; nan without grid), solver, solver_status, timings_ms,
-    certificate.
+    certificate, start_heading_honoured / goal_heading_honoured (the requested heading is
+    met: the curve leaves / arrives along it).
     """
 
     points: np.ndarray
@@ -153,6 +178,8 @@ class BSplinePath:
     solver_status: str
     timings_ms: Dict[str, float] = field(default_factory=dict)
     certificate: Optional[Certificate] = None
+    start_heading_honoured: bool = False
+    goal_heading_honoured: bool = False
 
     @property
     def yaw(self) -> np.ndarray:
@@ -300,26 +327,41 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
         return P, Pb, cert
 
     requested = options.method
-    reasons = []
+    want = (options.start_heading, options.goal_heading)
+    has_heading = any(h is not None for h in want)
+    # attempts: (method, headings); bezier_min falls back to bezier_guarantee, a heading
+    # request that cannot be met is dropped, and last comes the algebraic point
+    attempts = [(requested, want)]
+    if requested == "bezier_min":
+        attempts.append(("bezier_guarantee", want))
+    if has_heading:
+        attempts.append((attempts[-1][0], (None, None)))
+    reasons: List[str] = []
     method = requested
     problem = None
     result = None
+    used_heading = (None, None)
     solver_status = ""
     solver_name = options.solver
     cert_ms = 0.0
     build_ms = 0.0
     solve_ms = 0.0
-    for attempt in (requested, "bezier_guarantee") if requested == "bezier_min" else (requested,):
+    for attempt, heads in attempts:
         if result is not None:
             break
+        label = attempt + (" with headings" if any(h is not None for h in heads) else "")
         t0 = time.perf_counter()
-        problem = build_problem(corridor, start, goal, d, attempt, polyline, options.margin)
+        problem = build_problem(
+            corridor, start, goal, d, attempt, polyline, options.margin,
+            start_heading=heads[0], goal_heading=heads[1],
+            heading_min_length=options.heading_min_length,
+        )  # fmt: skip
         build_ms += 1e3 * (time.perf_counter() - t0)
         left = deadline - time.perf_counter()
-        if attempt == "bezier_min":  # keep half of the budget for the guaranteed retry
+        if (attempt, heads) != attempts[-1]:  # keep half of the budget for the next attempt
             left *= 0.5
         if left <= 0:
-            reasons.append("%s: time limit reached before solving" % attempt)
+            reasons.append("%s: time limit reached before solving" % label)
             solver_status = "not run (time limit)"
             continue
         t0 = time.perf_counter()
@@ -330,7 +372,7 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
         if not sol.ok:
             reasons.append(
                 "%s: %s (%s)"
-                % (attempt, "infeasible" if sol.infeasible else "solver failed", sol.status)
+                % (label, "infeasible" if sol.infeasible else "solver failed", sol.status)
             )
             continue
         x, theta = _blend_into(problem, sol.x)
@@ -338,17 +380,20 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
         try:
             result = (x,) + certify(problem, x)
             method = attempt
+            used_heading = heads
             if theta > 0:
                 solver_status += "; moved %.2g toward the feasible point" % theta
         except CertificateError as exc:
-            reasons.append("%s: certificate failed (%s)" % (attempt, exc))
+            reasons.append("%s: certificate failed (%s)" % (label, exc))
         cert_ms += 1e3 * (time.perf_counter() - t0)
 
     if result is None:
         # the algebraic feasible point (25) of the guarantee problem
         if problem is None or problem.x_feasible is None:
             t0 = time.perf_counter()
-            problem = build_problem(corridor, start, goal, d, "bezier_guarantee", polyline)
+            problem = build_problem(
+                corridor, start, goal, d, "bezier_guarantee", polyline, options.margin
+            )
             build_ms += 1e3 * (time.perf_counter() - t0)
         t0 = time.perf_counter()
         try:
@@ -389,6 +434,8 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
         min_clearance=cert.min_clearance,
         solver=solver_name if method != "algebraic" else "none",
         solver_status=solver_status,
+        start_heading_honoured=used_heading[0] is not None,
+        goal_heading_honoured=used_heading[1] is not None,
         timings_ms=timings,
         certificate=cert,
     )

@@ -124,8 +124,10 @@ def check_path(path, seq, options):
     assert path.requested_method == options.method
     if path.method != options.method:
         assert path.fallback_reason
-    else:
-        assert path.fallback_reason is None
+    dropped = (options.start_heading is not None and not path.start_heading_honoured) or (
+        options.goal_heading is not None and not path.goal_heading_honoured
+    )
+    assert bool(path.fallback_reason) == (path.method != options.method or dropped)
 
 
 # ----------------------------------------------------------------------------- counts
@@ -567,3 +569,63 @@ def test_generated_maps(seed):
             path = plan_path(pm, seq, grid, opts)
             check_path(path, seq, opts)
             assert path.min_clearance >= pm.params["safety_offset"] - grid.resolution - 1e-9
+
+
+# ----------------------------------------------------------------------------- headings
+def tangent_angle(path, end):
+    P = path.control_points
+    v = P[1] - P[0] if end == 0 else P[-1] - P[-2]
+    return math.atan2(v[1], v[0])
+
+
+def angle_diff(a, b):
+    return abs(math.remainder(a - b, 2 * math.pi))
+
+
+@pytest.mark.parametrize("method", op.METHODS)
+def test_headings_are_honoured_when_possible(method):
+    pm, s, g = rung_map(6, 9)
+    seq = sequence(pm, range(6), s, g)
+    for hs, hg in ((0.3, None), (None, -0.4), (0.5, 1.0), (math.pi, 0.0)):
+        opts = PathOptions(degree=3, method=method, start_heading=hs, goal_heading=hg)
+        path = plan_path(pm, seq, options=opts)
+        check_path(path, seq, opts)
+        for end, want, got in (
+            (0, hs, path.start_heading_honoured),
+            (1, hg, path.goal_heading_honoured),
+        ):
+            if want is None:
+                assert not got
+            elif got:
+                assert angle_diff(tangent_angle(path, end), want) < 1e-6
+                assert angle_diff(path.headings[-end], want) < 1e-6
+            else:
+                assert "with headings" in path.fallback_reason
+        if (hs, hg) == (0.3, None):  # an easy one: the corridor starts along +x
+            assert path.start_heading_honoured and path.method == method
+
+
+def test_impossible_heading_is_dropped():
+    # start on the left wall of a box, heading straight into the wall
+    pm = PolytopeMap([Polytope.from_vertices([(0, 0), (4, 0), (4, 2), (0, 2)])], [])
+    seq = sequence(pm, (0,), (0.0, 1.0), (3.0, 1.0))
+    opts = PathOptions(degree=3, start_heading=math.pi)
+    path = plan_path(pm, seq, options=opts)
+    check_path(path, seq, opts)
+    assert not path.start_heading_honoured
+    assert path.fallback_reason.startswith("bezier_guarantee with headings: infeasible")
+    assert path.length == pytest.approx(3.0)  # the straight segment again
+
+
+def test_headings_in_a_single_polytope():
+    pm = PolytopeMap([Polytope.from_vertices([(0, 0), (4, 0), (4, 3), (0, 3)])], [])
+    seq = sequence(pm, (0,), (0.5, 0.5), (3.5, 0.5))
+    opts = PathOptions(degree=3, start_heading=math.pi / 2, goal_heading=-math.pi / 2)
+    path = plan_path(pm, seq, options=opts)
+    check_path(path, seq, opts)
+    assert path.start_heading_honoured and path.goal_heading_honoured
+    assert angle_diff(tangent_angle(path, 0), math.pi / 2) < 1e-6
+    assert angle_diff(tangent_angle(path, 1), -math.pi / 2) < 1e-6
+    assert path.length > 3.0
+    with pytest.raises(InvalidParameterError, match="start_heading"):
+        PathOptions(start_heading=float("nan"))
