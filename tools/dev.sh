@@ -74,7 +74,19 @@ ros_env() {
 
 step_ws() {
   mkdir -p "$WS/src"
-  ln -sfn "$REPO" "$WS/src/polytope_planner"
+  # The package in the workspace is a directory of links to the repository's top-level items,
+  # all but build/ itself: a link to the whole repository would contain the workspace again,
+  # and roslaunch's resource search (os.walk with followlinks) would loop through it.
+  local view="$WS/src/polytope_planner"
+  [ -L "$view" ] && rm -f "$view"
+  mkdir -p "$view"
+  find "$view" -maxdepth 1 -type l ! -exec test -e {} \; -delete  # items since removed
+  local item
+  for item in "$REPO"/* "$REPO"/.ci; do
+    [ -e "$item" ] || continue
+    [ "$(basename "$item")" = build ] && continue
+    ln -sfn "$item" "$view/$(basename "$item")"
+  done
   # wire-compatible jsk_recognition_msgs where the upstream package is missing
   if PATH=/usr/bin:$PATH ROS_PACKAGE_PATH=/usr/share rospack find jsk_recognition_msgs \
       >/dev/null 2>&1; then
@@ -134,7 +146,7 @@ cmd_rostest() {
   log "rostests (catkin run_tests, real roscore)"
   ros_env
   rm -rf "$WS/build/test_results"
-  (cd "$WS" && PATH=/usr/bin:$PATH:$VENV/bin catkin_make run_tests -DPYTHON_EXECUTABLE="$VENV/bin/python" \
+  (cd "$WS" && PATH=$VENV/bin:/usr/bin:$PATH catkin_make run_tests -DPYTHON_EXECUTABLE="$VENV/bin/python" \
     >"$BUILD/run_tests.log" 2>&1) || true
   grep -E "^\[ROSTEST\]|^\[ROSUNIT\]|SUMMARY|RESULT|FAILURE|ERROR" "$BUILD/run_tests.log" | tail -40 || true
   catkin_test_results --verbose "$WS/build/test_results" || {

@@ -6,6 +6,7 @@ bspline_path_planner_node). The test publishes the robot's tf itself, at a free 
 from the core's own polytope map of the same grid.
 """
 
+import dataclasses
 import math
 import sys
 import threading
@@ -116,21 +117,31 @@ class TestPlannerNodes(unittest.TestCase):
 
     # ---------------------------------------------------------------- tests
     def test_polytopes_match_core(self):
-        arr = self.polygons.wait()
-        self.assertIsNotNone(arr, "no PolygonArray on ~polytopes")
-        self.assertEqual(len(arr.polygons), len(self.pmap))
-        self.assertEqual(list(arr.labels), [int(p.region) for p in self.pmap.polytopes])
-        for poly, ref in zip(arr.polygons, self.pmap.polytopes):
-            got = np.array([[q.x, q.y] for q in poly.polygon.points])
-            np.testing.assert_allclose(got, ref.vertices, atol=1e-5)  # Point32 is float32
         msg = self.pmap_topic.wait()
         self.assertIsNotNone(msg, "no PolytopeMap on ~polytope_map")
         got = conv.msg_to_polytope_map(msg)
-        self.assertEqual(len(got), len(self.pmap))
-        self.assertEqual(len(got.portals), len(self.pmap.portals))
-        for a, b in zip(got.polytopes, self.pmap.polytopes):
+        # poly_map_construct picks the primary region from the robot's tf when it has one at
+        # build time: the reference is the core's map with or without that robot position
+        robot = None if got.params.get("robot") is None else tuple(got.params["robot"])
+        ref = build_polytope_map(
+            self.grid, dataclasses.replace(self.config.map, robot=robot)
+        )
+        self.assertEqual(got.primary_region, ref.primary_region)
+        self.assertEqual(len(got), len(ref))
+        self.assertEqual(len(got.portals), len(ref.portals))
+        for a, b in zip(got.polytopes, ref.polytopes):
             np.testing.assert_allclose(a.vertices, b.vertices, atol=1e-12)
             np.testing.assert_allclose(a.A, b.A, atol=1e-12)
+            self.assertEqual(a.region, b.region)
+        for a, b in zip(got.portals, ref.portals):
+            self.assertEqual((a.i, a.j, a.edge_i, a.edge_j), (b.i, b.j, b.edge_i, b.edge_j))
+        arr = self.polygons.wait()
+        self.assertIsNotNone(arr, "no PolygonArray on ~polytopes")
+        self.assertEqual(len(arr.polygons), len(ref))
+        self.assertEqual(list(arr.labels), [int(p.region) for p in ref.polytopes])
+        for poly, p in zip(arr.polygons, ref.polytopes):
+            xy = np.array([[q.x, q.y] for q in poly.polygon.points])
+            np.testing.assert_allclose(xy, p.vertices, atol=1e-5)  # Point32 is float32
         markers = self.markers.wait()
         self.assertIsNotNone(markers)
         self.assertEqual(len(markers.markers), 2)

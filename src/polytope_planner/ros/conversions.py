@@ -149,7 +149,12 @@ def msg_to_polytope_map(msg):
         v = np.column_stack([np.asarray(m.x, dtype=float), np.asarray(m.y, dtype=float)])
         if len(v) < 3 or not np.all(np.isfinite(v)):
             raise InvalidMapError("polytope %d has %d vertices or non-finite ones" % (k, len(v)))
-        polys.append(Polytope.from_vertices(v, int(m.region)))
+        A = np.column_stack([np.asarray(m.a_x, dtype=float), np.asarray(m.a_y, dtype=float)])
+        b = np.asarray(m.b, dtype=float)
+        if A.shape == v.shape and b.shape == (len(v),) and np.all(np.isfinite(A)):
+            polys.append(Polytope(vertices=v, A=A, b=b, region=int(m.region)))
+        else:  # half-spaces missing or inconsistent: derive them from the vertices
+            polys.append(Polytope.from_vertices(v, int(m.region)))
     portals = []
     for m in msg.portals:
         if not (m.i < n and m.j < n):
