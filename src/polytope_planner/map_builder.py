@@ -62,6 +62,9 @@ LOG = logging.getLogger("polytope_planner")
 #: valid values of ``MapBuildOptions.join_style``
 JOIN_STYLES = ("mitre", "round")
 
+#: GEOS mitre limit (a mitre longer than this many offsets is bevelled)
+MITRE_LIMIT = 5.0
+
 #: vertices closer than this (cells) to the line of their neighbours are removed
 COLLINEAR_TOL_CELLS = 1e-4
 
@@ -221,101 +224,168 @@ def _eroded_cells(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer
         if pk in children:
             children[pk].append(k)
 
-    polys = []  # per candidate region: workspace polygon with its obstacle holes
-    extra = []  # (points (k, 2), region) of lines that must be dilated on both sides
-    rings = []  # (ring (k, 2), region) for the sharp-vertex check
+    shells_xy = []  # per candidate region: the simplified workspace ring (k, 2), cells
+    obst_xy = []  # simplified obstacle rings with >= 3 vertices ...
+    obst_reg = []  # ... and their region
+    extra = []  # (points (k, 2), region): lines dilated on both sides, square caps
     n_dropped = 0
-    n_in_vertices = 0
     off = np.array([-0.5, -0.5])  # padded pixel index -> cell-unit coordinates of the centre
     tiny = np.array([[0.0, 0.0], [1e-9, 0.0]])
     for k in shells:
-        sh = cv2.approxPolyDP(contours[k], eps_o, True).reshape(-1, 2) + off
+        sh = cv2.approxPolyDP(contours[k], eps_o, True).reshape(-1, 2)
         if len(sh) < 3:
             continue
-        reg = len(polys)
-        holes = []
+        reg = len(shells_xy)
+        shells_xy.append(sh)
         for j in children[k]:
             c = contours[j]
-            if min_obst > 0 and len(c) >= 3 and cv2.contourArea(c) < min_obst:
-                n_dropped += 1
-                continue
             if len(c) >= 3:
-                hj = cv2.approxPolyDP(c, eps_i, True).reshape(-1, 2) + off
+                if min_obst > 0 and cv2.contourArea(c) < min_obst:
+                    n_dropped += 1
+                    continue
+                hj = cv2.approxPolyDP(c, eps_i, True).reshape(-1, 2)
             else:
-                hj = c.reshape(-1, 2) + off
-            n_in_vertices += len(hj)
+                hj = c.reshape(-1, 2)
             if len(hj) >= 3:
-                holes.append(hj)
-                rings.append((hj, reg))
+                obst_xy.append(hj)
+                obst_reg.append(reg)
             elif len(hj) == 2:
-                extra.append((hj, reg))
+                extra.append((hj + off, reg))
             else:  # a single obstacle cell: a tiny segment, square caps
-                extra.append((hj + tiny, reg))
-        n_in_vertices += len(sh)
-        rings.append((sh, reg))
-        polys.append(shapely.Polygon(sh, holes))
+                extra.append((hj + off + tiny, reg))
+    n_in_vertices = sum(len(x) for x in shells_xy) + sum(len(x) for x in obst_xy)
+    n_in_vertices += sum(len(x) for x, _ in extra)
     timer.lap("rdp")
-    if not polys:
+    if not shells_xy:
         return [], n_free, n_dropped, n_in_vertices
+    n_reg = len(shells_xy)
 
-    # make_valid keeps zero-width parts (one-cell walls traced forth and back, collapsed
-    # obstacles) as lines: they are dilated on both sides below.
-    valid = shapely.make_valid(np.array(polys, dtype=object), method="linework")
-    parts, reg_of = shapely.get_parts(valid, return_index=True)
-    while True:
-        multi = shapely.get_type_id(parts) >= 4
-        if not multi.any():
-            break
-        sub, si = shapely.get_parts(parts[multi], return_index=True)
-        reg_of = np.concatenate([reg_of[~multi], reg_of[multi][si]])
-        parts = np.concatenate([parts[~multi], sub])
+    # Every ring is made valid on its own with the even-odd ("linework") rule: RDP may make a
+    # thin part cross itself, and zero-width parts (one-cell walls traced forth and back)
+    # come out as lines, dilated on both sides below. Rings of different obstacle components
+    # are at least sqrt(2) cells apart, so with tolerances below ~0.7 cell they never cross.
+    rings_all = shells_xy + obst_xy
+    ring_reg = np.concatenate([np.arange(n_reg), obst_reg]).astype(np.int64)
+    lens = np.array([len(r) for r in rings_all], dtype=np.int64)
+    pts = np.concatenate(rings_all).astype(float) + off
+    ring_id = np.repeat(np.arange(len(rings_all)), lens)
+    polys = shapely.polygons(shapely.linearrings(pts, indices=ring_id))
+    bad = np.nonzero(~shapely.is_valid(polys))[0]
+    if len(bad):
+        polys[bad] = shapely.make_valid(polys[bad], method="linework")
+    parts, src = _explode(polys)
     tid = shapely.get_type_id(parts)
-    areas_p = parts[tid == 3]
-    areas_reg = reg_of[tid == 3]
-    for g, rg in zip(parts[(tid == 1) | (tid == 2)], reg_of[(tid == 1) | (tid == 2)]):
-        extra.append((shapely.get_coordinates(g), int(rg)))
-    # sharp vertices (interior angle < 30 deg): a limited mitre join bevels there, so a
-    # square of half-side r around the vertex restores the conservative offset
-    if rings:
-        lens = np.array([len(r) for r, _ in rings])
-        pts = np.concatenate([r for r, _ in rings])
-        rid = np.repeat(np.array([g for _, g in rings]), lens)
-        start = np.repeat(np.cumsum(lens) - lens, lens)
-        loc = np.arange(len(pts)) - start
-        ln = np.repeat(lens, lens)
-        e1 = pts - pts[start + (loc - 1) % ln]
-        e2 = pts[start + (loc + 1) % ln] - pts
-        n1 = np.hypot(e1[:, 0], e1[:, 1])
-        n2 = np.hypot(e2[:, 0], e2[:, 1])
-        cosang = np.einsum("ij,ij->i", e1, e2) / np.maximum(n1 * n2, 1e-300)
-        for i in np.nonzero(cosang < -math.cos(math.radians(30.0)))[0].tolist():
-            extra.append((pts[i] + tiny, int(rid[i])))
-    timer.lap("polygons")
-
+    is_poly = tid == 3
+    is_line = (tid == 1) | (tid == 2)
+    is_shell = src < n_reg
+    sh_parts, sh_reg = parts[is_poly & is_shell], ring_reg[src[is_poly & is_shell]]
+    ob_parts, ob_reg = parts[is_poly & ~is_shell], ring_reg[src[is_poly & ~is_shell]]
+    line_parts, line_reg = parts[is_line], ring_reg[src[is_line]]
+    if extra:
+        ex = shapely.linestrings(
+            np.concatenate([x for x, _ in extra]),
+            indices=np.repeat(np.arange(len(extra)), [len(x) for x, _ in extra]),
+        )
+        line_parts = np.concatenate([line_parts, ex])
+        line_reg = np.concatenate([line_reg, [rg for _, rg in extra]]).astype(np.int64)
     if prm["join_style"] == "round":
         q = prm["quad_segs"]
         radius = r_cells / math.cos(math.pi / (4.0 * q))
         kw = dict(quad_segs=q, join_style="round", cap_style="square")
     else:
         radius = r_cells
-        kw = dict(join_style="mitre", cap_style="square", mitre_limit=5.0)
-    eroded = shapely.buffer(areas_p, -radius, **kw)
-    band = np.full(len(polys), None, dtype=object)
-    if extra:
-        by_reg: Dict[int, list] = {}
-        for line, rg in extra:
-            by_reg.setdefault(rg, []).append(line)
-        regs = sorted(by_reg)
-        geoms = [shapely.MultiLineString(by_reg[rg]) for rg in regs]
-        band[regs] = shapely.buffer(np.array(geoms, dtype=object), radius, **kw)
+        kw = dict(join_style="mitre", cap_style="square", mitre_limit=MITRE_LIMIT)
+        sq, sq_reg = _sharp_corners(sh_parts, sh_reg, ob_parts, ob_reg)
+        if len(sq):
+            line_parts = np.concatenate(
+                [line_parts, shapely.linestrings(np.stack([sq, sq + tiny[1]], axis=1))]
+            )
+            line_reg = np.concatenate([line_reg, sq_reg])
+    timer.lap("polygons")
+
+    shrunk = shapely.buffer(sh_parts, -radius, **kw)  # workspace shrunk by r
+    grown = shapely.buffer(ob_parts, radius, **kw)  # obstacles grown by r
+    grown_reg = ob_reg
+    if len(line_parts):
+        # the lines of a region are buffered in one call (GEOS unites them on the way, which
+        # is much cheaper than buffering them one by one and uniting afterwards)
+        lregs, linv = np.unique(line_reg, return_inverse=True)
+        lorder = np.argsort(linv, kind="stable")
+        multi = shapely.multilinestrings(line_parts[lorder], indices=linv[lorder])
+        grown = np.concatenate([grown, shapely.buffer(multi, radius, **kw)])
+        grown_reg = np.concatenate([grown_reg, lregs]).astype(np.int64)
     timer.lap("offset")
-    sel = np.nonzero(shapely.is_geometry(band[areas_reg]) & ~shapely.is_empty(eroded))[0]
-    if len(sel):
-        eroded[sel] = shapely.difference(eroded[sel], band[areas_reg[sel]])
+
+    # obstacles united per region and subtracted from the shrunk workspace
+    eroded = shrunk
+    if len(grown):
+        order = np.argsort(grown_reg, kind="stable")
+        bounds = np.searchsorted(grown_reg[order], np.arange(n_reg + 1))
+        obst = np.full(n_reg, None, dtype=object)
+        for rg in np.unique(sh_reg).tolist():
+            if bounds[rg + 1] > bounds[rg]:
+                obst[rg] = shapely.union_all(grown[order[bounds[rg] : bounds[rg + 1]]])
+        sel = np.nonzero(shapely.is_geometry(obst[sh_reg]) & ~shapely.is_empty(shrunk))[0]
+        if len(sel):
+            eroded = shrunk.copy()
+            eroded[sel] = shapely.difference(shrunk[sel], obst[sh_reg[sel]])
     timer.lap("difference")
-    out = shapely.get_parts(eroded)
+    out, _ = _explode(eroded)
     out = out[shapely.get_type_id(out) == 3]  # polygons only
     return list(out), n_free, n_dropped, n_in_vertices
+
+
+def _sharp_corners(sh_parts, sh_reg, ob_parts, ob_reg, max_angle_deg: float = 30.0):
+    """Sharp convex corners of the obstacles (angle < ``max_angle_deg``), with their region.
+
+    GEOS replaces a mitre longer than ``mitre_limit * r`` by a bevel through the offset end
+    points, which cuts into the exact round offset near the corner; a square of half-side r
+    around each such corner (a point buffered with square caps) restores a conservative
+    offset. ``sh_parts`` have free space inside their exterior ring, ``ob_parts`` obstacle.
+    """
+    geoms = np.concatenate([sh_parts, ob_parts])
+    if len(geoms) == 0:
+        return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
+    regs = np.concatenate([sh_reg, ob_reg]).astype(np.int64)
+    obstacle_inside = np.concatenate([np.zeros(len(sh_parts), bool), np.ones(len(ob_parts), bool)])
+    rings, owner = shapely.get_rings(geoms, return_index=True)
+    first = np.r_[True, owner[1:] != owner[:-1]]  # exterior rings come first
+    inside = np.where(first, obstacle_inside[owner], ~obstacle_inside[owner])
+    xy, rid = shapely.get_coordinates(rings, return_index=True)
+    # drop the closing vertex of each ring
+    last = np.r_[rid[1:] != rid[:-1], True]
+    xy, rid = xy[~last], rid[~last]
+    lens = np.bincount(rid, minlength=len(rings))
+    start = (np.cumsum(lens) - lens)[rid]
+    loc = np.arange(len(xy)) - start
+    ln = lens[rid]
+    prev = xy[start + (loc - 1) % ln]
+    nxt = xy[start + (loc + 1) % ln]
+    e1 = xy - prev
+    e2 = nxt - xy
+    n12 = np.hypot(e1[:, 0], e1[:, 1]) * np.hypot(e2[:, 0], e2[:, 1])
+    ok = n12 > 0
+    cosang = np.einsum("ij,ij->i", e1, e2) / np.where(ok, n12, 1.0)
+    cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    area2 = np.bincount(
+        rid, weights=xy[:, 0] * nxt[:, 1] - nxt[:, 0] * xy[:, 1], minlength=len(rings)
+    )
+    left = np.sign(area2) * np.where(inside, 1.0, -1.0)  # +1: obstacle left of the ring
+    sharp = ok & (cosang < -math.cos(math.radians(max_angle_deg)))
+    sharp &= cross * left[rid] >= 0
+    return xy[sharp], regs[owner[rid[sharp]]]
+
+
+def _explode(geoms):
+    """Single parts of an array of geometries, with the index of their source geometry."""
+    parts, src = shapely.get_parts(np.asarray(geoms, dtype=object), return_index=True)
+    while True:
+        multi = shapely.get_type_id(parts) >= 4
+        if not multi.any():
+            return parts, src
+        sub, si = shapely.get_parts(parts[multi], return_index=True)
+        src = np.concatenate([src[~multi], src[multi][si]])
+        parts = np.concatenate([parts[~multi], sub])
 
 
 def _regions(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer):
@@ -357,74 +427,125 @@ def _to_world_geom(grid: GridMap, geom):
 
 
 # ---------------------------------------------------------------------- adjacency
-def _adjacency(pieces: List[List[int]], coords: np.ndarray, tol: float):
+class _Flat:
+    """The pieces' vertex-id lists flattened: one row per edge ``u -> v``."""
+
+    def __init__(self, pieces: List[List[int]]):
+        self.counts = np.array([len(p) for p in pieces], dtype=np.int64)
+        total = int(self.counts.sum())
+        self.u = np.fromiter((v for p in pieces for v in p), dtype=np.int64, count=total)
+        self.starts = np.cumsum(self.counts) - self.counts
+        self.piece = np.repeat(np.arange(len(pieces)), self.counts)
+        self.local = np.arange(total) - self.starts[self.piece]
+        last = self.local + 1 == self.counts[self.piece]
+        self.nxt = np.where(last, self.starts[self.piece], np.arange(total) + 1)
+        self.v = self.u[self.nxt]
+
+
+def _boundary_keys(parts, coords: np.ndarray) -> np.ndarray:
+    """Sorted undirected edge keys (vertex-id pairs) of the rings of ``parts``; ``coords`` are
+    the rows of :func:`numpy.unique` (lexicographically sorted) that hold every ring vertex."""
+    rings, _ = shapely.get_rings(np.asarray(parts, dtype=object), return_index=True)
+    xy, rid = shapely.get_coordinates(rings, return_index=True)
+    n = len(coords)
+    # lexicographic search of each ring vertex among the sorted unique coordinates
+    view = np.ascontiguousarray(coords).view([("x", float), ("y", float)]).ravel()
+    q = np.ascontiguousarray(xy).view([("x", float), ("y", float)]).ravel()
+    ids = np.searchsorted(view, q)
+    ids = np.minimum(ids, n - 1)
+    found = (coords[ids] == xy).all(axis=1)
+    same = rid[1:] == rid[:-1]
+    a, b = ids[:-1][same], ids[1:][same]
+    ok = found[:-1][same] & found[1:][same]
+    return np.unique(np.minimum(a, b)[ok] * n + np.maximum(a, b)[ok])
+
+
+def _adjacency(flat: _Flat, coords: np.ndarray, tol: float, boundary=None):
     """Portals between pieces: exact edge hashing + tolerance-based partial overlaps.
 
-    Returns a list of (i, j, edge_i, edge_j, a (2,), b (2,)) in the coordinates of ``coords``
-    and the number of portals found by the tolerance check.
+    Returns ``(i, j, edge_i, edge_j, a, b, n_tol, n_unmatched)``: int arrays, the segment end
+    points ``a``, ``b`` (k, 2) in the coordinates of ``coords`` (``a -> b`` along the edge of
+    piece ``i``), the number of portals found by the tolerance check and the number of edges
+    that are neither shared exactly nor on ``boundary`` (0 for an edge-to-edge partition).
     """
     n = len(coords)
-    counts = np.array([len(p) for p in pieces], dtype=np.int64)
-    if len(pieces) == 0:
-        return [], 0
-    flat = np.fromiter((v for p in pieces for v in p), dtype=np.int64, count=int(counts.sum()))
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    piece = np.repeat(np.arange(len(pieces)), counts)
-    local = np.arange(len(flat)) - np.repeat(starts, counts)
-    nxt = np.where(
-        local + 1 < np.repeat(counts, counts), np.arange(len(flat)) + 1, np.repeat(starts, counts)
-    )
-    u, v = flat, flat[nxt]
+    u, v, piece, local = flat.u, flat.v, flat.piece, flat.local
     key = np.minimum(u, v) * n + np.maximum(u, v)
     order = np.argsort(key, kind="stable")
     ks = key[order]
     dup = np.nonzero(ks[1:] == ks[:-1])[0]
     e1, e2 = order[dup], order[dup + 1]
-    out = []
-    matched = np.zeros(len(flat), dtype=bool)
+    keep = piece[e1] != piece[e2]
+    e1, e2 = e1[keep], e2[keep]
+    matched = np.zeros(len(u), dtype=bool)
     matched[e1] = True
     matched[e2] = True
-    for a_, b_ in zip(e1.tolist(), e2.tolist()):
-        pa, pb = int(piece[a_]), int(piece[b_])
-        if pa == pb:
-            continue
-        if pa > pb:
-            a_, b_, pa, pb = b_, a_, pb, pa
-        out.append((pa, pb, int(local[a_]), int(local[b_]), coords[u[a_]], coords[v[a_]]))
+    swap = piece[e1] > piece[e2]
+    e1, e2 = np.where(swap, e2, e1), np.where(swap, e1, e2)
+    I, J, EI, EJ = piece[e1], piece[e2], local[e1], local[e2]
+    A, B = coords[u[e1]], coords[v[e1]]
 
     # tolerance fallback: unmatched edges overlapping collinearly with positive length
     n_tol = 0
-    um = np.nonzero(~matched)[0]
+    cand = ~matched
+    if boundary is not None and len(boundary):
+        # edges on the boundary of the free space have no neighbour: skip them
+        pos = np.minimum(np.searchsorted(boundary, key), len(boundary) - 1)
+        cand &= boundary[pos] != key
+    um = np.nonzero(cand)[0]
     if len(um) > 1:
         P0 = coords[u[um]]
         P1 = coords[v[um]]
-        segs = shapely.linestrings(np.stack([P0, P1], axis=1))
-        tree = shapely.STRtree(segs)
-        ia, ib = tree.query(segs, predicate="dwithin", distance=tol)
+        tree = shapely.STRtree(shapely.linestrings(np.stack([P0, P1], axis=1)))
+        ia, ib = tree.query(tree.geometries, predicate="dwithin", distance=tol)
         sel = (ia < ib) & (piece[um[ia]] != piece[um[ib]])
         ia, ib = ia[sel], ib[sel]
         if len(ia):
             d = P1[ia] - P0[ia]
-            L = np.linalg.norm(d, axis=1)
+            L = np.hypot(d[:, 0], d[:, 1])
             dn = d / L[:, None]
             nrm = np.column_stack([-dn[:, 1], dn[:, 0]])
-            off0 = np.abs(np.einsum("ij,ij->i", P0[ib] - P0[ia], nrm))
-            off1 = np.abs(np.einsum("ij,ij->i", P1[ib] - P0[ia], nrm))
-            t0 = np.einsum("ij,ij->i", P0[ib] - P0[ia], dn)
-            t1 = np.einsum("ij,ij->i", P1[ib] - P0[ia], dn)
+            q0 = P0[ib] - P0[ia]
+            q1 = P1[ib] - P0[ia]
+            off0 = np.abs(np.einsum("ij,ij->i", q0, nrm))
+            off1 = np.abs(np.einsum("ij,ij->i", q1, nrm))
+            t0 = np.einsum("ij,ij->i", q0, dn)
+            t1 = np.einsum("ij,ij->i", q1, dn)
             lo = np.maximum(np.minimum(t0, t1), 0.0)
             hi = np.minimum(np.maximum(t0, t1), L)
-            ok = (off0 <= tol) & (off1 <= tol) & (hi - lo > tol)
-            for k in np.nonzero(ok)[0].tolist():
-                ea, eb = um[ia[k]], um[ib[k]]
-                pa, pb = int(piece[ea]), int(piece[eb])
-                a_pt = P0[ia[k]] + lo[k] * dn[k]
-                b_pt = P0[ia[k]] + hi[k] * dn[k]
-                if pa > pb:
-                    ea, eb, pa, pb = eb, ea, pb, pa
-                out.append((pa, pb, int(local[ea]), int(local[eb]), a_pt, b_pt))
-                n_tol += 1
-    return out, n_tol
+            ok = np.nonzero((off0 <= tol) & (off1 <= tol) & (hi - lo > tol))[0]
+            if len(ok):
+                ea, eb = um[ia[ok]], um[ib[ok]]
+                pa = P0[ia[ok]] + lo[ok, None] * dn[ok]
+                pb = P0[ia[ok]] + hi[ok, None] * dn[ok]
+                sw = piece[ea] > piece[eb]
+                # keep a -> b along the edge of the lower-index piece
+                ea2, eb2 = np.where(sw, eb, ea), np.where(sw, ea, eb)
+                pa2, pb2 = np.where(sw[:, None], pb, pa), np.where(sw[:, None], pa, pb)
+                I = np.concatenate([I, piece[ea2]])
+                J = np.concatenate([J, piece[eb2]])
+                EI = np.concatenate([EI, local[ea2]])
+                EJ = np.concatenate([EJ, local[eb2]])
+                A = np.concatenate([A, pa2])
+                B = np.concatenate([B, pb2])
+                n_tol = len(ok)
+    return I, J, EI, EJ, A, B, n_tol, len(um)
+
+
+def _polytopes(flat: _Flat, world: np.ndarray, regions: np.ndarray) -> List[Polytope]:
+    """Polytope objects with their unit-normal half-spaces, computed for all edges at once."""
+    vx = world[flat.u]
+    ed = world[flat.v] - vx
+    nrm = np.column_stack([ed[:, 1], -ed[:, 0]])
+    nrm /= np.hypot(nrm[:, 0], nrm[:, 1])[:, None]
+    bb = np.einsum("ij,ij->i", nrm, vx)
+    cuts = flat.starts[1:]
+    return [
+        Polytope(vertices=v_, A=a_, b=b_, region=int(r_))
+        for v_, a_, b_, r_ in zip(
+            np.split(vx, cuts), np.split(nrm, cuts), np.split(bb, cuts), regions.tolist()
+        )
+    ]
 
 
 # ---------------------------------------------------------------------- main entry
@@ -448,16 +569,18 @@ def build_polytope_map(grid: GridMap, options: MapBuildOptions = MapBuildOptions
     timer.lap("partition")
 
     # drop degenerate pieces (never expected; keeps the area bound)
-    portals_raw, n_tol = _adjacency(pieces, coords, tol=1e-6)
+    flat = _Flat(pieces)
+    bkeys = _boundary_keys(parts, coords) if len(coords) else None
+    I, J, EI, EJ, PA, PB, n_tol, n_unmatched = _adjacency(flat, coords, tol=1e-6, boundary=bkeys)
     timer.lap("adjacency")
 
     world = grid.cells_to_world(coords)
-    polytopes = [Polytope.from_vertices(world[pc], int(part_of[k])) for k, pc in enumerate(pieces)]
+    polytopes = _polytopes(flat, world, part_of)
+    PA, PB = grid.cells_to_world(PA), grid.cells_to_world(PB)
+    order = np.lexsort((J, I))
     portals = [
-        Portal(i, j, grid.cells_to_world(a)[0], grid.cells_to_world(b)[0], ei, ej)
-        for (i, j, ei, ej, a, b) in portals_raw
+        Portal(int(I[k]), int(J[k]), PA[k], PB[k], int(EI[k]), int(EJ[k])) for k in order.tolist()
     ]
-    portals.sort(key=lambda p: (p.i, p.j))
 
     # primary region: the one holding the robot (nearest within o_p + 1 cell), else largest
     region_areas = [float(a) * res * res for a in shapely.area(np.array(parts, dtype=object))]
@@ -490,6 +613,7 @@ def build_polytope_map(grid: GridMap, options: MapBuildOptions = MapBuildOptions
         "n_boundary_vertices": int(n_in),
         "n_dropped_obstacles": int(n_dropped),
         "n_portals_by_tolerance": int(n_tol),
+        "n_unmatched_interior_edges": int(n_unmatched),
         "n_vertices": int(len(coords)),
     }
     return PolytopeMap(
