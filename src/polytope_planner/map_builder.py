@@ -482,7 +482,7 @@ def _adjacency(flat: _Flat, coords: np.ndarray, tol: float, boundary=None):
     matched[e2] = True
     swap = piece[e1] > piece[e2]
     e1, e2 = np.where(swap, e2, e1), np.where(swap, e1, e2)
-    I, J, EI, EJ = piece[e1], piece[e2], local[e1], local[e2]
+    pi, pj, ei, ej = piece[e1], piece[e2], local[e1], local[e2]
     A, B = coords[u[e1]], coords[v[e1]]
 
     # tolerance fallback: unmatched edges overlapping collinearly with positive length
@@ -522,14 +522,14 @@ def _adjacency(flat: _Flat, coords: np.ndarray, tol: float, boundary=None):
                 # keep a -> b along the edge of the lower-index piece
                 ea2, eb2 = np.where(sw, eb, ea), np.where(sw, ea, eb)
                 pa2, pb2 = np.where(sw[:, None], pb, pa), np.where(sw[:, None], pa, pb)
-                I = np.concatenate([I, piece[ea2]])
-                J = np.concatenate([J, piece[eb2]])
-                EI = np.concatenate([EI, local[ea2]])
-                EJ = np.concatenate([EJ, local[eb2]])
+                pi = np.concatenate([pi, piece[ea2]])
+                pj = np.concatenate([pj, piece[eb2]])
+                ei = np.concatenate([ei, local[ea2]])
+                ej = np.concatenate([ej, local[eb2]])
                 A = np.concatenate([A, pa2])
                 B = np.concatenate([B, pb2])
                 n_tol = len(ok)
-    return I, J, EI, EJ, A, B, n_tol, len(um)
+    return pi, pj, ei, ej, A, B, n_tol, len(um)
 
 
 def _polytopes(flat: _Flat, world: np.ndarray, regions: np.ndarray) -> List[Polytope]:
@@ -571,15 +571,15 @@ def build_polytope_map(grid: GridMap, options: MapBuildOptions = MapBuildOptions
     # drop degenerate pieces (never expected; keeps the area bound)
     flat = _Flat(pieces)
     bkeys = _boundary_keys(parts, coords) if len(coords) else None
-    I, J, EI, EJ, PA, PB, n_tol, n_unmatched = _adjacency(flat, coords, tol=1e-6, boundary=bkeys)
+    pi, pj, ei, ej, PA, PB, n_tol, n_unmatched = _adjacency(flat, coords, tol=1e-6, boundary=bkeys)
     timer.lap("adjacency")
 
     world = grid.cells_to_world(coords)
     polytopes = _polytopes(flat, world, part_of)
     PA, PB = grid.cells_to_world(PA), grid.cells_to_world(PB)
-    order = np.lexsort((J, I))
+    order = np.lexsort((pj, pi))
     portals = [
-        Portal(int(I[k]), int(J[k]), PA[k], PB[k], int(EI[k]), int(EJ[k])) for k in order.tolist()
+        Portal(int(pi[k]), int(pj[k]), PA[k], PB[k], int(ei[k]), int(ej[k])) for k in order.tolist()
     ]
 
     # primary region: the one holding the robot (nearest within o_p + 1 cell), else largest
