@@ -49,7 +49,9 @@ if(nav_core_FOUND AND costmap_2d_FOUND AND pluginlib_FOUND)
   add_library(polytope_global_planner src/cpp/polytope_global_planner.cpp)
   set_target_properties(polytope_global_planner PROPERTIES CXX_STANDARD 14 CXX_STANDARD_REQUIRED ON)
   target_compile_options(polytope_global_planner PRIVATE ${POLYTOPE_BRIDGE_WARNINGS})
-  target_include_directories(polytope_global_planner PRIVATE include ${nav_core_INCLUDE_DIRS}
+  target_include_directories(polytope_global_planner PRIVATE include)
+  # SYSTEM: -Wall -Wextra for our code, not for warnings inside the navigation headers
+  target_include_directories(polytope_global_planner SYSTEM PRIVATE ${nav_core_INCLUDE_DIRS}
     ${costmap_2d_INCLUDE_DIRS} ${pluginlib_INCLUDE_DIRS})
   target_link_libraries(polytope_global_planner ${PROJECT_NAME}_client ${nav_core_LIBRARIES}
     ${costmap_2d_LIBRARIES} ${pluginlib_LIBRARIES})
@@ -68,6 +70,9 @@ install(TARGETS ${PROJECT_NAME}_client
 install(DIRECTORY include/${PROJECT_NAME}/
   DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(FILES bgp_plugin.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# robot stand-in for launch/move_base.launch (fake localisation + integrated cmd_vel)
+catkin_install_python(PROGRAMS scripts/fake_localization_tf
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
@@ -119,4 +124,5 @@ install(DIRECTORY launch config
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   add_rostest(test/rostest/planner_nodes.test)
+  add_rostest(test/rostest/planner_stress_short.test)
 endif()

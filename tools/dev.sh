@@ -4,7 +4,8 @@
 #   tools/dev.sh setup   Debian packages, virtual environment, catkin workspace (idempotent)
 #   tools/dev.sh demo    setup, then plan on a map the package generates itself
 #   tools/dev.sh test    setup, then lint, unit/property tests and rostests
-#   tools/dev.sh fuzz    setup, then the long fuzz run (HYPOTHESIS_PROFILE=long)
+#   tools/dev.sh fuzz    setup, then the long fuzz run (HYPOTHESIS_PROFILE=long, >= 10,000 cases)
+#   tools/dev.sh stress  setup, then 60 s of 20 plan requests/s while the map changes every second
 #   tools/dev.sh env     print the lines to source for an interactive shell
 #
 # Everything is built below build/ (ignored by git): build/venv, build/ws (catkin workspace with
@@ -170,6 +171,10 @@ case "${1:-}" in
   unit) setup; shift; cmd_unit "$@" ;;
   rostest) setup; cmd_rostest ;;
   fuzz) setup; HYPOTHESIS_PROFILE=long cmd_unit -k fuzz ;;
+  stress)
+    setup; ros_env
+    rostest polytope_planner planner_stress.test report:="$BUILD/stress.json"
+    cat "$BUILD/stress.json" ;;
   env) echo "source $WS/devel/setup.bash; export PATH=$VENV/bin:/usr/bin:\$PATH" ;;
   *) sed -n '2,12p' "$0"; exit 2 ;;
 esac

@@ -13,8 +13,10 @@ Services
 Parameters (private)
     ``~map_file`` (str) - the yaml; empty: the package's generated demo map.
     ``~frame_id`` (str, default "map").
-    ``~republish_period`` (s, default 0: never) - publish the same map again, with a new stamp,
-    every period (for tests of map replacement).
+    ``~republish_period`` (s, default 0: never) - publish the map again, with a new stamp, every
+    period (for tests of map replacement).
+    ``~alternate`` (bool, default false) - with a period: alternate between the map and a
+    variant of it with a square obstacle added (the map really changes).
 """
 
 import rospy
@@ -22,18 +24,32 @@ from nav_msgs.msg import MapMetaData, OccupancyGrid
 from nav_msgs.srv import GetMap, GetMapResponse
 
 from ..errors import PolytopePlannerError
-from ..gridmap import load_map_yaml
+from ..gridmap import GridMap, load_map_yaml
 from ..mapgen import demo_map
 from . import conversions as conv
 
 __all__ = ["main"]
 
 
-def load_grid_msg(map_file, frame_id):
+def load_grid(map_file, frame_id):
     if map_file:
-        grid = load_map_yaml(map_file, unknown_as_obstacle=False, frame_id=frame_id)
-    else:
-        grid = demo_map()
+        return load_map_yaml(map_file, unknown_as_obstacle=False, frame_id=frame_id)
+    return demo_map(frame_id=frame_id)
+
+
+def variant(grid):
+    """The grid with a square obstacle (a fifth of the smaller side) added at (h/4, 3w/8)."""
+    occ = grid.occupied.copy()
+    h, w = occ.shape
+    s = max(1, min(h, w) // 10)
+    r, c = h // 4, 3 * w // 8
+    occ[max(0, r - s) : r + s, max(0, c - s) : c + s] = True
+    unknown = grid.unknown.copy()
+    unknown[occ] = False
+    return GridMap(occ, unknown, grid.resolution, grid.origin, grid.frame_id)
+
+
+def grid_msg(grid):
     return conv.gridmap_to_occupancy_grid(grid, values=getattr(grid, "values", None))
 
 
@@ -42,22 +58,29 @@ def main(argv=None):
     map_file = rospy.get_param("~map_file", "")
     frame_id = rospy.get_param("~frame_id", "map")
     period = float(rospy.get_param("~republish_period", 0.0))
+    alternate = bool(rospy.get_param("~alternate", False))
     try:
-        msg = load_grid_msg(map_file, frame_id)
+        grid = load_grid(map_file, frame_id)
     except PolytopePlannerError as exc:
         rospy.logfatal("map_yaml_publisher: cannot load %r: %s", map_file, exc)
         return 1
+    msgs = [grid_msg(grid)] + ([grid_msg(variant(grid))] if alternate else [])
+    current = {"k": 0}
     pub = rospy.Publisher("map", OccupancyGrid, queue_size=1, latch=True)
     pub_meta = rospy.Publisher("map_metadata", MapMetaData, queue_size=1, latch=True)
 
     def publish():
+        msg = msgs[current["k"] % len(msgs)]
+        current["k"] += 1
         msg.header.stamp = rospy.Time.now()
         msg.info.map_load_time = msg.header.stamp
         pub.publish(msg)
         pub_meta.publish(msg.info)
+        current["msg"] = msg
 
-    rospy.Service("static_map", GetMap, lambda _req: GetMapResponse(map=msg))
+    rospy.Service("static_map", GetMap, lambda _req: GetMapResponse(map=current["msg"]))
     publish()
+    msg = msgs[0]
     rospy.loginfo(
         "map_yaml_publisher: %s (%dx%d, %.3f m/cell)",
         map_file or "demo map",
