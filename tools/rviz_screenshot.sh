@@ -15,7 +15,9 @@ done
 if [ -n "${missing:-}" ]; then
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $missing
 fi
+set +u
 eval "$("$REPO/tools/dev.sh" env)"
+set -u
 export ROS_HOME="$REPO/build/ros_home"
 DISPLAY_NUM=:97
 Xvfb "$DISPLAY_NUM" -screen 0 1200x800x24 >/dev/null 2>&1 &

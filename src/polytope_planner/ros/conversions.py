@@ -222,6 +222,7 @@ def polytope_map_to_markers(pmap, header, ns="polytopes", indices=None, color=No
     fill.action = Marker.ADD
     fill.pose.orientation.w = 1.0
     fill.scale.x = fill.scale.y = fill.scale.z = 1.0
+    fill.color = ColorRGBA(1.0, 1.0, 1.0, alpha)  # rviz needs a non-zero alpha besides colors
     lines = Marker()
     lines.header = header
     lines.ns = ns + "/outline"
