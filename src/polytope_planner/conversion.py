@@ -120,10 +120,9 @@ def blocks_to_dense(blocks: np.ndarray) -> np.ndarray:
     """Dense ``A(d, n)`` (``n x nbar``) from its stacked blocks."""
     m, dp1, _ = blocks.shape
     d = dp1 - 1
-    n, nbar = m + d, m * d + 1
-    A = np.zeros((n, nbar))
-    for j in range(m):
-        A[j : j + d + 1, j * d : j * d + d + 1] = blocks[j]
+    A = np.zeros((m + d, m * d + 1))
+    rows, cols, keep = _sparse_indices(m, d)
+    A[rows, cols] = blocks[keep]
     return A
 
 

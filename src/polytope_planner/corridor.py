@@ -21,6 +21,7 @@ this case is rare.
 Every set is stored both as half-spaces ``A x <= b`` (unit rows) and as ccw vertices.
 """
 
+import math
 from dataclasses import dataclass
 from typing import List, Optional, Sequence, Tuple
 
@@ -130,30 +131,42 @@ def _dedupe(V: np.ndarray, tol: float = GEOM_TOL) -> np.ndarray:
 
 
 def convex_hull(points, tol: float = GEOM_TOL) -> np.ndarray:
-    """Counter-clockwise convex hull (Andrew's monotone chain); collinear points (within
-    ``tol`` metres of the hull edge) are dropped."""
+    """Counter-clockwise convex hull (Andrew's monotone chain with an exact turn test), then
+    the vertices within ``tol`` metres of the line through their two neighbours are dropped.
+
+    (A tolerance inside the chain itself is wrong: points on a near-vertical line whose ``x``
+    differ by round-off sort out of order along the line, and the real end point would be
+    popped as "collinear".)
+    """
     P = sorted(set(map(tuple, np.asarray(points, dtype=float).reshape(-1, 2).tolist())))
     if len(P) <= 2:
         return np.array(P, dtype=float).reshape(-1, 2)
 
-    def keep_left(chain, p):
-        # pop while chain[-2] -> chain[-1] -> p does not turn left by more than tol
-        while len(chain) >= 2:
-            (ox, oy), (ax, ay) = chain[-2], chain[-1]
-            ex, ey = ax - ox, ay - oy
-            cr = ex * (p[1] - oy) - ey * (p[0] - ox)
-            if cr > tol * max(1e-300, (ex * ex + ey * ey) ** 0.5, abs(p[0] - ox) + abs(p[1] - oy)):
-                break
-            chain.pop()
-        chain.append(p)
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
     lower: List[Tuple[float, float]] = []
     for p in P:
-        keep_left(lower, p)
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0.0:
+            lower.pop()
+        lower.append(p)
     upper: List[Tuple[float, float]] = []
     for p in reversed(P):
-        keep_left(upper, p)
-    return np.array(lower[:-1] + upper[:-1], dtype=float)
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0.0:
+            upper.pop()
+        upper.append(p)
+    H = lower[:-1] + upper[:-1]
+    changed = True
+    while changed and len(H) > 3:
+        changed = False
+        for i in range(len(H)):
+            o, a, b = H[i - 1], H[i], H[(i + 1) % len(H)]
+            base = math.hypot(b[0] - o[0], b[1] - o[1])
+            if cross(o, a, b) <= tol * base:  # a is (nearly) on the segment o-b
+                del H[i]
+                changed = True
+                break
+    return np.array(H, dtype=float)
 
 
 def _polygon_set(vertices: np.ndarray) -> ConvexSet:

@@ -81,7 +81,9 @@ class PathOptions:
 
     degree : B-spline degree, 1..5 (default 3).
     method : ``"bezier_guarantee"`` (default) | ``"bezier_min"`` | ``"bspline_guarantee"``.
-    solver : ``"ipopt"`` (default, cyipopt) | ``"highs"`` | ``"pyomo_ipopt"`` | ``"pyomo_highs"``.
+    solver : ``"ipopt"`` (default, cyipopt) | ``"ipm"`` (banded interior point, fastest) |
+        ``"highs"`` | ``"pyomo_ipopt"`` | ``"pyomo_highs"`` (see
+        :mod:`polytope_planner.optimisation`).
     sample_spacing : spacing of the returned path points along the curve, metres (0.05).
     time_limit : seconds for the optimisation (IPOPT ``max_cpu_time``; default 1.0); when it
         is exceeded the algebraic feasible point is returned.

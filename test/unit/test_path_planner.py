@@ -205,6 +205,72 @@ def test_tjunction_rule():
     assert poly(cor.extended[0].vertices).equals(Polygon([(1, 0.5), (4, 0.5), (4, 1.5), (1, 1.5)]))
 
 
+def hull_contains(H, pts, tol=1e-9):
+    from polytope_planner.polytope_map import halfspaces_from_vertices
+
+    A, b = halfspaces_from_vertices(H)
+    return float((np.asarray(pts) @ A.T - b).max()) <= tol
+
+
+def test_convex_hull_with_round_off_on_a_vertical_edge():
+    """Regression (aws_bookstore): three points on x = -0.35 whose x differ by 1e-16 sort out
+    of order along the line; the true end point (-0.35, -2.968) must stay a vertex."""
+    from polytope_planner.corridor import convex_hull
+
+    pts = [
+        [0.23180194846605495, -2.3999999999999995],
+        [0.7000000000000011, -1.9318019484660542],
+        [-0.34999999999999964, -2.0],
+        [-0.34999999999999964, -2.968198051533946],
+        [-0.34999999999999976, -1.3933913364835517],
+        [0.7000000000000011, -0.9318019484660542],
+        [0.5568019484660542, -0.7249999999999996],
+        [0.331569509214944, -0.39976756074888975],
+    ]
+    H = convex_hull(pts)
+    assert hull_contains(H, pts) and is_convex_ccw(H)
+    assert [-0.34999999999999964, -2.968198051533946] in H.tolist()
+    assert len(H) == 7  # (-0.35, -2.0) is on the edge, dropped
+
+
+@given(
+    n=st.integers(3, 12),
+    seed=st.integers(0, 2**31),
+    jitter=st.sampled_from([0.0, 1e-16, 1e-13, 1e-10]),
+)
+def test_convex_hull_contains_its_points(n, seed, jitter):
+    from polytope_planner.corridor import convex_hull
+
+    rng = np.random.default_rng(seed)
+    V = rng.uniform(-5, 5, size=(n, 2))
+    # add points on edges and copies with round-off: the hard cases
+    t = rng.uniform(0, 1, size=(n, 1))
+    pts = np.vstack(
+        [V, V + t * (np.roll(V, -1, axis=0) - V), V + rng.normal(scale=jitter, size=V.shape)]
+    )
+    pts[:, 0] = np.where(rng.uniform(size=len(pts)) < 0.3, np.round(pts[:, 0], 1), pts[:, 0])
+    H = convex_hull(pts)
+    if len(H) < 3:
+        return
+    assert is_convex_ccw(H)
+    assert hull_contains(H, pts, tol=1e-8)
+
+
+@pytest.mark.parametrize("name", ["aws_bookstore", "willow_2010"])
+def test_corridor_invariants_on_every_portal_of_a_real_map(name):
+    """S_k ⊂ X_k, T_k ⊂ X_k ∩ S_{k+1} (so T_k ⊂ X_{k+1}), X_k convex, for every directed
+    portal of the map."""
+    _, pm = real_map(name)
+    for p in pm.portals:
+        for a, b in ((p.i, p.j), (p.j, p.i)):
+            cor = build_corridor(pm, (a, b))
+            X, T = cor.extended[0], cor.transitions[0]
+            assert X.violation(pm.polytopes[a].vertices).max() <= 1e-9
+            assert X.violation(T.vertices).max() <= 1e-9
+            assert cor.polytopes[1].violation(T.vertices).max() <= 1e-9
+            assert is_convex_ccw(X.vertices)
+
+
 def test_corridor_rejects_non_neighbours():
     pm, _, _ = rung_map(4, 0)
     with pytest.raises(InvalidParameterError, match="not neighbours"):
@@ -268,6 +334,25 @@ def test_bezier_min_infeasible_falls_back_to_bezier_guarantee():
         check_path(path, seq, opts)
         assert path.method == "bezier_guarantee"
         assert path.fallback_reason.startswith("bezier_min: infeasible")
+
+
+def test_ipm_backend_on_tjunctions_and_infeasible_problems():
+    pm = step_map([(0.0, 2.0), (0.5, 1.5), (0.0, 3.0), (1.0, 2.5)], [0.0, 2.0, 3.0, 5.0, 6.0])
+    seq = sequence(pm, (0, 1, 2, 3), (0.3, 0.2), (5.7, 2.3))
+    cor = build_corridor(pm, seq.indices)
+    for method in op.METHODS:
+        problem = build_problem(cor, seq.start, seq.goal, 3, method)
+        assert problem.A_eq.shape[0] > 0  # the T-junction portal lines
+        ref, r = solve_problem(problem, "ipopt"), solve_problem(problem, "ipm")
+        assert r.ok and problem.cost(r.x) == pytest.approx(problem.cost(ref.x), rel=1e-6)
+        assert problem.max_violation(r.x) <= 1e-9
+    pm, seq = wedge_map()
+    problem = build_problem(build_corridor(pm, seq.indices), seq.start, seq.goal, 3, "bezier_min")
+    assert not solve_problem(problem, "ipm").ok
+    opts = PathOptions(method="bezier_min", solver="ipm")
+    path = plan_path(pm, seq, options=opts)
+    check_path(path, seq, opts)
+    assert path.method == "bezier_guarantee" and path.solver == "ipm"
 
 
 def failing_solver(*args, **kwargs):
@@ -377,7 +462,7 @@ def test_solvers_agree(method, d):
     assert ref.ok
     c0 = problem.cost(ref.x)
     assert problem.max_violation(ref.x, tightened=True) <= 1e-8
-    for solver in ("highs", "pyomo_ipopt", "pyomo_highs"):
+    for solver in ("ipm", "highs", "pyomo_ipopt", "pyomo_highs"):
         r = solve_problem(problem, solver)
         assert r.ok, (solver, r.status)
         assert problem.cost(r.x) == pytest.approx(c0, rel=1e-6), solver

@@ -1,0 +1,288 @@
+#!/usr/bin/env python3
+"""Benchmark of the B-spline path stage (issue 5): speed and path quality.
+
+Prints Markdown tables (save them with ``> benchmark/bench_path_planner.md``):
+
+1. ``A(d, n)`` computed from scratch (closed form), median over repetitions.
+2. Per map and query: sequence search + optimisation + certificate (``find_sequence`` plus
+   ``plan_path`` with the grid) with IPOPT, for each method and degree 2..5; path length over
+   the exact shortest length (``sequence.length``: the funnel path of the corridor, which the
+   sequence search proves is the shortest collision-free path of the region); fall-backs.
+3. The default (``bezier_guarantee``, degree 3) with every solver backend.
+4. Where the time of the default goes.
+
+Maps: the shared maps (``../shared/maps``, or ``$POLYTOPE_PLANNER_MAPS``) plus the package's
+demo map and one random map. Queries: start/goal pairs drawn uniformly (by area) in the primary
+region, fixed seed. Run::
+
+    build/venv/bin/python benchmark/bench_path_planner.py [--queries 30] [--maps a,b]
+"""
+
+import argparse
+import os
+import platform
+import sys
+import time
+from collections import defaultdict
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+sys.path.insert(0, os.path.join(REPO, "src"))
+
+from polytope_planner import conversion  # noqa: E402
+from polytope_planner.gridmap import load_map_yaml  # noqa: E402
+from polytope_planner.map_builder import build_polytope_map  # noqa: E402
+from polytope_planner.mapgen import demo_map, random_map  # noqa: E402
+from polytope_planner.path_planner import PathOptions, plan_path  # noqa: E402
+from polytope_planner.sequence import find_sequence  # noqa: E402
+
+MAPS_DIR = os.environ.get(
+    "POLYTOPE_PLANNER_MAPS", os.path.join(os.path.dirname(REPO), "shared", "maps")
+)
+SHARED = {
+    "tb3_world": "tb3_world/map.yaml",
+    "aws_bookstore": "aws_bookstore/map.yaml",
+    "aws_small_house": "aws_small_house/map.yaml",
+    "nav2_depot": "nav2_depot/depot.yaml",
+    "willow_2010": "willow_2010/willow-2010-02-18-0.10.yaml",
+    "nav2_planner_bench_100by100_20": "nav2_planner_bench_100by100_20/100by100_20.yaml",
+}
+METHODS = ("bezier_guarantee", "bezier_min", "bspline_guarantee")
+DEGREES = (2, 3, 4, 5)
+SOLVERS = ("ipopt", "ipm", "highs", "pyomo_ipopt", "pyomo_highs")
+
+
+def load_maps(names):
+    out = []
+    for name in names:
+        if name == "demo_map":
+            grid = demo_map()
+        elif name == "random_map_7":
+            grid = random_map(7)
+        else:
+            path = os.path.join(MAPS_DIR, SHARED[name])
+            if not os.path.exists(path):
+                print("<!-- %s not found at %s: skipped -->" % (name, path))
+                continue
+            grid = load_map_yaml(path)
+        out.append((name, grid, build_polytope_map(grid)))
+    return out
+
+
+def draw_queries(pmap, count, seed):
+    rng = np.random.default_rng(seed)
+    prim = [k for k, p in enumerate(pmap.polytopes) if p.region == pmap.primary_region]
+    area = np.array([pmap.polytopes[k].area for k in prim])
+    pts = []
+    for _ in range(count):
+        pair = []
+        for k in rng.choice(prim, size=2, p=area / area.sum()):
+            V = pmap.polytopes[k].vertices
+            pair.append(rng.dirichlet(np.ones(len(V))) @ V)
+        pts.append(pair)
+    return pts
+
+
+def med(v):
+    return float(np.median(v)) if len(v) else float("nan")
+
+
+def bench_conversion(reps):
+    print("## A(d, n) from scratch (closed form, `compute_conversion_blocks`)\n")
+    print("Median of %d runs, milliseconds; `dense` adds building the n x nbar matrix.\n" % reps)
+    ns = (10, 60, 200, 500)
+    print("| d | " + " | ".join("n=%d" % n for n in ns) + " | dense n=500 |")
+    print("|---|" + "---:|" * (len(ns) + 1))
+    for d in (2, 3, 4, 5):
+        row = []
+        for n in ns:
+            ts = []
+            for _ in range(reps):
+                t0 = time.perf_counter()
+                conversion.compute_conversion_blocks(d, n)
+                ts.append(time.perf_counter() - t0)
+            row.append("%.3f" % (1e3 * med(ts)))
+        ts = []
+        for _ in range(max(5, reps // 10)):
+            t0 = time.perf_counter()
+            conversion.blocks_to_dense(conversion.compute_conversion_blocks(d, 500))
+            ts.append(time.perf_counter() - t0)
+        print("| %d | %s | %.3f |" % (d, " | ".join(row), 1e3 * med(ts)))
+    print()
+
+
+def plan_all(maps, nq, solver="ipopt", methods=METHODS, degrees=DEGREES):
+    """rows: dict per (map, method, degree) -> list of per-query records."""
+    rows = defaultdict(list)
+    for mi, (name, grid, pm) in enumerate(maps):
+        for s, g in draw_queries(pm, nq, 1000 + mi):
+            t0 = time.perf_counter()
+            seq = find_sequence(pm, s, g)
+            seq_ms = 1e3 * (time.perf_counter() - t0)
+            if seq.q < 2:
+                continue
+            for method in methods:
+                for d in degrees:
+                    t1 = time.perf_counter()
+                    path = plan_path(
+                        pm, seq, grid, PathOptions(degree=d, method=method, solver=solver)
+                    )
+                    ms = 1e3 * (time.perf_counter() - t1)
+                    rows[(name, method, d)].append(
+                        dict(
+                            q=seq.q,
+                            seq_ms=seq_ms,
+                            path_ms=ms,
+                            total_ms=seq_ms + ms,
+                            ratio=path.length / seq.length,
+                            method=path.method,
+                            clearance=path.min_clearance,
+                            t=path.timings_ms,
+                        )
+                    )
+    return rows
+
+
+def table_quality(maps, rows):
+    print("## Speed and path quality per map, method and degree (IPOPT)\n")
+    print(
+        "`time` = sequence + optimisation + certificate (ms, median over the queries with "
+        "q <= 20 / over all queries); `ratio` = path length / exact shortest length; "
+        "`fallback`: queries where another method produced the path.\n"
+    )
+    print(
+        "| map | method | d | queries | q median (max) | time q<=20 | time all | ratio median |"
+        " ratio worst | fallback | min clearance (m) |"
+    )
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for name, _, _ in maps:
+        for method in METHODS:
+            for d in DEGREES:
+                r = rows.get((name, method, d), [])
+                if not r:
+                    continue
+                qs = [x["q"] for x in r]
+                small = [x["total_ms"] for x in r if x["q"] <= 20]
+                fb = sum(x["method"] != method for x in r)
+                print(
+                    "| %s | %s | %d | %d | %d (%d) | %.1f | %.1f | %.4f | %.4f | %d | %.3f |"
+                    % (
+                        name, method, d, len(r), med(qs), max(qs), med(small),
+                        med([x["total_ms"] for x in r]), med([x["ratio"] for x in r]),
+                        max(x["ratio"] for x in r), fb, min(x["clearance"] for x in r),
+                    )
+                )  # fmt: skip
+    print()
+
+
+def table_summary(rows):
+    print("## Summary over all maps (IPOPT)\n")
+    print(
+        "| method | d | queries | time q<=20 median | time q<=20 p90 | ratio median | ratio worst |"
+    )
+    print("|---|---|---:|---:|---:|---:|---:|")
+    for method in METHODS:
+        for d in DEGREES:
+            r = [x for (m, mm, dd), v in rows.items() if mm == method and dd == d for x in v]
+            if not r:
+                continue
+            small = [x["total_ms"] for x in r if x["q"] <= 20]
+            print(
+                "| %s | %d | %d | %.1f | %.1f | %.4f | %.4f |"
+                % (
+                    method, d, len(r), med(small), float(np.percentile(small, 90)),
+                    med([x["ratio"] for x in r]), max(x["ratio"] for x in r),
+                )
+            )  # fmt: skip
+    print()
+
+
+def table_solvers(maps, nq):
+    print("## Solver backends, default method (bezier_guarantee, d = 3)\n")
+    print(
+        "`time` as above (median, q <= 20 / all); `cost vs ipopt` = largest relative difference "
+        "of the optimal cost from IPOPT's on the same queries.\n"
+    )
+    print("| solver | queries | time q<=20 | time all | worst cost vs ipopt | fallbacks |")
+    print("|---|---:|---:|---:|---:|---:|")
+    base = None
+    for solver in SOLVERS:
+        rows = defaultdict(list)
+        costs = []
+        for mi, (_name, grid, pm) in enumerate(maps):
+            for s, g in draw_queries(pm, nq, 1000 + mi):
+                t0 = time.perf_counter()
+                seq = find_sequence(pm, s, g)
+                if seq.q < 2:
+                    continue
+                path = plan_path(pm, seq, grid, PathOptions(solver=solver, time_limit=5.0))
+                rows["all"].append((seq.q, 1e3 * (time.perf_counter() - t0), path.method))
+                costs.append(path.cost)
+        costs = np.array(costs)
+        if base is None:
+            base = costs
+        r = rows["all"]
+        worst = float(np.max(np.abs(costs - base) / base))
+        fallbacks = sum(m != "bezier_guarantee" for _, _, m in r)
+        print(
+            "| %s | %d | %.1f | %.1f | %.1e | %d |"
+            % (solver, len(r), med([t for q, t, _ in r if q <= 20]), med([t for _, t, _ in r]),
+               worst, fallbacks)
+        )  # fmt: skip
+    print()
+
+
+def table_breakdown(rows):
+    print("## Where the time goes (bezier_guarantee, d = 3, IPOPT, queries with q <= 20)\n")
+    r = [x for (m, mm, dd), v in rows.items() if mm == "bezier_guarantee" and dd == 3 for x in v]
+    r = [x for x in r if x["q"] <= 20]
+    keys = ["corridor_ms", "build_ms", "solve_ms", "certificate_ms", "sampling_ms"]
+    print("| sequence | " + " | ".join(k[:-3] for k in keys) + " | plan_path total |")
+    print("|---:|" + "---:|" * (len(keys) + 1))
+    print(
+        "| %.2f | %s | %.2f |"
+        % (
+            med([x["seq_ms"] for x in r]),
+            " | ".join("%.2f" % med([x["t"][k] for x in r]) for k in keys),
+            med([x["t"]["total_ms"] for x in r]),
+        )
+    )
+    print()
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--queries", type=int, default=30)
+    ap.add_argument("--solver-queries", type=int, default=15)
+    ap.add_argument("--maps", default=",".join(list(SHARED) + ["demo_map", "random_map_7"]))
+    ap.add_argument("--reps", type=int, default=200)
+    args = ap.parse_args(argv)
+    print("# bench_path_planner\n")
+    print(
+        "Machine: %s, %s, Python %s, %d CPUs (shared with other jobs). Command: "
+        "`build/venv/bin/python benchmark/bench_path_planner.py %s`\n"
+        % (
+            platform.processor() or platform.machine(),
+            platform.platform(),
+            platform.python_version(),
+            os.cpu_count(),
+            " ".join(argv if argv is not None else sys.argv[1:]),
+        )
+    )
+    bench_conversion(args.reps)
+    maps = load_maps([m for m in args.maps.split(",") if m])
+    # warm-up: library loading, first IPOPT call
+    name, grid, pm = maps[0]
+    s, g = draw_queries(pm, 1, 0)[0]
+    plan_path(pm, find_sequence(pm, s, g), grid)
+    rows = plan_all(maps, args.queries)
+    table_summary(rows)
+    table_breakdown(rows)
+    table_solvers(maps, args.solver_queries)
+    table_quality(maps, rows)
+
+
+if __name__ == "__main__":
+    main()
