@@ -50,6 +50,7 @@ private:
   void publishPlan(const std::vector<geometry_msgs::PoseStamped>& plan);
 
   std::string name_;
+  std::string log_name_ = "PolytopeGlobalPlanner";  ///< private namespace, prefixes messages
   std::string global_frame_;
   std::unique_ptr<PlanServiceClient> client_;
   std::string init_error_;  ///< why initialize() failed, reported by makePlan()

@@ -136,8 +136,9 @@ PlanResult fromOutcome(CallOutcome outcome, const PlanServiceConfig& config)
     case CallOutcome::Failed:
       return failure(PlanFailure::CallFailed,
                      "call to service " + name +
-                         " failed (its handler raised an error or the connection was lost; see the "
-                         "roscpp error above and the planner node's log)");
+                         " failed (its handler raised an error, the connection was lost, or the "
+                         "service has another type than " +
+                         toString(config.type) + "; see the roscpp error above and the planner node's log)");
     case CallOutcome::Ok:
       break;
   }

@@ -20,11 +20,12 @@ void PolytopeGlobalPlanner::initialize(std::string name, costmap_2d::Costmap2DRO
 {
   if (client_)
   {
-    ROS_WARN("PolytopeGlobalPlanner %s: already initialized, doing nothing", name_.c_str());
+    ROS_WARN("%s: already initialized, doing nothing", log_name_.c_str());
     return;
   }
   name_ = std::move(name);
   ros::NodeHandle private_nh("~/" + name_);
+  log_name_ = private_nh.getNamespace();  // e.g. /move_base/PolytopeGlobalPlanner
   plan_pub_ = private_nh.advertise<nav_msgs::Path>("plan", 1);
   global_frame_ = costmap_ros != nullptr ? costmap_ros->getGlobalFrameID() : std::string();
 
@@ -39,19 +40,18 @@ void PolytopeGlobalPlanner::initialize(std::string name, costmap_2d::Costmap2DRO
   catch (const std::invalid_argument& e)
   {
     init_error_ = e.what();
-    ROS_ERROR("PolytopeGlobalPlanner %s: not initialized: %s", name_.c_str(), init_error_.c_str());
+    ROS_ERROR("%s: not initialized: %s", log_name_.c_str(), init_error_.c_str());
     return;
   }
 
   const PlanServiceConfig& config = client_->config();
-  ROS_INFO("PolytopeGlobalPlanner %s: planning with %s (%s, timeout %.2f s, frame %s)", name_.c_str(),
+  ROS_INFO("%s: PolytopeGlobalPlanner planning with %s (%s, timeout %.2f s, frame %s)", log_name_.c_str(),
            config.service_name.c_str(), toString(config.type).c_str(), config.timeout,
            config.frame_id.empty() ? "not checked" : config.frame_id.c_str());
   if (!client_->serviceExists())
   {
-    ROS_WARN("PolytopeGlobalPlanner %s: service %s is not advertised yet; makePlan fails until "
-             "bspline_path_planner_node is up",
-             name_.c_str(), config.service_name.c_str());
+    ROS_WARN("%s: service %s is not advertised yet; makePlan fails until bspline_path_planner_node is up",
+             log_name_.c_str(), config.service_name.c_str());
   }
 }
 
@@ -73,14 +73,14 @@ bool PolytopeGlobalPlanner::makePlan(const geometry_msgs::PoseStamped& start,
   {
     last_result_ = PlanResult();
     last_result_.reason = init_error_.empty() ? "initialize() was not called" : init_error_;
-    ROS_ERROR("PolytopeGlobalPlanner %s: not initialized: %s", name_.c_str(), last_result_.reason.c_str());
+    ROS_ERROR("%s: not initialized: %s", log_name_.c_str(), last_result_.reason.c_str());
     return false;
   }
 
   last_result_ = client_->plan(start, goal);
   if (!last_result_.ok)
   {
-    ROS_ERROR("PolytopeGlobalPlanner %s: no plan from (%.2f, %.2f) to (%.2f, %.2f) [%s]: %s", name_.c_str(),
+    ROS_ERROR("%s: no plan from (%.2f, %.2f) to (%.2f, %.2f) [%s]: %s", log_name_.c_str(),
               start.pose.position.x, start.pose.position.y, goal.pose.position.x, goal.pose.position.y,
               toString(last_result_.failure).c_str(), last_result_.reason.c_str());
     publishPlan(plan);
@@ -88,7 +88,7 @@ bool PolytopeGlobalPlanner::makePlan(const geometry_msgs::PoseStamped& start,
   }
   plan = last_result_.plan;
   cost = last_result_.length;
-  ROS_DEBUG("PolytopeGlobalPlanner %s: %zu poses, %.2f m in %.3f s", name_.c_str(), plan.size(), cost,
+  ROS_DEBUG("%s: %zu poses, %.2f m in %.3f s", log_name_.c_str(), plan.size(), cost,
             last_result_.elapsed);
   publishPlan(plan);
   return true;

@@ -75,64 +75,69 @@ private:
   std::chrono::steady_clock::time_point at_;
 };
 
+geometry_msgs::PoseStamped pose(const std::string& frame, double x, double y, double yaw)
+{
+  geometry_msgs::PoseStamped p;
+  p.header.frame_id = frame;
+  p.pose.position.x = x;
+  p.pose.position.y = y;
+  p.pose.orientation.z = std::sin(0.5 * yaw);
+  p.pose.orientation.w = std::cos(0.5 * yaw);
+  return p;
+}
+
 TEST(MoveBase, GoalProducesOurPlan)
 {
   ros::NodeHandle nh;
   ros::NodeHandle pnh("~");
   double start_x = 2.0, start_y = 2.0, goal_x = 8.5, goal_y = 1.5, goal_yaw = 0.5;
+  double warm_x = 2.0, warm_y = 6.0;
   std::string plan_topic = "/move_base/PolytopeGlobalPlanner/plan";
   std::string frame = "map";
   pnh.param("start_x", start_x, start_x);
   pnh.param("start_y", start_y, start_y);
   pnh.param("goal_x", goal_x, goal_x);
   pnh.param("goal_y", goal_y, goal_y);
+  pnh.param("warm_up_x", warm_x, warm_x);
+  pnh.param("warm_up_y", warm_y, warm_y);
   pnh.param("plan_topic", plan_topic, plan_topic);
   pnh.param("frame", frame, frame);
 
   PlanListener listener(nh, plan_topic);
   ros::Publisher goal_pub = nh.advertise<geometry_msgs::PoseStamped>("/move_base_simple/goal", 1);
 
-  // move_base up (it subscribes to the goal topic once its costmaps and plugins are loaded),
-  // our plugin's topic advertised, and the planner node serving.
-  const auto ready_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  // move_base up (it subscribes to the goal topic once its costmaps and plugins are loaded)
+  // and the planner node serving.
   polytope_planner::PlanServiceConfig cfg;
-  const polytope_planner::PlanServiceClient probe(cfg);
+  cfg.timeout = 60.0;
+  cfg.frame_id = frame;
+  const polytope_planner::PlanServiceClient client(cfg);
+  const auto ready_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
   while (ros::ok() && std::chrono::steady_clock::now() < ready_deadline &&
-         (goal_pub.getNumSubscribers() == 0 || !probe.serviceExists()))
+         (goal_pub.getNumSubscribers() == 0 || !client.serviceExists()))
   {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   ASSERT_GT(goal_pub.getNumSubscribers(), 0u) << "move_base does not subscribe to /move_base_simple/goal";
-  ASSERT_TRUE(probe.serviceExists()) << cfg.service_name << " not advertised";
+  ASSERT_TRUE(client.serviceExists()) << cfg.service_name << " not advertised";
   std::this_thread::sleep_for(std::chrono::seconds(1));  // let the subscriptions connect
 
-  // Warm the planner node up (it builds its polytope map from /map): plan once directly.
-  cfg.timeout = 60.0;
-  cfg.frame_id = frame;
-  geometry_msgs::PoseStamped start;
-  start.header.frame_id = frame;
-  start.pose.position.x = start_x;
-  start.pose.position.y = start_y;
-  start.pose.orientation.w = 1.0;
-  geometry_msgs::PoseStamped goal;
-  goal.header.frame_id = frame;
-  goal.pose.position.x = goal_x;
-  goal.pose.position.y = goal_y;
-  goal.pose.orientation.z = std::sin(0.5 * goal_yaw);
-  goal.pose.orientation.w = std::cos(0.5 * goal_yaw);
-  const polytope_planner::PlanServiceClient client(cfg);
-  polytope_planner::PlanResult direct;
+  // The planner node builds its polytope map from /map: wait for it with a plan to another
+  // goal, so that the move_base goal below is timed on a ready node but not a repeated request.
+  const geometry_msgs::PoseStamped start = pose(frame, start_x, start_y, 0.0);
+  polytope_planner::PlanResult warm;
   const auto warm_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   do
   {
-    direct = client.plan(start, goal);
-    if (!direct.ok)
+    warm = client.plan(start, pose(frame, warm_x, warm_y, 0.0));
+    if (!warm.ok)
     {
       std::this_thread::sleep_for(std::chrono::milliseconds(250));
     }
-  } while (!direct.ok && ros::ok() && std::chrono::steady_clock::now() < warm_deadline);
-  ASSERT_TRUE(direct.ok) << "direct plan_path call failed: " << direct.reason;
+  } while (!warm.ok && ros::ok() && std::chrono::steady_clock::now() < warm_deadline);
+  ASSERT_TRUE(warm.ok) << "warm-up plan_path call failed: " << warm.reason;
 
+  geometry_msgs::PoseStamped goal = pose(frame, goal_x, goal_y, goal_yaw);
   goal.header.stamp = ros::Time::now();
   const auto sent = std::chrono::steady_clock::now();
   goal_pub.publish(goal);
@@ -142,21 +147,25 @@ TEST(MoveBase, GoalProducesOurPlan)
   ASSERT_TRUE(listener.waitNonEmpty(60.0, plan, received))
       << "no plan on " << plan_topic << " (empty plans seen: " << listener.emptyCount() << ")";
   const double goal_to_plan = std::chrono::duration<double>(received - sent).count();
-  ROS_INFO("move_base -> PolytopeGlobalPlanner: plan of %zu poses (%.2f m) %.3f s after the goal; direct "
-           "plan_path call: %zu poses in %.3f s",
+
+  // the same request straight to the node, for comparison
+  const polytope_planner::PlanResult direct = client.plan(start, goal);
+  ASSERT_TRUE(direct.ok) << direct.reason;
+  ROS_INFO("move_base -> PolytopeGlobalPlanner: plan of %zu poses (%.2f m) %.3f s after the goal; the same "
+           "request to plan_path directly: %zu poses in %.3f s",
            plan.poses.size(), polytope_planner::pathLength(plan.poses), goal_to_plan, direct.plan.size(),
            direct.elapsed);
   RecordProperty("goal_to_plan_ms", static_cast<int>(std::lround(goal_to_plan * 1e3)));
 
   EXPECT_EQ(plan.header.frame_id, frame);
   ASSERT_GE(plan.poses.size(), 2u);
-  // move_base plans from the robot pose in the global costmap: the fake localisation's start
+  // move_base plans from the robot pose in its global costmap: the fake localisation's start
   const auto& first = plan.poses.front().pose.position;
   const auto& last = plan.poses.back().pose;
   EXPECT_LT(std::hypot(first.x - start_x, first.y - start_y), 0.05);
   EXPECT_LT(std::hypot(last.position.x - goal_x, last.position.y - goal_y), 0.05);
   EXPECT_NEAR(last.orientation.z, goal.pose.orientation.z, 1e-6);  // goal orientation kept
-  // the same B-spline the node gives directly (same map, same start and goal)
+  // our B-spline: the node gives the same path for the same request
   EXPECT_NEAR(polytope_planner::pathLength(plan.poses), direct.length, 0.02);
   EXPECT_EQ(plan.poses.size(), direct.plan.size());
 }
