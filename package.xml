@@ -24,7 +24,6 @@
   <depend>nav_core</depend>
   <depend>costmap_2d</depend>
   <depend>tf2_ros</depend>
-  <depend>tf2_geometry_msgs</depend>
 
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>rospy</exec_depend>
