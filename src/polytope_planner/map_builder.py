@@ -62,11 +62,17 @@ LOG = logging.getLogger("polytope_planner")
 #: valid values of ``MapBuildOptions.join_style``
 JOIN_STYLES = ("mitre", "round")
 
+#: pieces of the partition smaller than this (cells^2) are dropped as slivers
+MIN_PIECE_AREA_CELLS = 1e-6
+
 #: GEOS mitre limit (a mitre longer than this many offsets is bevelled)
 MITRE_LIMIT = 5.0
 
 #: vertices closer than this (cells) to the line of their neighbours are removed
 COLLINEAR_TOL_CELLS = 1e-4
+
+#: the eroded free space is snapped to a grid of this size (cells) before the partition
+SNAP_CELLS = 1e-5
 
 
 @dataclass(frozen=True)
@@ -78,8 +84,9 @@ class MapBuildOptions:
     safety_offset : o_p, clearance kept from every obstacle (m), >= 0.
     rdp_outer : RDP tolerance of the workspace boundary (m); None = half a cell.
     rdp_inner : RDP tolerance of the obstacle boundaries (m); None = half a cell.
-    min_obstacle_area : obstacles whose contour (through the cell centres) encloses less area
-        are ignored (m^2). Default 0: every obstacle cell is kept.
+    min_obstacle_area : obstacle components (8-connected, inside a free region) covering less
+        area (cells enclosed by their outer boundary x resolution^2) are ignored (m^2).
+        Default 0: every obstacle cell is kept (a positive value is unsafe near those cells).
     min_region_area : eroded free regions smaller than this are dropped (m^2); None = 4 cells.
     unknown_as_obstacle : unknown cells are obstacles (True) or free (False).
     decomposition : "hm" (constrained triangulation + Hertel-Mehlhorn) or "triangles".
@@ -171,6 +178,15 @@ class _Timer:
         self.t = now
 
 
+def _cells_enclosed(contour) -> float:
+    """Number of cells enclosed by a contour through cell centres (Pick's theorem: area +
+    half the boundary lattice points + 1), e.g. 1 for a single cell."""
+    c = contour.reshape(-1, 2).astype(np.int64)
+    steps = np.abs(np.roll(c, -1, axis=0) - c).max(axis=1).sum() if len(c) > 1 else 0
+    area = cv2.contourArea(contour) if len(c) >= 3 else 0.0
+    return area + 0.5 * float(steps) + 1.0
+
+
 def _contour_depths(parent: np.ndarray) -> np.ndarray:
     depth = np.zeros(len(parent), dtype=np.int64)
     p = parent.copy()
@@ -239,10 +255,10 @@ def _eroded_cells(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer
         shells_xy.append(sh)
         for j in children[k]:
             c = contours[j]
+            if min_obst > 0 and _cells_enclosed(c) < min_obst:
+                n_dropped += 1
+                continue
             if len(c) >= 3:
-                if min_obst > 0 and cv2.contourArea(c) < min_obst:
-                    n_dropped += 1
-                    continue
                 hj = cv2.approxPolyDP(c, eps_i, True).reshape(-1, 2)
             else:
                 hj = c.reshape(-1, 2)
@@ -395,8 +411,11 @@ def _regions(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer):
     min_area = prm["min_region_area"] / (res * res)
     if parts:
         parts = np.array(parts, dtype=object)
+        # snap to a fine grid (merges vertices closer than that, e.g. where a hole nearly
+        # touches the outer ring), then drop nearly collinear vertices
+        parts = shapely.set_precision(parts, SNAP_CELLS)
         parts = shapely.simplify(parts, COLLINEAR_TOL_CELLS, preserve_topology=True)
-        parts = shapely.get_parts(parts)  # simplification never splits, but stay safe
+        parts, _ = _explode(parts)
         parts = parts[shapely.get_type_id(parts) == 3]
         areas = shapely.area(parts)
         keep = areas >= max(min_area, 1e-9)
@@ -568,9 +587,24 @@ def build_polytope_map(grid: GridMap, options: MapBuildOptions = MapBuildOptions
     coords, pieces, part_of = convex_partition(np.array(parts, dtype=object), options.decomposition)
     timer.lap("partition")
 
-    # drop degenerate pieces (never expected; keeps the area bound)
+    # Drop slivers (area < MIN_PIECE_AREA_CELLS): triangles left between two rings of the free
+    # space that nearly touch; a passage that thin is useless. Their edges count as boundary.
     flat = _Flat(pieces)
     bkeys = _boundary_keys(parts, coords) if len(coords) else None
+    x0, y0 = coords[flat.u, 0], coords[flat.u, 1]
+    x1, y1 = coords[flat.v, 0], coords[flat.v, 1]
+    piece_area = 0.5 * np.bincount(flat.piece, weights=x0 * y1 - x1 * y0, minlength=len(pieces))
+    sliver = piece_area < MIN_PIECE_AREA_CELLS
+    n_slivers = int(np.count_nonzero(sliver))
+    if n_slivers:
+        on = sliver[flat.piece]
+        n = len(coords)
+        extra_keys = np.minimum(flat.u[on], flat.v[on]) * n + np.maximum(flat.u[on], flat.v[on])
+        bkeys = np.unique(np.concatenate([bkeys, extra_keys]))
+        keep = np.nonzero(~sliver)[0]
+        pieces = [pieces[k] for k in keep.tolist()]
+        part_of = part_of[keep]
+        flat = _Flat(pieces)
     pi, pj, ei, ej, PA, PB, n_tol, n_unmatched = _adjacency(flat, coords, tol=1e-6, boundary=bkeys)
     timer.lap("adjacency")
 
@@ -612,6 +646,7 @@ def build_polytope_map(grid: GridMap, options: MapBuildOptions = MapBuildOptions
         "robot_region": robot_region,
         "n_boundary_vertices": int(n_in),
         "n_dropped_obstacles": int(n_dropped),
+        "n_dropped_slivers": n_slivers,
         "n_portals_by_tolerance": int(n_tol),
         "n_unmatched_interior_edges": int(n_unmatched),
         "n_vertices": int(len(coords)),

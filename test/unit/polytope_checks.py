@@ -1,0 +1,215 @@
+"""Independent checks of a PolytopeMap against its grid (used by the map builder tests).
+
+Nothing here uses the builder's geometry code: clearance is recomputed from the grid with a
+distance transform (cheap lower bound) and, where that bound is not conclusive, by brute force
+over the obstacle cell squares around each sample point.
+"""
+
+import math
+
+import cv2
+import numpy as np
+import shapely
+
+
+def obstacle_mask(grid, unknown_as_obstacle=True):
+    if unknown_as_obstacle:
+        return grid.occupied | grid.unknown
+    return grid.occupied & ~grid.unknown
+
+
+def to_cells(grid, xy):
+    """World -> cell units, written out independently of GridMap."""
+    c, s = math.cos(grid.origin[2]), math.sin(grid.origin[2])
+    p = np.asarray(xy, dtype=float).reshape(-1, 2) - np.asarray(grid.origin[:2])
+    x = (c * p[:, 0] + s * p[:, 1]) / grid.resolution
+    y = (-s * p[:, 0] + c * p[:, 1]) / grid.resolution
+    return np.column_stack([x, y])
+
+
+def sample_points(pmap, step):
+    """Points on every edge (spacing <= step, vertices included) and inside every polytope."""
+    out = []
+    for p in pmap.polytopes:
+        v = p.vertices
+        w = np.roll(v, -1, axis=0)
+        for a, b in zip(v, w):
+            n = max(2, int(math.ceil(np.linalg.norm(b - a) / step)) + 1)
+            t = np.linspace(0.0, 1.0, n)[:, None]
+            out.append(a + (b - a) * t)
+        c = v.mean(axis=0)
+        out.append(c[None])
+        out.append(0.5 * (v + c))
+    return np.vstack(out) if out else np.zeros((0, 2))
+
+
+def min_clearance_cells(obst, pts_cells, need):
+    """Exact clearance (cells) of each point to the obstacle squares, outside = obstacle.
+
+    Points whose distance-transform lower bound is >= ``need`` get that bound (>= need) instead
+    of the exact value; all others are computed exactly by brute force.
+    """
+    h, w = obst.shape
+    free = np.pad(~obst, 1, constant_values=False).astype(np.uint8)
+    edt = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(float)
+    p = np.asarray(pts_cells, dtype=float)
+    ci = np.floor(p).astype(np.int64)
+    inside = (ci[:, 0] >= 0) & (ci[:, 0] < w) & (ci[:, 1] >= 0) & (ci[:, 1] < h)
+    out = np.zeros(len(p))
+    ci_c = np.clip(ci, 0, [w - 1, h - 1])
+    d_centre = edt[ci_c[:, 1] + 1, ci_c[:, 0] + 1]
+    off_centre = np.hypot(p[:, 0] - ci_c[:, 0] - 0.5, p[:, 1] - ci_c[:, 1] - 0.5)
+    lower = d_centre - off_centre - math.sqrt(0.5)
+    ok = inside & (lower >= need)
+    out[ok] = lower[ok]
+    todo = np.nonzero(inside & ~ok)[0]
+    R = int(math.ceil(need)) + 2
+    dr, dc = np.mgrid[-R : R + 1, -R : R + 1]
+    dr, dc = dr.ravel(), dc.ravel()
+    pad = np.pad(obst, R + 1, constant_values=True)
+    for chunk in np.array_split(todo, max(1, len(todo) // 2000)):
+        if len(chunk) == 0:
+            continue
+        q = p[chunk]
+        cc = ci_c[chunk]
+        rows = cc[:, 1][:, None] + dr[None, :]
+        cols = cc[:, 0][:, None] + dc[None, :]
+        occ = pad[rows + R + 1, cols + R + 1]
+        dx = np.maximum(np.abs(q[:, 0][:, None] - (cols + 0.5)) - 0.5, 0.0)
+        dy = np.maximum(np.abs(q[:, 1][:, None] - (rows + 0.5)) - 0.5, 0.0)
+        d = np.where(occ, np.hypot(dx, dy), np.inf)
+        out[chunk] = np.minimum(d.min(axis=1), R)
+    return out
+
+
+def polytope_geoms(pmap):
+    return np.array([shapely.Polygon(p.vertices) for p in pmap.polytopes], dtype=object)
+
+
+def check_polytopes(pmap, area_min=1e-10, sin_tol=1e-12):
+    """Convex, ccw, no repeated or collinear vertex, unit half-spaces consistent, area bound."""
+    for k, p in enumerate(pmap.polytopes):
+        v = p.vertices
+        assert v.ndim == 2 and v.shape[1] == 2 and len(v) >= 3, k
+        assert np.all(np.isfinite(v)), k
+        e = np.roll(v, -1, axis=0) - v
+        lens = np.hypot(e[:, 0], e[:, 1])
+        assert lens.min() > 1e-9, (k, lens.min())
+        en = np.roll(e, -1, axis=0)
+        cross = (e[:, 0] * en[:, 1] - e[:, 1] * en[:, 0]) / (lens * np.roll(lens, -1))
+        assert cross.min() > sin_tol, (k, cross.min())  # strictly convex, ccw
+        # total turning 2*pi (simple polygon)
+        ang = np.arctan2(cross, np.einsum("ij,ij->i", e, en) / (lens * np.roll(lens, -1)))
+        assert abs(ang.sum() - 2 * math.pi) < 1e-6, k
+        assert p.area > area_min, (k, p.area)
+        assert np.allclose(np.linalg.norm(p.A, axis=1), 1.0)
+        assert np.all(p.A @ v.T <= p.b[:, None] + 1e-9)
+        # row k is the edge k -> k+1
+        assert np.allclose(np.einsum("ij,ij->i", p.A, v), p.b, atol=1e-9)
+        assert np.allclose(np.einsum("ij,ij->i", p.A, np.roll(v, -1, axis=0)), p.b, atol=1e-9)
+
+
+def check_disjoint(pmap, rel_tol=1e-9):
+    geoms = polytope_geoms(pmap)
+    tree = shapely.STRtree(geoms)
+    a, b = tree.query(geoms, predicate="intersects")
+    sel = a < b
+    a, b = a[sel], b[sel]
+    if len(a):
+        inter = shapely.area(shapely.intersection(geoms[a], geoms[b]))
+        ref = np.minimum(shapely.area(geoms[a]), shapely.area(geoms[b]))
+        assert np.all(inter <= rel_tol * ref + 1e-12), float((inter - rel_tol * ref).max())
+    return a, b
+
+
+def shared_segments(pmap, min_len=1e-7):
+    """{(i, j): shared boundary length} for all pairs sharing a segment of positive length."""
+    geoms = polytope_geoms(pmap)
+    tree = shapely.STRtree(geoms)
+    a, b = tree.query(geoms, predicate="intersects")
+    sel = a < b
+    a, b = a[sel], b[sel]
+    out = {}
+    if len(a):
+        inter = shapely.intersection(shapely.boundary(geoms[a]), shapely.boundary(geoms[b]))
+        lens = shapely.length(inter)
+        for i, j, L in zip(a.tolist(), b.tolist(), lens.tolist()):
+            if L > min_len:
+                out[(i, j)] = L
+    return out
+
+
+def check_portals(pmap, edge_to_edge=True, tol=1e-7):
+    shared = shared_segments(pmap, min_len=10 * tol)
+    pairs = {}
+    for k, pt in enumerate(pmap.portals):
+        assert pt.i < pt.j
+        assert (pt.i, pt.j) not in pairs, "duplicate portal"
+        pairs[(pt.i, pt.j)] = k
+        assert pmap.polytopes[pt.i].region == pmap.polytopes[pt.j].region
+        for idx, e in ((pt.i, pt.edge_i), (pt.j, pt.edge_j)):
+            v = pmap.polytopes[idx].vertices
+            a, b = v[e], v[(e + 1) % len(v)]
+            seg = shapely.LineString([a, b])
+            assert seg.distance(shapely.Point(pt.a)) < tol
+            assert seg.distance(shapely.Point(pt.b)) < tol
+            if edge_to_edge:  # the portal is the full edge of both polytopes
+                assert abs(np.linalg.norm(b - a) - pt.length) < tol
+        assert pt.length > 0
+    assert set(pairs) == set(shared), set(pairs) ^ set(shared)
+    for key, L in shared.items():
+        assert abs(pmap.portals[pairs[key]].length - L) < 1e-6 * max(1.0, L)
+
+
+def check_regions(pmap):
+    """Connected components of the portal graph never span two regions."""
+    n = len(pmap.polytopes)
+    parent = list(range(n))
+
+    def find(x):
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for pt in pmap.portals:
+        parent[find(pt.i)] = find(pt.j)
+    comp_region = {}
+    for k, p in enumerate(pmap.polytopes):
+        r = comp_region.setdefault(find(k), p.region)
+        assert r == p.region
+    return len(set(find(k) for k in range(n)))
+
+
+def check_clearance(pmap, grid, safety_offset, allowed_loss_cells, unknown_as_obstacle=True):
+    """Every sampled point of every polytope has clearance >= o_p - allowed loss (cells)."""
+    obst = obstacle_mask(grid, unknown_as_obstacle)
+    pts = sample_points(pmap, step=0.25 * grid.resolution)
+    need = safety_offset / grid.resolution - allowed_loss_cells
+    clr = min_clearance_cells(obst, to_cells(grid, pts), max(need, 0.0))
+    worst = float(clr.min()) if len(clr) else float("inf")
+    assert worst >= need - 1e-9, "min clearance %.4f cells < %.4f" % (worst, need)
+    return worst
+
+
+def grid_eroded_coverage(pmap, grid, safety_offset, margin_cells, unknown_as_obstacle=True):
+    """Fraction of the cell centres with clearance >= o_p + margin that lie in a polytope."""
+    obst = obstacle_mask(grid, unknown_as_obstacle)
+    free = np.pad(~obst, 1, constant_values=False).astype(np.uint8)
+    edt = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    # distance from a cell centre to the obstacle squares >= centre EDT - sqrt(1/2)
+    need = safety_offset / grid.resolution + margin_cells
+    rows, cols = np.nonzero(edt - math.sqrt(0.5) >= need)
+    if len(rows) == 0:
+        return 1.0, 0
+    centres = np.column_stack([cols + 0.5, rows + 0.5])
+    c, s = math.cos(grid.origin[2]), math.sin(grid.origin[2])
+    R = np.array([[c, -s], [s, c]]) * grid.resolution
+    world = centres @ R.T + np.asarray(grid.origin[:2])
+    geoms = polytope_geoms(pmap)
+    tree = shapely.STRtree(geoms)
+    pts = shapely.points(world)
+    hit_pt, _ = tree.query(pts, predicate="intersects")
+    covered = np.zeros(len(pts), dtype=bool)
+    covered[hit_pt] = True
+    return float(covered.mean()), len(pts)

@@ -1,0 +1,295 @@
+"""GridMap loading (map_server yaml, OccupancyGrid data, MovingAI), transforms, clearance."""
+
+import logging
+import math
+import os
+
+import cv2
+import numpy as np
+import pytest
+from conftest import MAPS_DIR, shared_map_path
+
+from polytope_planner.errors import InvalidMapError, MapFileError
+from polytope_planner.gridmap import (
+    GridMap,
+    grid_from_image,
+    grid_from_occupancy,
+    load_map_yaml,
+    load_movingai_map,
+)
+
+
+def write_map(tmp_path, img, name="m", **meta):
+    path_img = str(tmp_path / (name + ".png"))
+    cv2.imwrite(path_img, img)
+    y = {
+        "image": name + ".png",
+        "resolution": 0.1,
+        "origin": [1.0, 2.0, 0.0],
+        "negate": 0,
+        "occupied_thresh": 0.65,
+        "free_thresh": 0.196,
+    }
+    y.update(meta)
+    lines = []
+    for k, v in y.items():
+        lines.append("%s: %s" % (k, v))
+    path = str(tmp_path / (name + ".yaml"))
+    with open(path, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return path
+
+
+# ---------------------------------------------------------------------- map_server maps
+def test_shared_map_loads(shared_map_yaml):
+    g = load_map_yaml(shared_map_yaml)
+    img = cv2.imread(
+        os.path.join(os.path.dirname(shared_map_yaml), _image_name(shared_map_yaml)),
+        cv2.IMREAD_UNCHANGED,
+    )
+    assert g.shape == img.shape[:2]
+    assert g.resolution > 0 and g.free.any() and g.occupied.any()
+    # flipped: grid row 0 is the last image row
+    import yaml
+
+    with open(shared_map_yaml) as f:
+        meta = yaml.safe_load(f)
+    occ = (255.0 - img.astype(float)) / 255.0
+    if int(meta.get("negate", 0)):
+        occ = 1.0 - occ
+    expect_occ = occ > float(meta["occupied_thresh"])
+    expect_free = occ < float(meta["free_thresh"])
+    assert np.array_equal(g.lethal, expect_occ[::-1])
+    assert np.array_equal(~g.occupied, expect_free[::-1])
+    assert np.array_equal(g.unknown, (~expect_occ & ~expect_free)[::-1])
+
+
+def _image_name(yaml_path):
+    import yaml
+
+    with open(yaml_path) as f:
+        return yaml.safe_load(f)["image"]
+
+
+def test_tb3_world_metadata():
+    g = load_map_yaml(shared_map_path("tb3_world"))
+    assert g.shape == (384, 384) and g.resolution == 0.05
+    assert g.origin == (-10.0, -10.0, 0.0) and g.frame_id == "map"
+
+
+def test_trinary_negate_and_flip(tmp_path):
+    img = np.full((4, 5), 254, np.uint8)
+    img[0, 0] = 0  # top-left black: occupied, at the top row -> grid row 3
+    img[3, 4] = 128  # between the thresholds: unknown
+    g = load_map_yaml(write_map(tmp_path, img))
+    assert g.occupied[3, 0] and g.unknown[0, 4] and g.occupied[0, 4]
+    assert np.count_nonzero(g.occupied) == 2 and np.count_nonzero(g.unknown) == 1
+    gn = load_map_yaml(write_map(tmp_path, img, name="n", negate=1))
+    assert gn.free[3, 0] and gn.occupied[1, 1]  # white is occupied when negated
+    gf = load_map_yaml(write_map(tmp_path, img, name="f"), unknown_as_obstacle=False)
+    assert not gf.occupied[0, 4] and gf.unknown[0, 4]
+
+
+def test_scale_and_raw_modes(tmp_path):
+    img = np.array([[0, 100, 160, 254]], np.uint8)
+    gs = load_map_yaml(write_map(tmp_path, img, name="s", mode="scale"))
+    # occ = (255 - v) / 255: 1.0 (occupied), 0.61 (scale value 99 * (0.61-0.196)/0.454 = 90),
+    # 0.37 (value 38 -> free under the 65 threshold), 0.004 (free)
+    assert gs.occupied[0].tolist() == [True, True, False, False]
+    assert not gs.unknown.any()
+    raw = np.array([[0, 50, 100, 255]], np.uint8)
+    gr = load_map_yaml(write_map(tmp_path, raw, name="r", mode="raw"))
+    assert gr.occupied[0].tolist() == [False, False, True, True]
+    assert gr.unknown[0].tolist() == [False, False, False, True]
+
+
+def test_png_with_alpha_and_colour(tmp_path):
+    img = np.zeros((2, 2, 4), np.uint8)
+    img[..., :3] = 254
+    img[..., 3] = 255
+    img[0, 0, :3] = 0
+    img[1, 1, 3] = 0  # transparent: unknown in scale mode
+    g = load_map_yaml(write_map(tmp_path, img, name="a", mode="scale"))
+    assert g.occupied[1, 0] and g.unknown[0, 1] and np.count_nonzero(g.unknown) == 1
+
+
+def test_origin_and_yaw(tmp_path):
+    img = np.full((10, 20), 254, np.uint8)
+    g = load_map_yaml(write_map(tmp_path, img, origin=[1.0, 2.0, math.pi / 2]))
+    assert g.origin == (1.0, 2.0, pytest.approx(math.pi / 2))
+    # cell (row 0, col 1) corner: one cell along x_cell -> +y in the world after the yaw
+    assert np.allclose(g.cell_to_world([[0, 1]]), [[1.0, 2.1]])
+    assert np.allclose(g.cell_to_world([[0.5, 0.5]]), [[0.95, 2.05]])
+
+
+def test_absolute_missing_image_falls_back_beside_yaml(tmp_path, caplog):
+    img = np.full((3, 3), 254, np.uint8)
+    path = write_map(tmp_path, img, name="abs")
+    text = open(path).read().replace("image: abs.png", "image: /nonexistent/dir/abs.png")
+    open(path, "w").write(text)
+    with caplog.at_level(logging.WARNING, logger="polytope_planner"):
+        g = load_map_yaml(path)
+    assert g.shape == (3, 3)
+    assert any("abs.png" in r.getMessage() for r in caplog.records)
+
+
+@pytest.mark.parametrize(
+    "content, match",
+    [
+        ("image: [unclosed\n", "malformed"),
+        ("- a\n- b\n", "not a mapping"),
+        ("resolution: 0.05\norigin: [0, 0, 0]\n", "image"),
+        ("image: m.png\norigin: [0, 0, 0]\n", "resolution"),
+        ("image: missing.png\nresolution: 0.05\norigin: [0, 0, 0]\n", "missing.png"),
+        ("image: m.png\nresolution: 0.05\norigin: [0, 0, 0]\nmode: fancy\n", "fancy"),
+        ("image: m.png\nresolution: abc\norigin: [0, 0, 0]\n", "malformed value"),
+    ],
+)
+def test_bad_yaml(tmp_path, content, match):
+    cv2.imwrite(str(tmp_path / "m.png"), np.full((3, 3), 254, np.uint8))
+    path = tmp_path / "bad.yaml"
+    path.write_text(content)
+    with pytest.raises(MapFileError, match=match):
+        load_map_yaml(str(path))
+
+
+def test_unknown_mode_lists_valid_modes(tmp_path):
+    cv2.imwrite(str(tmp_path / "m.png"), np.full((3, 3), 254, np.uint8))
+    path = tmp_path / "bad.yaml"
+    path.write_text("image: m.png\nresolution: 0.05\norigin: [0, 0, 0]\nmode: fancy\n")
+    with pytest.raises(MapFileError, match="trinary, scale, raw"):
+        load_map_yaml(str(path))
+
+
+def test_missing_yaml_and_unreadable_image(tmp_path):
+    with pytest.raises(MapFileError, match="nope.yaml"):
+        load_map_yaml(str(tmp_path / "nope.yaml"))
+    (tmp_path / "m.png").write_bytes(b"not an image")
+    path = tmp_path / "m.yaml"
+    path.write_text("image: m.png\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    with pytest.raises(MapFileError, match="m.png"):
+        load_map_yaml(str(path))
+
+
+def test_bad_resolution_in_yaml(tmp_path):
+    path = write_map(tmp_path, np.full((3, 3), 254, np.uint8), name="z", resolution=0)
+    with pytest.raises(InvalidMapError, match="resolution"):
+        load_map_yaml(path)
+
+
+# ---------------------------------------------------------------------- OccupancyGrid data
+def test_grid_from_occupancy_order_and_thresholds():
+    data = [0, 100, -1, 64, 65, 0]  # width 3, height 2, row 0 first (at the origin)
+    g = grid_from_occupancy(data, 3, 2, 0.05, (0.0, 0.0, 0.0))
+    assert g.occupied.tolist() == [[False, True, True], [False, True, False]]
+    assert g.unknown.tolist() == [[False, False, True], [False, False, False]]
+    g2 = grid_from_occupancy(data, 3, 2, 0.05, unknown_as_obstacle=False)
+    assert not g2.occupied[0, 2]
+
+
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (([], 0, 0, 0.05), "empty"),
+        (([0] * 4, 2, 2, 0.0), "resolution"),
+        (([0] * 4, 2, 2, -0.1), "-0.1"),
+        (([0] * 4, 2, 2, float("nan")), "resolution"),
+        (([0] * 4, 2, 2, 0.05, (float("nan"), 0.0, 0.0)), "nan"),
+        (([0] * 4, 2, 2, 0.05, (0.0, 0.0, float("inf"))), "inf"),
+        (([0] * 4, 2, 2, 0.05, (0.0,)), "origin"),
+        (([0] * 5, 2, 2, 0.05), "5 values"),
+        (([0] * 4, "a", 2, 0.05), "width"),
+    ],
+)
+def test_grid_from_occupancy_bad_input(args, match):
+    with pytest.raises(InvalidMapError, match=match):
+        grid_from_occupancy(*args)
+
+
+def test_gridmap_validation():
+    with pytest.raises(InvalidMapError, match="non-empty"):
+        GridMap(np.zeros((0, 3), bool), np.zeros((0, 3), bool), 0.05)
+    with pytest.raises(InvalidMapError, match="shape"):
+        GridMap(np.zeros((2, 3), bool), np.zeros((3, 2), bool), 0.05)
+    with pytest.raises(InvalidMapError, match="resolution"):
+        GridMap(np.zeros((2, 3), bool), np.zeros((2, 3), bool), -1)
+
+
+def test_image_mode_validated():
+    with pytest.raises(MapFileError, match="trinary, scale, raw"):
+        grid_from_image(np.zeros((2, 2), np.uint8), 0.05, mode="bogus")
+
+
+# ---------------------------------------------------------------------- transforms
+def test_world_cell_round_trip():
+    g = GridMap(np.zeros((5, 7), bool), np.zeros((5, 7), bool), 0.2, (3.0, -1.0, 0.4))
+    rc = np.random.default_rng(0).uniform(0, 5, (50, 2))
+    assert np.allclose(g.world_to_cell(g.cell_to_world(rc)), rc)
+    # corner of cell (0, 0) is the origin; the x axis of the grid is rotated by yaw
+    assert np.allclose(g.cell_to_world([[0, 0]]), [[3.0, -1.0]])
+    assert np.allclose(
+        g.cell_to_world([[0, 1]]), [[3.0 + 0.2 * math.cos(0.4), -1.0 + 0.2 * math.sin(0.4)]]
+    )
+
+
+# ---------------------------------------------------------------------- clearance
+def test_clearance_matches_brute_force():
+    rng = np.random.default_rng(3)
+    occ = rng.random((30, 40)) < 0.08
+    g = GridMap(occ, np.zeros_like(occ), 0.1, (0.5, 0.25, 0.3))
+    pts_cells = rng.uniform([-1, -1], [41, 31], (400, 2))
+    world = g.cells_to_world(pts_cells)
+    got = g.clearance(world)
+    # brute force in cell units: distance to every occupied square and to the grid outside
+    rows, cols = np.nonzero(occ)
+    exp = np.empty(len(pts_cells))
+    for k, (x, y) in enumerate(pts_cells):
+        if not (0 <= x <= 40 and 0 <= y <= 30):
+            exp[k] = 0.0
+            continue
+        dx = np.maximum(np.abs(x - (cols + 0.5)) - 0.5, 0)
+        dy = np.maximum(np.abs(y - (rows + 0.5)) - 0.5, 0)
+        d = np.hypot(dx, dy).min() if len(rows) else np.inf
+        exp[k] = min(d, x, 40 - x, y, 30 - y)
+    assert np.allclose(got, exp * 0.1, atol=1e-9)
+
+
+def test_clearance_zero_in_obstacle_and_outside():
+    occ = np.zeros((10, 10), bool)
+    occ[5, 5] = True
+    g = GridMap(occ, np.zeros_like(occ), 1.0)
+    c = g.clearance([[5.5, 5.5], [-1.0, 3.0], [3.0, 5.5], [np.nan, 1.0]])
+    assert c.tolist() == [0.0, 0.0, 2.0, 0.0]
+    assert g.is_free([[5.5, 5.5], [3.0, 3.0], [20.0, 3.0]]).tolist() == [False, True, False]
+
+
+def test_distance_field():
+    occ = np.zeros((5, 5), bool)
+    occ[2, 2] = True
+    g = GridMap(occ, np.zeros_like(occ), 0.5)
+    d = g.distance_field()
+    assert d[2, 2] == 0.0 and d[2, 3] == pytest.approx(0.5) and d[0, 0] == pytest.approx(0.5)
+
+
+# ---------------------------------------------------------------------- MovingAI
+def test_movingai_map():
+    path = os.path.join(MAPS_DIR, "movingai_room_32room_000", "32room_000.map")
+    if not os.path.exists(path):
+        pytest.skip("MovingAI map not found at %s" % path)
+    g = load_movingai_map(path, resolution=0.1)
+    assert g.shape == (512, 512) and g.resolution == 0.1
+    with open(path) as f:
+        lines = f.read().splitlines()
+    first_row = lines[4][:512]
+    # the first text row is the top of the map: grid row 511
+    assert g.occupied[511].tolist() == [ch not in ".GS" for ch in first_row]
+
+
+def test_movingai_malformed(tmp_path):
+    p = tmp_path / "x.map"
+    p.write_text("type octile\nheight 3\nwidth 4\nmap\n....\n..\n")
+    with pytest.raises(MapFileError, match="3 rows of 4"):
+        load_movingai_map(str(p))
+    p.write_text("type octile\nmap\n....\n")
+    with pytest.raises(MapFileError, match="height/width"):
+        load_movingai_map(str(p))

@@ -1,0 +1,72 @@
+"""Property tests of the polytope map on random grids (hypothesis; HYPOTHESIS_PROFILE=long)."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from test_map_builder import check_all
+
+from polytope_planner.errors import NoFreeSpaceError, OffsetTooLargeError
+from polytope_planner.gridmap import GridMap
+from polytope_planner.map_builder import MapBuildOptions, build_polytope_map
+from polytope_planner.mapgen import random_map
+
+
+@st.composite
+def maps_and_options(draw):
+    seed = draw(st.integers(0, 2**31 - 1))
+    h = draw(st.integers(20, 90))
+    w = draw(st.integers(20, 90))
+    grid = random_map(
+        seed,
+        height=h,
+        width=w,
+        n_rects=draw(st.integers(0, 12)),
+        n_discs=draw(st.integers(0, 8)),
+        resolution=draw(st.sampled_from([0.05, 0.1])),
+        origin=(draw(st.floats(-5, 5)), draw(st.floats(-5, 5)), draw(st.floats(-3.2, 3.2))),
+        border=draw(st.booleans()),
+        unknown_fraction=draw(st.sampled_from([0.0, 0.3])),
+    )
+    res = grid.resolution
+    opts = MapBuildOptions(
+        safety_offset=draw(st.floats(0.0, 5.0)) * res,
+        rdp_outer=draw(st.floats(0.0, 0.5)) * res,
+        rdp_inner=draw(st.floats(0.0, 0.5)) * res,
+        join_style=draw(st.sampled_from(["mitre", "round"])),
+        decomposition=draw(st.sampled_from(["hm", "hm", "triangles"])),
+        unknown_as_obstacle=draw(st.booleans()),
+    )
+    return grid, opts
+
+
+@given(maps_and_options())
+def test_random_maps(case):
+    grid, opts = case
+    try:
+        pm = build_polytope_map(grid, opts)
+    except (NoFreeSpaceError, OffsetTooLargeError):
+        return
+    check_all(pm, grid, opts)
+    assert 0 <= pm.primary_region < pm.stats["n_regions"]
+    assert pm.stats["coverage_ratio"] == pytest.approx(1.0, abs=1e-6)
+
+
+@st.composite
+def noisy_grids(draw):
+    """Salt-and-pepper grids: one-cell walls, diagonal contacts, specks (the hard cases)."""
+    seed = draw(st.integers(0, 2**31 - 1))
+    rng = np.random.default_rng(seed)
+    h, w = draw(st.integers(15, 60)), draw(st.integers(15, 60))
+    occ = rng.random((h, w)) < draw(st.floats(0.0, 0.35))
+    return GridMap(occ, np.zeros_like(occ), 0.05)
+
+
+@given(noisy_grids(), st.floats(0.0, 0.15))
+def test_noisy_grids(grid, offset):
+    opts = MapBuildOptions(safety_offset=offset)
+    try:
+        pm = build_polytope_map(grid, opts)
+    except (NoFreeSpaceError, OffsetTooLargeError):
+        return
+    check_all(pm, grid, opts)
