@@ -44,14 +44,21 @@ std::string toString(PlanFailure failure);
 struct PlanServiceConfig
 {
   ServiceType type = ServiceType::PlanPath;
-  std::string service_name = "/bspline_path_planner_node/plan_path";  ///< resolved name
-  double timeout = 5.0;        ///< seconds to wait for the answer, > 0
-  double tolerance = 0.0;      ///< goal tolerance (m), sent with make_plan only
-  std::string frame_id;        ///< expected frame of start, goal and plan; "" = no check
-  std::string method;          ///< plan_path only: "" = the node's default
-  bool use_start_heading = false;  ///< plan_path only
-  bool use_goal_heading = false;   ///< plan_path only
-  bool keep_goal_orientation = true;  ///< last pose takes the goal's orientation (as navfn does)
+  /// resolved service name
+  std::string service_name = "/bspline_path_planner_node/plan_path";
+  /// seconds to wait for the answer, > 0
+  double timeout = 5.0;
+  /// goal tolerance (m), sent with make_plan only
+  double tolerance = 0.0;
+  /// expected frame of start, goal and plan; "" = no check
+  std::string frame_id;
+  /// plan_path only: "" = the node's default method
+  std::string method;
+  /// plan_path only: leave along the start's yaw / arrive along the goal's yaw
+  bool use_start_heading = false;
+  bool use_goal_heading = false;
+  /// the last pose takes the goal's orientation (as navfn and global_planner do)
+  bool keep_goal_orientation = true;
 };
 
 /// Reads a PlanServiceConfig from the private namespace `nh` (see README):
@@ -89,19 +96,15 @@ public:
   /// empty frame ids of the returned poses with the path's frame, replaces invalid (zero)
   /// orientations by the direction of travel and, with keep_goal_orientation, gives the last
   /// pose the goal's orientation.
-  PlanResult plan(const geometry_msgs::PoseStamped& start,
-                  const geometry_msgs::PoseStamped& goal) const;
+  PlanResult plan(const geometry_msgs::PoseStamped& start, const geometry_msgs::PoseStamped& goal) const;
 
   /// Is the service advertised right now? (no waiting)
   bool serviceExists() const;
 
 private:
-  PlanResult callPlanPath(const geometry_msgs::PoseStamped& start,
-                          const geometry_msgs::PoseStamped& goal) const;
-  PlanResult callMakePlan(const geometry_msgs::PoseStamped& start,
-                          const geometry_msgs::PoseStamped& goal) const;
-  void finishPlan(PlanResult& result, const std::string& path_frame,
-                  const geometry_msgs::PoseStamped& goal) const;
+  PlanResult callPlanPath(const geometry_msgs::PoseStamped& start, const geometry_msgs::PoseStamped& goal) const;
+  PlanResult callMakePlan(const geometry_msgs::PoseStamped& start, const geometry_msgs::PoseStamped& goal) const;
+  void finishPlan(PlanResult& result, const std::string& path_frame, const geometry_msgs::PoseStamped& goal) const;
 
   PlanServiceConfig config_;
 };

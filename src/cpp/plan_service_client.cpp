@@ -40,8 +40,8 @@ CallOutcome callWithTimeout(const std::string& name, const typename Srv::Request
 {
   namespace ser = ros::serialization;
   const std::string md5 = ros::service_traits::md5sum<Srv>();
-  const ros::ServiceServerLinkPtr link = ros::ServiceManager::instance()->createServiceServerLink(
-      name, false, md5, md5, ros::M_string());
+  const ros::ServiceServerLinkPtr link =
+      ros::ServiceManager::instance()->createServiceServerLink(name, false, md5, md5, ros::M_string());
   if (!link)
   {
     return CallOutcome::Unavailable;
@@ -59,7 +59,8 @@ CallOutcome callWithTimeout(const std::string& name, const typename Srv::Request
   std::future<bool> done = task.get_future();
   std::thread worker(std::move(task));
 
-  const auto drop = [&link]() {
+  const auto drop = [&link]()
+  {
     const ros::ConnectionPtr& connection = link->getConnection();
     if (connection && !connection->isDropped())
     {
@@ -77,8 +78,7 @@ CallOutcome callWithTimeout(const std::string& name, const typename Srv::Request
     else
     {
       // Should not happen; the worker owns copies of everything it touches.
-      ROS_WARN("polytope_planner: call to %s did not return after its connection was dropped",
-               name.c_str());
+      ROS_WARN("polytope_planner: call to %s did not return after its connection was dropped", name.c_str());
       worker.detach();
     }
     return CallOutcome::Timeout;
@@ -131,8 +131,8 @@ PlanResult fromOutcome(CallOutcome outcome, const PlanServiceConfig& config)
                          " is not available (not advertised, or its node is not reachable): is "
                          "bspline_path_planner_node running?");
     case CallOutcome::Timeout:
-      return failure(PlanFailure::Timeout, "service " + name + " did not answer within the timeout of " +
-                                               fmt(config.timeout) + " s");
+      return failure(PlanFailure::Timeout,
+                     "service " + name + " did not answer within the timeout of " + fmt(config.timeout) + " s");
     case CallOutcome::Failed:
       return failure(PlanFailure::CallFailed,
                      "call to service " + name +
@@ -261,8 +261,8 @@ PlanServiceConfig loadPlanServiceConfig(const ros::NodeHandle& nh)
   nh.param("tolerance", config.tolerance, config.tolerance);
   if (!(config.tolerance >= 0.0) || !std::isfinite(config.tolerance))
   {
-    throw std::invalid_argument("parameter " + nh.resolveName("tolerance") + " is " +
-                                fmt(config.tolerance) + "; it must be >= 0 (metres)");
+    throw std::invalid_argument("parameter " + nh.resolveName("tolerance") + " is " + fmt(config.tolerance) +
+                                "; it must be >= 0 (metres)");
   }
   nh.param<std::string>("method", config.method, config.method);
   nh.param("use_start_heading", config.use_start_heading, config.use_start_heading);
@@ -271,9 +271,7 @@ PlanServiceConfig loadPlanServiceConfig(const ros::NodeHandle& nh)
   return config;
 }
 
-PlanServiceClient::PlanServiceClient(PlanServiceConfig config) : config_(std::move(config))
-{
-}
+PlanServiceClient::PlanServiceClient(PlanServiceConfig config) : config_(std::move(config)) {}
 
 bool PlanServiceClient::serviceExists() const
 {
@@ -288,10 +286,10 @@ PlanResult PlanServiceClient::plan(const geometry_msgs::PoseStamped& start,
   if (!config_.frame_id.empty() &&
       (!sameFrame(start.header.frame_id, config_.frame_id) || !sameFrame(goal.header.frame_id, config_.frame_id)))
   {
-    result = failure(PlanFailure::InvalidRequest,
-                     "start (frame " + frameOrEmpty(start.header.frame_id) + ") and goal (frame " +
-                         frameOrEmpty(goal.header.frame_id) + ") must be in the global frame " +
-                         config_.frame_id + "; transform them first");
+    result = failure(PlanFailure::InvalidRequest, "start (frame " + frameOrEmpty(start.header.frame_id) +
+                                                      ") and goal (frame " + frameOrEmpty(goal.header.frame_id) +
+                                                      ") must be in the global frame " + config_.frame_id +
+                                                      "; transform them first");
   }
   else
   {
@@ -321,8 +319,8 @@ PlanResult PlanServiceClient::callPlanPath(const geometry_msgs::PoseStamped& sta
   if (response.status != PlanPath::Response::STATUS_OK)
   {
     return failure(PlanFailure::PlannerStatus,
-                   "planner " + config_.service_name + " failed with status " + std::to_string(response.status) +
-                       ": " + (response.message.empty() ? std::string("(no message)") : response.message),
+                   "planner " + config_.service_name + " failed with status " + std::to_string(response.status) + ": " +
+                       (response.message.empty() ? std::string("(no message)") : response.message),
                    response.status);
   }
   result.plan = response.path.poses;
@@ -355,8 +353,8 @@ void PlanServiceClient::finishPlan(PlanResult& result, const std::string& path_f
   auto& plan = result.plan;
   if (plan.empty())
   {
-    result = failure(PlanFailure::EmptyPlan, "planner " + config_.service_name +
-                                                 " returned an empty plan (see the planner node's log)",
+    result = failure(PlanFailure::EmptyPlan,
+                     "planner " + config_.service_name + " returned an empty plan (see the planner node's log)",
                      result.status);
     return;
   }
@@ -372,8 +370,8 @@ void PlanServiceClient::finishPlan(PlanResult& result, const std::string& path_f
     {
       result = failure(PlanFailure::InvalidPlan,
                        "planner " + config_.service_name + " returned a plan in frame " +
-                           frameOrEmpty(pose.header.frame_id) + " (pose " + std::to_string(k) +
-                           "), expected " + config_.frame_id,
+                           frameOrEmpty(pose.header.frame_id) + " (pose " + std::to_string(k) + "), expected " +
+                           config_.frame_id,
                        result.status);
       return;
     }

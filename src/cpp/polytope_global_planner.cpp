@@ -55,16 +55,14 @@ void PolytopeGlobalPlanner::initialize(std::string name, costmap_2d::Costmap2DRO
   }
 }
 
-bool PolytopeGlobalPlanner::makePlan(const geometry_msgs::PoseStamped& start,
-                                     const geometry_msgs::PoseStamped& goal,
+bool PolytopeGlobalPlanner::makePlan(const geometry_msgs::PoseStamped& start, const geometry_msgs::PoseStamped& goal,
                                      std::vector<geometry_msgs::PoseStamped>& plan)
 {
   double cost = 0.0;
   return makePlan(start, goal, plan, cost);
 }
 
-bool PolytopeGlobalPlanner::makePlan(const geometry_msgs::PoseStamped& start,
-                                     const geometry_msgs::PoseStamped& goal,
+bool PolytopeGlobalPlanner::makePlan(const geometry_msgs::PoseStamped& start, const geometry_msgs::PoseStamped& goal,
                                      std::vector<geometry_msgs::PoseStamped>& plan, double& cost)
 {
   plan.clear();
@@ -80,16 +78,15 @@ bool PolytopeGlobalPlanner::makePlan(const geometry_msgs::PoseStamped& start,
   last_result_ = client_->plan(start, goal);
   if (!last_result_.ok)
   {
-    ROS_ERROR("%s: no plan from (%.2f, %.2f) to (%.2f, %.2f) [%s]: %s", log_name_.c_str(),
-              start.pose.position.x, start.pose.position.y, goal.pose.position.x, goal.pose.position.y,
-              toString(last_result_.failure).c_str(), last_result_.reason.c_str());
+    ROS_ERROR("%s: no plan from (%.2f, %.2f) to (%.2f, %.2f) [%s]: %s", log_name_.c_str(), start.pose.position.x,
+              start.pose.position.y, goal.pose.position.x, goal.pose.position.y, toString(last_result_.failure).c_str(),
+              last_result_.reason.c_str());
     publishPlan(plan);
     return false;
   }
   plan = last_result_.plan;
   cost = last_result_.length;
-  ROS_DEBUG("%s: %zu poses, %.2f m in %.3f s", log_name_.c_str(), plan.size(), cost,
-            last_result_.elapsed);
+  ROS_DEBUG("%s: %zu poses, %.2f m in %.3f s", log_name_.c_str(), plan.size(), cost, last_result_.elapsed);
   publishPlan(plan);
   return true;
 }

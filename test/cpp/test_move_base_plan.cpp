@@ -151,10 +151,10 @@ TEST(MoveBase, GoalProducesOurPlan)
   // the same request straight to the node, for comparison
   const polytope_planner::PlanResult direct = client.plan(start, goal);
   ASSERT_TRUE(direct.ok) << direct.reason;
-  ROS_INFO("move_base -> PolytopeGlobalPlanner: plan of %zu poses (%.2f m) %.3f s after the goal; the same "
-           "request to plan_path directly: %zu poses in %.3f s",
-           plan.poses.size(), polytope_planner::pathLength(plan.poses), goal_to_plan, direct.plan.size(),
-           direct.elapsed);
+  ROS_INFO(
+      "move_base -> PolytopeGlobalPlanner: plan of %zu poses (%.2f m) %.3f s after the goal; the same "
+      "request to plan_path directly: %zu poses in %.3f s",
+      plan.poses.size(), polytope_planner::pathLength(plan.poses), goal_to_plan, direct.plan.size(), direct.elapsed);
   RecordProperty("goal_to_plan_ms", static_cast<int>(std::lround(goal_to_plan * 1e3)));
 
   EXPECT_EQ(plan.header.frame_id, frame);

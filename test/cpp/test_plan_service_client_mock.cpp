@@ -58,11 +58,11 @@ nav_msgs::Path straightPath(const geometry_msgs::PoseStamped& start, const geome
 
 // What the mock does, chosen by the goal's x coordinate so each test is self-contained.
 constexpr double kOk = 1.0;
-constexpr double kStatus = 2.0;     // status 7 + message
-constexpr double kSlow = 3.0;       // sleeps 1.5 s, then answers
-constexpr double kRaise = 4.0;      // handler returns false (rospy: raises)
-constexpr double kEmpty = 5.0;      // status 0 but no poses
-constexpr double kOtherFrame = 6.0; // path in frame "odom"
+constexpr double kStatus = 2.0;      // status 7 + message
+constexpr double kSlow = 3.0;        // sleeps 1.5 s, then answers
+constexpr double kRaise = 4.0;       // handler returns false (rospy: raises)
+constexpr double kEmpty = 5.0;       // status 0 but no poses
+constexpr double kOtherFrame = 6.0;  // path in frame "odom"
 
 class MockPlanner
 {

@@ -133,8 +133,8 @@ TEST(RealNode, GoalOffTheMapFailsWithTheNodesStatus)
   EXPECT_EQ(r.reason.find("(no message)"), std::string::npos) << r.reason;
   ROS_INFO("expected failure: %s", r.reason.c_str());
 
-  const PlanResult m = PlanServiceClient(config(ServiceType::MakePlan))
-                           .plan(pose(p.start_x, p.start_y), pose(500.0, 500.0));
+  const PlanResult m =
+      PlanServiceClient(config(ServiceType::MakePlan)).plan(pose(p.start_x, p.start_y), pose(500.0, 500.0));
   EXPECT_FALSE(m.ok);
   EXPECT_EQ(m.failure, PlanFailure::EmptyPlan) << m.reason;
 }
