@@ -124,7 +124,7 @@ install(DIRECTORY launch config
 ## Testing ##
 #############
 if(CATKIN_ENABLE_TESTING)
-  find_package(rostest REQUIRED)
+  # rostest is found by the bridge block above
   add_rostest(test/rostest/planner_nodes.test)
   add_rostest(test/rostest/planner_stress_short.test)
 endif()

@@ -3,8 +3,8 @@
        pose in tf, rviz. Click "2D Pose Estimate" to move the start, "2D Nav Goal" to plan. -->
   <arg name="map" default="" doc="map_server yaml; empty: the package's generated demo map"/>
   <arg name="rviz" default="true"/>
-  <arg name="robot_x" default="1.0"/>
-  <arg name="robot_y" default="1.0"/>
+  <arg name="robot_x" default="0.6"/>
+  <arg name="robot_y" default="3.6"/>
   <arg name="robot_yaw" default="0.0"/>
   <arg name="publish_robot_tf" default="true"/>
 

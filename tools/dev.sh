@@ -98,7 +98,7 @@ step_ws() {
   local stamp="$STAMPS/catkin"
   local newer
   newer=$(find "$REPO/CMakeLists.txt" "$REPO/package.xml" "$REPO/setup.py" "$REPO/msg" "$REPO/srv" \
-    "$REPO/scripts" "$REPO/include" "$REPO/src/cpp" "$REPO/bgp_plugin.xml" "$REPO/test/rostest" \
+    "$REPO/scripts" "$REPO/include" "$REPO/src/cpp" "$REPO/bgp_plugin.xml" "$REPO/test/rostest" "$REPO/test/cpp" \
     "$REPO/tools/jsk_recognition_msgs" -newer "$stamp" 2>/dev/null | head -1 || true)
   if [ -f "$stamp" ] && [ -z "$newer" ] && [ -f "$WS/devel/setup.bash" ]; then return; fi
   log "catkin_make in $WS"
