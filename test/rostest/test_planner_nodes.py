@@ -123,9 +123,7 @@ class TestPlannerNodes(unittest.TestCase):
         # poly_map_construct picks the primary region from the robot's tf when it has one at
         # build time: the reference is the core's map with or without that robot position
         robot = None if got.params.get("robot") is None else tuple(got.params["robot"])
-        ref = build_polytope_map(
-            self.grid, dataclasses.replace(self.config.map, robot=robot)
-        )
+        ref = build_polytope_map(self.grid, dataclasses.replace(self.config.map, robot=robot))
         self.assertEqual(got.primary_region, ref.primary_region)
         self.assertEqual(len(got), len(ref))
         self.assertEqual(len(got.portals), len(ref.portals))
@@ -172,17 +170,22 @@ class TestPlannerNodes(unittest.TestCase):
         self.assert_clear_path(resp.plan, start=self.start, goal=self.goal)
 
     def test_plan_path_methods_and_degrees(self):
-        for method, degree in (("bezier_guarantee", 3), ("bspline_guarantee", 2),
-                               ("bezier_min", 4)):
-            resp = self.plan_path(PlanPathRequest(goal=pose(*self.goal), degree=degree,
-                                                  method=method))
+        for method, degree in (
+            ("bezier_guarantee", 3),
+            ("bspline_guarantee", 2),
+            ("bezier_min", 4),
+        ):
+            resp = self.plan_path(
+                PlanPathRequest(goal=pose(*self.goal), degree=degree, method=method)
+            )
             self.assertEqual(resp.status, 0, resp.message)
             self.assert_clear_path(resp.path, start=self.start, goal=self.goal)
             self.assertGreater(len(resp.sequence), 0)
             self.assertGreater(len(resp.control_points), degree)
             self.assertIn(resp.method, ("bezier_min", "bezier_guarantee", "bspline_guarantee"))
-            self.assertGreaterEqual(resp.min_clearance,
-                                    self.pmap.params["safety_offset"] - self.grid.resolution)
+            self.assertGreaterEqual(
+                resp.min_clearance, self.pmap.params["safety_offset"] - self.grid.resolution
+            )
             self.assertGreater(resp.total_ms, 0.0)
 
     def test_bad_requests_then_still_serving(self):
