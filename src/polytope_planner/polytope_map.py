@@ -160,9 +160,9 @@ class PolytopeMap:
         portals = np.array(
             [[p.i, p.j, p.edge_i, p.edge_j] for p in self.portals], dtype=np.int64
         ).reshape(-1, 4)
-        segs = np.array(
-            [np.concatenate([p.a, p.b]) for p in self.portals], dtype=float
-        ).reshape(-1, 4)
+        segs = np.array([np.concatenate([p.a, p.b]) for p in self.portals], dtype=float).reshape(
+            -1, 4
+        )
         meta = {
             "format": "polytope_planner.PolytopeMap",
             "version": 1,
