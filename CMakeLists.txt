@@ -127,4 +127,5 @@ if(CATKIN_ENABLE_TESTING)
   # rostest is found by the bridge block above
   add_rostest(test/rostest/planner_nodes.test)
   add_rostest(test/rostest/planner_stress_short.test)
+  add_rostest(test/rostest/planner_bad_input.test)
 endif()
