@@ -71,6 +71,9 @@ __all__ = [
     "qp_from_pyomo",
     "IPOPT_OPTIONS",
     "HEADING_MIN_LENGTH",
+    "control_layout",
+    "layout_slots",
+    "extra_points_by_length",
 ]
 
 METHODS = ("bezier_guarantee", "bezier_min", "bspline_guarantee")
@@ -119,6 +122,72 @@ def interval_slots(method: str, d: int, q: int) -> np.ndarray:
     slots[1 : m - 1] = 1 + (np.arange(m - 2) // d)
     slots[m - 1] = q - 1
     return slots
+
+
+def control_layout(d: int, q: int, extra: Optional[Sequence[int]] = None):
+    """Labels of the control points of the guarantee methods, ``(kind (n,), index (n,))``.
+
+    Layout (Prop. 1, generalised): ``P_1 = P_s`` (in ``S_1``), ``extra[0]`` points in
+    ``S_1``, ``d`` points in ``T_1``, ``extra[1]`` points in ``S_2``, ``d`` points in
+    ``T_2``, ..., ``extra[q-1]`` points in ``S_q``, ``P_n = P_f``. ``kind`` is 0 for a point of
+    ``S_k`` (``index = k``) and 1 for a point of ``T_k``. With ``extra = 0`` this is the
+    paper's ``n = d (q - 1) + 2``. Any ``d + 1`` consecutive points lie in one extended
+    polytope (a window cannot hold points of ``S_k`` and ``S_{k+2}`` or ``T_{k+1}`` without the
+    whole ``d``-point block of ``T_k``), so the algebraic point of the proof of Prop. 1 exists
+    for every ``extra``.
+    """
+    e = [0] * q if extra is None else [int(v) for v in extra]
+    if len(e) != q or min(e) < 0:
+        raise InvalidParameterError("extra must be q = %d non-negative counts, got %r" % (q, extra))
+    kind, index = [0], [0]
+    for k in range(q):
+        kind += [0] * e[k]
+        index += [k] * e[k]
+        if k < q - 1:
+            kind += [1] * d
+            index += [k] * d
+    kind.append(0)
+    index.append(q - 1)
+    return np.array(kind, dtype=np.int64), np.array(index, dtype=np.int64)
+
+
+def layout_slots(kind: np.ndarray, index: np.ndarray, d: int) -> np.ndarray:
+    """Extended polytope of each interval (window of ``d + 1`` points) of a layout: the
+    smallest ``k`` with every point in ``X_k`` (``S_k`` -> ``{k}``, ``T_k`` -> ``{k, k+1}``)."""
+    n = kind.size
+    lo = index  # smallest admissible slot of each point
+    hi = np.where(kind == 0, index, index + 1)  # largest
+    m = n - d
+    win = np.arange(m)[:, None] + np.arange(d + 1)[None, :]
+    a = lo[win].max(axis=1)
+    b = hi[win].min(axis=1)
+    if np.any(a > b):  # cannot happen for control_layout
+        raise InvalidParameterError("control point layout with a window in no extended polytope")
+    return a
+
+
+def extra_points_by_length(
+    corridor: Corridor, d: int, start, goal, polyline=None, min_intervals: int = 0
+):
+    """Extra control points per polytope so that each polytope gets a number of intervals
+    roughly proportional to the length of the shortest path inside it (at least the paper's:
+    1 for ``S_1`` and ``S_q``, ``d`` for the others). The length per interval is the total
+    length over ``max(paper's interval count, min_intervals)``, so the count at most doubles
+    (plus ``q``) when ``min_intervals`` is small."""
+    q = corridor.q
+    if q < 2:
+        return [0] * q
+    x = np.vstack([start, portal_crossings(corridor, polyline), goal])
+    ell = np.linalg.norm(np.diff(x, axis=0), axis=1)  # (q,)
+    base = np.full(q, d)
+    base[0] = base[-1] = 1
+    m_paper = int(base.sum())
+    total = float(ell.sum())
+    if total <= 0:
+        return [0] * q
+    h = total / max(m_paper, int(min_intervals))
+    want = np.maximum(base, np.ceil(ell / h - 1e-9).astype(np.int64))
+    return (want - base).tolist()
 
 
 @dataclass
@@ -210,17 +279,23 @@ class PathProblem:
 
 
 # --------------------------------------------------------------------------- assembly
-def _constrained_points(method: str, d: int, n: int, corridor: Corridor, blocks, slots):
+def _constrained_points(
+    method: str, d: int, n: int, corridor: Corridor, blocks, slots, layout=None
+):
     """Constrained points of ``method``: ``(support (p, d+1), weights (p, d+1), sets (p,))``,
     point ``p`` being ``sum_s weights[p, s] P[support[p, s]]`` and ``sets[p]`` its
     :class:`ConvexSet`."""
     q = corridor.q
     if method == "bspline_guarantee" and q > 1:
+        kind, index = layout
         idx = np.arange(1, n - 1)
         support = np.repeat(idx[:, None], d + 1, axis=1)
         weights = np.zeros((n - 2, d + 1))
         weights[:, 0] = 1.0
-        sets = [corridor.transitions[k] for k in (idx - 1) // d]
+        sets = [
+            corridor.transitions[index[i]] if kind[i] == 1 else corridor.polytopes[index[i]]
+            for i in idx
+        ]
         return support, weights, sets
     m = n - d
     nbar = m * d + 1
@@ -306,25 +381,43 @@ def _assemble(n, support, weights, point_of_row, rows_a, rows_b, start, goal):
 
 
 def algebraic_control_points(
-    corridor: Corridor, d: int, start, goal, polyline=None, lam: float = 0.25
+    corridor: Corridor,
+    d: int,
+    start,
+    goal,
+    polyline=None,
+    lam: float = 0.25,
+    extra: Optional[Sequence[int]] = None,
 ) -> np.ndarray:
     """The feasible point (25): ``P_1 = P_s``, ``P_n = P_f`` and ``d`` points in each ``T_k``.
 
     The ``d`` points of ``T_k`` coincide at ``x_k + lam (c_k - x_k)``: ``x_k`` is where
     ``polyline`` (the shortest corridor path, when given) crosses portal ``k`` (else the portal
     midpoint), ``c_k`` the vertex mean of ``T_k``; for ``0 < lam <= 1`` the point is in the
-    (relative) interior of ``T_k``. Any such choice is a valid path (proof of Prop. 1).
+    (relative) interior of ``T_k``. Any such choice is a valid path (proof of Prop. 1). The
+    ``extra[k]`` points of ``S_k`` (:func:`control_layout`) are spread on the segment
+    ``x_{k-1} -> x_k`` (inside ``S_k``), pulled by ``lam / 2`` toward its vertex mean.
     """
     q = corridor.q
+    e = [0] * q if extra is None else list(extra)
     x = portal_crossings(corridor, polyline)
+    ends = np.vstack([np.asarray(start, dtype=float), x, np.asarray(goal, dtype=float)])
     pts = [np.asarray(start, dtype=float)]
-    for k in range(q - 1):
-        T = corridor.transitions[k]
-        c = T.interior_point
-        y = x[k] + lam * (c - x[k])
-        if T.violation(y)[0] > 0.0:  # crossing not on T_k's boundary (round-off): use c
-            y = c
-        pts.extend([y] * d)
+    for k in range(q):
+        if e[k]:
+            S = corridor.polytopes[k]
+            c = S.interior_point
+            for f in np.arange(1, e[k] + 1) / (e[k] + 1):
+                p = ends[k] + f * (ends[k + 1] - ends[k])
+                p = p + 0.5 * lam * (c - p)
+                pts.append(p if S.violation(p)[0] <= 0.0 else c)
+        if k < q - 1:
+            T = corridor.transitions[k]
+            c = T.interior_point
+            y = x[k] + lam * (c - x[k])
+            if T.violation(y)[0] > 0.0:  # crossing not on T_k's boundary (round-off): use c
+                y = c
+            pts.extend([y] * d)
     pts.append(np.asarray(goal, dtype=float))
     return np.array(pts)
 
@@ -397,6 +490,7 @@ def build_problem(
     start_heading: Optional[float] = None,
     goal_heading: Optional[float] = None,
     heading_min_length: float = HEADING_MIN_LENGTH,
+    extra: Optional[Sequence[int]] = None,
 ) -> PathProblem:
     """Build (28) for ``corridor`` (see :func:`polytope_planner.corridor.build_corridor`).
 
@@ -408,6 +502,10 @@ def build_problem(
     They can make any method infeasible (the curve has to turn inside the polytopes); such a
     problem has no known feasible point (``x_feasible`` is None). With ``q = 1`` and a heading,
     ``n = max(d + 1, 4)`` and every Bézier point is kept in ``S_1``.
+
+    ``extra`` (guarantee methods, ``q >= 2``): extra control points per polytope
+    (:func:`control_layout`), e.g. from :func:`extra_points_by_length`; None is the paper's
+    ``n = d (q - 1) + 2``.
     """
     t0 = time.perf_counter()
     d = validate_degree(degree)
@@ -433,6 +531,13 @@ def build_problem(
             raise InvalidParameterError("heading must be finite, got %r" % (h,))
     n = num_control_points(method, d, q)
     slots = interval_slots(method, d, q)
+    layout = None
+    if q > 1 and method != "bezier_min":
+        layout = control_layout(d, q, extra)
+        n = layout[0].size
+        slots = layout_slots(layout[0], layout[1], d)
+    elif extra is not None and any(extra):
+        raise InvalidParameterError("extra control points need a guarantee method and q >= 2")
     if q == 1 and headings:
         n = max(d + 1, 4)
         slots = np.zeros(n - d, dtype=np.int64)
@@ -458,7 +563,7 @@ def build_problem(
         ineq_b = eq_b = np.zeros(0)
     else:
         support, weights, sets = _constrained_points(
-            "bezier_min" if q == 1 else method, d, n, corridor, blocks, slots
+            "bezier_min" if q == 1 else method, d, n, corridor, blocks, slots, layout
         )
         ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b = _point_rows(sets)
     if headings:
@@ -483,7 +588,7 @@ def build_problem(
     G = _polyline_guess(n, P_s, P_f, polyline)
     x_guess = np.concatenate([G[1:-1, 0], G[1:-1, 1]])
     if q > 1 and method != "bezier_min":
-        Pf = algebraic_control_points(corridor, d, P_s, P_f, polyline)
+        Pf = algebraic_control_points(corridor, d, P_s, P_f, polyline, extra=extra)
         x_alg = np.concatenate([Pf[1:-1, 0], Pf[1:-1, 1]])
         if headings:
             x_guess = x_alg  # a good start, but not feasible with the heading rows

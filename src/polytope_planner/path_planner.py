@@ -39,7 +39,7 @@ from .bspline import (
     clamped_uniform_knots,
     validate_degree,
 )
-from .certificate import Certificate, certify_path
+from .certificate import Certificate, certify_path, sample_intervals
 from .corridor import Corridor, build_corridor
 from .errors import CertificateError, InvalidParameterError, InvalidPointError
 from .optimisation import (
@@ -49,10 +49,15 @@ from .optimisation import (
     SOLVERS,
     PathProblem,
     build_problem,
+    extra_points_by_length,
     solve_problem,
 )
 
+#: values of :attr:`PathOptions.intervals`
+INTERVALS = ("paper", "length")
+
 __all__ = [
+    "INTERVALS",
     "PathOptions",
     "BSplinePath",
     "plan_path",
@@ -94,6 +99,13 @@ class PathOptions:
         (linear constraints on ``P_2`` / ``P_{n-1}``). Best effort: when the constrained
         problem fails, the heading is dropped, the path says so
         (``start_heading_honoured`` / ``goal_heading_honoured``, ``fallback_reason``).
+    intervals : ``"paper"`` (default): the guarantee methods use the paper's
+        ``n = d (q - 1) + 2`` (a fixed number of intervals per polytope); ``"length"``: extra
+        control points inside the polytopes where the shortest path is long, so intervals are
+        spent roughly in proportion to length (still guaranteed feasible: see
+        :func:`polytope_planner.optimisation.control_layout`). Shorter paths (length ratio
+        median 1.005 instead of 1.02, worst 1.04 instead of 1.2 in the benchmark) for about
+        40 % more solver time. ``bezier_min`` ignores it (its retry does not).
     heading_min_length : the curve's first (last) control leg is at least this long along the
         heading (m, default 1e-3). Small values keep the request feasible but let the curve
         turn right after the start; larger ones make it run straight along the heading longer
@@ -110,6 +122,7 @@ class PathOptions:
     start_heading: Optional[float] = None
     goal_heading: Optional[float] = None
     heading_min_length: float = HEADING_MIN_LENGTH
+    intervals: str = "paper"
 
     def __post_init__(self):
         validate_degree(self.degree)
@@ -125,6 +138,10 @@ class PathOptions:
         _positive("time_limit", self.time_limit, allow_inf=True)
         _positive("tol", self.tol)
         _positive("heading_min_length", self.heading_min_length)
+        if self.intervals not in INTERVALS:
+            raise InvalidParameterError(
+                "unknown intervals %r; valid values: %s" % (self.intervals, ", ".join(INTERVALS))
+            )
         if not (math.isfinite(float(self.margin)) and 0.0 <= float(self.margin) < 1e-3):
             raise InvalidParameterError("margin must be in [0, 1e-3) m, got %r" % (self.margin,))
         for name in ("start_heading", "goal_heading"):
@@ -202,7 +219,8 @@ def path_poses(path: BSplinePath) -> np.ndarray:
 def sample_path(
     bezier_points: np.ndarray, degree: int, spacing: float
 ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Points ``spacing`` metres apart along the curve, with tangent headings.
+    """Points along the curve at (nearly) equal arc-length steps, never more than ``spacing``
+    metres apart (chord), with tangent headings.
 
     Returns ``(points (k, 2), yaw (k,), t (k,))``; the first and last points are the curve's
     end points. Headings come from the derivative; where it vanishes (coincident control
@@ -213,15 +231,10 @@ def sample_path(
     m = (Pb.shape[0] - 1) // d
     idx = np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]
     segs = Pb[idx]
-    # dense arc-length table from a fine sampling (chords converge to the arc length)
-    poly_len = np.linalg.norm(np.diff(segs, axis=1), axis=2).sum(axis=1)
-    fine = int(min(2000, max(8, math.ceil(float(poly_len.max()) / (0.25 * spacing)) + 1)))
-    u = np.linspace(0.0, 1.0, fine)
-    Bm = bernstein_matrix(d, u)
-    dense = np.einsum("sr,mrc->msc", Bm, segs)  # (m, fine, 2)
-    tt = (np.arange(m)[:, None] + u[None, :]) / m
-    dense = np.concatenate([dense[:, :-1].reshape(-1, 2), dense[-1:, -1]], axis=0)
-    tt = np.concatenate([tt[:, :-1].ravel(), [1.0]])
+    # dense arc-length table, a quarter of the spacing apart per interval (chords converge
+    # to the arc length)
+    dense, interval, u = sample_intervals(segs, 0.25 * spacing)
+    tt = (interval + u) / m
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
     L = s[-1]
     # equal arc-length steps a little below ``spacing`` (the table is not exact)
@@ -229,10 +242,22 @@ def sample_path(
     targets = np.linspace(0.0, L, k)
     t = np.interp(targets, s, tt)
     t[0], t[-1] = 0.0, 1.0
+
+    def at(tv):
+        j = np.clip(np.floor(tv * m).astype(np.int64), 0, m - 1)
+        return np.einsum("kr,krc->kc", bernstein_matrix(d, tv * m - j), segs[j])
+
+    pts = at(t)
+    # the table is not exact where the speed varies fast: bisect any gap above ``spacing``
+    for _ in range(20):
+        bad = np.flatnonzero(np.linalg.norm(np.diff(pts, axis=0), axis=1) > spacing)
+        if bad.size == 0:
+            break
+        t = np.sort(np.concatenate([t, 0.5 * (t[bad] + t[bad + 1])]))
+        pts = at(t)
+    pts[0], pts[-1] = Pb[0], Pb[-1]
     j = np.clip(np.floor(t * m).astype(np.int64), 0, m - 1)
     uu = t * m - j
-    pts = np.einsum("kr,krc->kc", bernstein_matrix(d, uu), segs[j])
-    pts[0], pts[-1] = Pb[0], Pb[-1]
     dq = bezier_derivative_points(Pb, d)  # (m, d, 2)
     vel = np.einsum("kr,krc->kc", bernstein_matrix(d - 1, uu), dq[j])
     speed = np.linalg.norm(vel, axis=1)
@@ -318,6 +343,9 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
     timings["corridor_ms"] = 1e3 * (time.perf_counter() - t0)
     o_p = _safety_offset(pmap)
     deadline = t_all + options.time_limit
+    extra = None
+    if options.intervals == "length" and corridor.q > 1:
+        extra = extra_points_by_length(corridor, d, start, goal, polyline, min_intervals=4 * d)
 
     def certify(problem: PathProblem, x: np.ndarray):
         P = problem.control_points(x)
@@ -357,6 +385,7 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
             corridor, start, goal, d, attempt, polyline, options.margin,
             start_heading=heads[0], goal_heading=heads[1],
             heading_min_length=options.heading_min_length,
+            extra=None if attempt == "bezier_min" else extra,
         )  # fmt: skip
         build_ms += 1e3 * (time.perf_counter() - t0)
         left = deadline - time.perf_counter()
@@ -394,8 +423,9 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
         if problem is None or problem.x_feasible is None:
             t0 = time.perf_counter()
             problem = build_problem(
-                corridor, start, goal, d, "bezier_guarantee", polyline, options.margin
-            )
+                corridor, start, goal, d, "bezier_guarantee", polyline, options.margin,
+                extra=extra,
+            )  # fmt: skip
             build_ms += 1e3 * (time.perf_counter() - t0)
         t0 = time.perf_counter()
         try:

@@ -153,6 +153,46 @@ def test_counts_and_interval_assignment():
         num_control_points("bezier", 3, 4)
 
 
+def test_paper_layout_is_proposition_one():
+    for d in range(1, 6):
+        for q in range(2, 9):
+            kind, index = op.control_layout(d, q)
+            assert kind.size == num_control_points("bezier_guarantee", d, q)
+            assert (
+                op.layout_slots(kind, index, d).tolist()
+                == interval_slots("bezier_guarantee", d, q).tolist()
+            )
+    kind, index = op.control_layout(3, 3, [1, 0, 2])
+    assert kind.tolist() == [0, 0, 1, 1, 1, 1, 1, 1, 0, 0, 0]
+    assert op.layout_slots(kind, index, 3).tolist() == [0, 0, 1, 1, 1, 2, 2, 2]
+    with pytest.raises(InvalidParameterError, match="non-negative"):
+        op.control_layout(3, 3, [1, -1, 0])
+
+
+@given(
+    q=st.integers(2, 8),
+    seed=st.integers(0, 2**31),
+    d=st.integers(1, 5),
+    extra=st.lists(st.integers(0, 4), min_size=8, max_size=8),
+    method=st.sampled_from(GUARANTEED),
+)
+def test_extra_points_keep_the_guarantee(q, seed, d, extra, method):
+    """Any number of extra control points per polytope: the algebraic point stays feasible
+    and certified, and the optimum certifies."""
+    pm, s, g = rung_map(q, seed)
+    if not all(is_convex_ccw(p.vertices) for p in pm.polytopes):
+        return
+    cor = build_corridor(pm, range(q))
+    problem = build_problem(cor, s, g, d, method, extra=extra[:q])
+    assert problem.n == d * (q - 1) + 2 + sum(extra[:q])
+    x = problem.x_feasible
+    assert problem.max_violation(x) <= 1e-12
+    certify_path(problem.bezier_points(x), d, cor, problem.slots, s, g)
+    r = solve_problem(problem, "ipm")
+    assert r.ok
+    certify_path(problem.bezier_points(r.x), d, cor, problem.slots, s, g)
+
+
 # ----------------------------------------------------------------------------- corridor
 def poly(V):
     return Polygon(np.asarray(V))
@@ -526,6 +566,7 @@ def test_bad_options_are_rejected():
         (dict(sample_spacing=float("nan")), "sample_spacing"),
         (dict(time_limit=-1.0), "time_limit"),
         (dict(margin=1.0), "margin"),
+        (dict(intervals="many"), "valid values: paper, length"),
     ):
         with pytest.raises(InvalidParameterError, match=pattern):
             PathOptions(**kwargs)
@@ -554,13 +595,14 @@ def test_bad_points_are_rejected():
     d=st.integers(1, 5),
     method=st.sampled_from(GUARANTEED),
     turn=st.floats(0.0, 1.2),
+    intervals=st.sampled_from(("paper", "length")),
 )
-def test_guarantee_methods_are_never_infeasible(q, seed, d, method, turn):
+def test_guarantee_methods_are_never_infeasible(q, seed, d, method, turn, intervals):
     pm, s, g = rung_map(q, seed, turn=turn)
     if not all(is_convex_ccw(p.vertices) for p in pm.polytopes):
         return  # the random walk folded a quadrilateral: not a polytope map
     seq = sequence(pm, range(q), s, g)
-    opts = PathOptions(degree=d, method=method)
+    opts = PathOptions(degree=d, method=method, intervals=intervals)
     path = plan_path(pm, seq, options=opts)
     check_path(path, seq, opts)
     assert path.method == method, path.fallback_reason
@@ -574,8 +616,9 @@ def test_guarantee_methods_are_never_infeasible(q, seed, d, method, turn):
     ),
     d=st.integers(1, 5),
     method=st.sampled_from(GUARANTEED),
+    intervals=st.sampled_from(("paper", "length")),
 )
-def test_guarantee_methods_with_tjunctions(data, d, method):
+def test_guarantee_methods_with_tjunctions(data, d, method, intervals):
     """Rectangles with overlapping y-ranges: T-junctions on either side of every portal."""
     ys, xs, lo_prev, hi_prev = [], [0.0], None, None
     for lo, height, width in data:
@@ -589,7 +632,7 @@ def test_guarantee_methods_with_tjunctions(data, d, method):
     s = (0.5 * xs[1], 0.5 * sum(ys[0]))
     g = (0.5 * (xs[-2] + xs[-1]), 0.5 * sum(ys[-1]))
     seq = sequence(pm, range(q), s, g)
-    opts = PathOptions(degree=d, method=method)
+    opts = PathOptions(degree=d, method=method, intervals=intervals)
     path = plan_path(pm, seq, options=opts)
     check_path(path, seq, opts)
     assert path.method == method, path.fallback_reason
@@ -639,6 +682,12 @@ def test_all_methods_on_the_shared_maps(name):
                 assert path.min_clearance >= o_p - grid.resolution - 1e-9
                 assert path.length >= seq.length * (1 - 1e-9)  # seq.length is the shortest
                 assert path.length <= 1.5 * seq.length
+        opts = PathOptions(intervals="length")
+        path = plan_path(pm, seq, grid, opts)
+        check_path(path, seq, opts)
+        assert path.method == "bezier_guarantee"
+        assert path.control_points.shape[0] >= num_control_points("bezier_guarantee", 3, seq.q)
+        assert seq.length * (1 - 1e-9) <= path.length <= 1.2 * seq.length
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
