@@ -12,27 +12,37 @@ Pipeline (all geometry in cell units, converted to metres in the map frame at th
    handled to any depth. Contours pass through obstacle cell *centres*, half a cell inside the
    obstacles, so every offset below is ``o_p + 0.5 cell``.
 3. *rdp*: Ramer-Douglas-Peucker (``cv2.approxPolyDP``) with ``rdp_outer`` for the workspace
-   boundaries and ``rdp_inner`` for the obstacles. Obstacle islands whose contour area is
-   below ``min_obstacle_area`` are dropped (default 0: none; a positive value ignores those
+   boundaries and ``rdp_inner`` for the obstacles. Obstacle components covering fewer cells
+   than ``min_obstacle_area`` are dropped (default 0: none; a positive value ignores those
    cells, which is unsafe with respect to them).
-4. *offset*: every boundary ring of a region is dilated by ``o_p + 0.5 cell`` (shapely
-   buffer of the ring lines, mitre joins: the mitre corner lies outside the exact round
-   offset, so the result is conservative; with ``join_style="round"`` the radius is divided
-   by ``cos(pi / (4 quad_segs))`` so that the chords stay outside the exact arcs).
-   Dilating the ring *lines* rather than buffering the polygon keeps one-cell-thick walls
-   (zero-width spikes of the contour) as obstacles.
-5. *difference*: workspace polygon minus its islands minus the dilated rings = the eroded
-   free space (the shrunk workspace minus the grown obstacles). Its connected components are
-   the regions, numbered by decreasing area; nearly collinear vertices (within
-   ``1e-4`` cell) are removed.
-6. *partition*: constrained Delaunay triangulation merged by Hertel-Mehlhorn with strictly
-   convex merges only (:mod:`polytope_planner.decomposition`): edge-to-edge, no T-junctions.
-7. *adjacency*: interior edges hashed by their vertex-id pair (exact, the partition is
-   edge-to-edge), plus a tolerance-based check of the remaining edges for partial overlaps.
+4. *polygons*: each ring is made valid on its own with the even-odd rule
+   (``make_valid(method="linework")``): RDP can make a thin part of a ring cross itself, and
+   one-cell walls are traced forth and back (zero width); those come out as lines, which are
+   dilated on both sides like obstacles. Holes that make_valid creates in a workspace ring
+   (obstacles pinched to the boundary at a one-cell neck) join the obstacles.
+5. *offset*: workspace polygons shrunk and obstacles (polygons and lines) grown by
+   ``o_p + 0.5 cell`` (shapely buffer). Mitre joins (default): the mitre corner lies outside
+   the exact round offset, so the result is conservative; where GEOS bevels a mitre longer
+   than ``MITRE_LIMIT`` offsets (corners sharper than ~23 deg), a square of half-side
+   ``o_p + 0.5 cell`` around the corner is added to the obstacles. Round joins: the radius is
+   divided by ``cos(pi / (4 quad_segs))`` so that the chords stay outside the exact arcs.
+6. *difference*: the shrunk workspace minus the grown obstacles = the eroded free space. Its
+   connected components are the regions, numbered by decreasing area.
+7. *clean*: coordinates snapped to ``SNAP_CELLS``, nearly collinear vertices (within
+   ``COLLINEAR_TOL_CELLS``) removed, regions smaller than ``min_region_area`` dropped.
+8. *partition*: constrained Delaunay triangulation merged by Hertel-Mehlhorn with strictly
+   convex merges only (:mod:`polytope_planner.decomposition`): edge-to-edge, no T-junctions,
+   no 180-degree vertex; slivers below ``MIN_PIECE_AREA_CELLS`` are dropped.
+9. *adjacency*: interior edges hashed by their vertex-id pair (exact, the partition is
+   edge-to-edge); edges that are neither shared nor on the boundary of the free space go to a
+   tolerance-based check for partial overlaps (none on any map tried).
 
 Safety: with RDP tolerances ``eps`` (cells), every polytope point has clearance at least
-``o_p - eps - 0.21 cell`` from the obstacle cell squares (0.21 = sqrt(2)/2 - 1/2, the worst
-case of a 45-degree staircase wall); along axis-aligned walls the offset is exact.
+``o_p - eps - 0.21 cell`` from the obstacle cell squares (0.21 > sqrt(2)/2 - 1/2, the worst
+case of a 45-degree staircase wall, plus the snapping); along axis-aligned walls the offset
+is exact. Coverage: the polytopes tile the eroded free space exactly; with respect to the
+erosion computed on the grid, the losses are the RDP tolerance, half a cell at diagonal
+contacts of obstacle cells, and (mitre joins) the mitre corners at convex obstacle corners.
 """
 
 import logging
@@ -317,6 +327,18 @@ def _eroded_cells(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer
                 [line_parts, shapely.linestrings(np.stack([sq, sq + tiny[1]], axis=1))]
             )
             line_reg = np.concatenate([line_reg, sq_reg])
+    # Holes of the workspace parts (obstacles pinched to the outer boundary at a one-cell
+    # neck) are grown with the other obstacles: GEOS offsets a polygon with many holes much
+    # more slowly than its exterior alone.
+    n_holes = shapely.get_num_interior_rings(sh_parts)
+    if n_holes.any():
+        hole_rings, hole_src = shapely.get_rings(sh_parts[n_holes > 0], return_index=True)
+        is_ext = np.r_[True, hole_src[1:] != hole_src[:-1]]
+        hole_polys = shapely.polygons(hole_rings[~is_ext])
+        hole_reg = sh_reg[n_holes > 0][hole_src[~is_ext]]
+        ob_parts = np.concatenate([ob_parts, hole_polys])
+        ob_reg = np.concatenate([ob_reg, hole_reg]).astype(np.int64)
+        sh_parts = shapely.polygons(shapely.get_exterior_ring(sh_parts))
     timer.lap("polygons")
 
     shrunk = shapely.buffer(sh_parts, -radius, **kw)  # workspace shrunk by r
@@ -328,23 +350,33 @@ def _eroded_cells(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer
         lregs, linv = np.unique(line_reg, return_inverse=True)
         lorder = np.argsort(linv, kind="stable")
         multi = shapely.multilinestrings(line_parts[lorder], indices=linv[lorder])
-        grown = np.concatenate([grown, shapely.buffer(multi, radius, **kw)])
-        grown_reg = np.concatenate([grown_reg, lregs]).astype(np.int64)
+        bands = shapely.buffer(multi, radius, **kw)
+        band_of_reg = np.full(n_reg, None, dtype=object)
+        band_of_reg[lregs] = bands
+    else:
+        band_of_reg = np.full(n_reg, None, dtype=object)
     timer.lap("offset")
 
-    # obstacles united per region and subtracted from the shrunk workspace
-    eroded = shrunk
-    if len(grown):
-        order = np.argsort(grown_reg, kind="stable")
-        bounds = np.searchsorted(grown_reg[order], np.arange(n_reg + 1))
-        obst = np.full(n_reg, None, dtype=object)
-        for rg in np.unique(sh_reg).tolist():
-            if bounds[rg + 1] > bounds[rg]:
-                obst[rg] = shapely.union_all(grown[order[bounds[rg] : bounds[rg + 1]]])
-        sel = np.nonzero(shapely.is_geometry(obst[sh_reg]) & ~shapely.is_empty(shrunk))[0]
-        if len(sel):
-            eroded = shrunk.copy()
-            eroded[sel] = shapely.difference(shrunk[sel], obst[sh_reg[sel]])
+    # obstacles united per workspace part (only those that reach into it) and subtracted;
+    # the dilated lines of the region (one geometry) are subtracted after that (cheaper than
+    # uniting them with the rest)
+    eroded = shrunk.copy()
+    if len(grown) and len(shrunk):
+        tree = shapely.STRtree(grown)
+        si, gi = tree.query(shrunk, predicate="intersects")
+        same = grown_reg[gi] == sh_reg[si]
+        si, gi = si[same], gi[same]
+        if len(si):
+            order = np.argsort(si, kind="stable")
+            si, gi = si[order], gi[order]
+            cuts = np.nonzero(np.r_[True, si[1:] != si[:-1]])[0]
+            parts_idx = si[cuts]
+            obst = [shapely.union_all(grown[g]) for g in np.split(gi, cuts[1:])]
+            eroded[parts_idx] = shapely.difference(shrunk[parts_idx], np.array(obst, dtype=object))
+    band = band_of_reg[sh_reg]
+    sel = np.nonzero(shapely.is_geometry(band) & ~shapely.is_empty(eroded))[0]
+    if len(sel):
+        eroded[sel] = shapely.difference(eroded[sel], band[sel])
     timer.lap("difference")
     out, _ = _explode(eroded)
     out = out[shapely.get_type_id(out) == 3]  # polygons only
@@ -413,8 +445,17 @@ def _regions(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer):
         parts = np.array(parts, dtype=object)
         # snap to a fine grid (merges vertices closer than that, e.g. where a hole nearly
         # touches the outer ring), then drop nearly collinear vertices
-        parts = shapely.set_precision(parts, SNAP_CELLS)
-        parts = shapely.simplify(parts, COLLINEAR_TOL_CELLS, preserve_topology=True)
+        try:
+            snapped = shapely.remove_repeated_points(
+                shapely.set_precision(parts, SNAP_CELLS, mode="pointwise")
+            )
+            bad = ~shapely.is_valid(snapped)
+        except shapely.errors.GEOSException:  # a ring collapsed: snap with topology repair
+            snapped = parts.copy()
+            bad = np.ones(len(parts), dtype=bool)
+        if bad.any():  # snapping broke the topology somewhere: repair those
+            snapped[bad] = shapely.set_precision(parts[bad], SNAP_CELLS)
+        parts = shapely.simplify(snapped, COLLINEAR_TOL_CELLS, preserve_topology=True)
         parts, _ = _explode(parts)
         parts = parts[shapely.get_type_id(parts) == 3]
         areas = shapely.area(parts)
