@@ -37,7 +37,11 @@ def triangulate(polygons) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         return np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64)
     xy = shapely.get_coordinates(shapely.get_exterior_ring(tris))
     xy = xy.reshape(len(tris), 4, 2)[:, :3, :]
-    coords, inv = np.unique(xy.reshape(-1, 2), axis=0, return_inverse=True)
+    # exact identity of coordinates; a complex view sorts like rows (x first, then y) and is
+    # much faster than np.unique(axis=0)
+    flat = np.ascontiguousarray(xy.reshape(-1, 2))
+    uniq, inv = np.unique(flat.view(np.complex128).ravel(), return_inverse=True)
+    coords = np.column_stack([uniq.real, uniq.imag])
     ids = inv.reshape(-1, 3).astype(np.int64)
     a, b, c = xy[:, 0], xy[:, 1], xy[:, 2]
     cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
