@@ -170,7 +170,8 @@ case "${1:-}" in
   lint) setup; ros_env; cmd_lint ;;
   unit) setup; shift; cmd_unit "$@" ;;
   rostest) setup; cmd_rostest ;;
-  fuzz) setup; HYPOTHESIS_PROFILE=long cmd_unit -k fuzz ;;
+  fuzz) setup; FUZZ_EXAMPLES="${FUZZ_EXAMPLES:-10000}" HYPOTHESIS_PROFILE=long cmd_unit -k fuzz \
+    --hypothesis-show-statistics ;;
   stress)
     setup; ros_env
     rostest polytope_planner planner_stress.test report:="$BUILD/stress.json"
