@@ -107,9 +107,11 @@ def bench(grid, opts, runs):
     times = []
     for _ in range(runs):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         pm = build_polytope_map(grid, opts)
         times.append((time.perf_counter() - t0) * 1e3)
         pm.timings_ms["wall"] = times[-1]
+        pm.timings_ms["cpu"] = (time.process_time() - c0) * 1e3
         yield pm
 
 
@@ -139,11 +141,13 @@ def main():
         "Safety offset o_p = %.2f m, RDP tolerances half a cell (outer and inner), mitre "
         "joins, decomposition `hm` (constrained Delaunay triangulation + Hertel-Mehlhorn, "
         "strictly convex merges, longest diagonal first). Median of %d builds after one "
-        "warm-up; step columns are medians of the per-step times (ms)." % (args.offset, args.runs)
+        "warm-up (`median ms` wall time, `cpu ms` process CPU time, less sensitive to the other "
+        "jobs); step columns are medians of the per-step wall times (ms)."
+        % (args.offset, args.runs)
     )
     lines.append("")
     head = (
-        "| map | cells | res m | polytopes | portals | regions | median ms | target | "
+        "| map | cells | res m | polytopes | portals | regions | median ms | cpu ms | target | "
         "cov poly | cov grid | pts grid | min clr (cells - o_p) | " + " | ".join(STEPS) + " |"
     )
     lines.append(head)
@@ -172,7 +176,8 @@ def main():
         st = pm.stats
         target = TARGET_MS.get(name)
         lines.append(
-            "| %s | %dx%d | %.3g | %d | %d | %d | %.1f | %s | %.6f | %.4f | %.4f | %+.3f | %s |"
+            "| %s | %dx%d | %.3g | %d | %d | %d | %.1f | %.1f | %s | %.6f | %.4f | %.4f | %+.3f "
+            "| %s |"
             % (
                 name,
                 grid.width,
@@ -182,6 +187,7 @@ def main():
                 st["n_portals"],
                 st["n_regions"],
                 wall,
+                float(np.median([p.timings_ms["cpu"] for p in pms])),
                 ("<= %d" % target) if target else "-",
                 st["coverage_ratio"],
                 st["covered_area"] / ero_grid if ero_grid > 0 else float("nan"),
@@ -216,10 +222,12 @@ def main():
             print(lines[-1], flush=True)
     lines += [
         "",
-        "Notes: `cov grid` can exceed what the exact erosion allows only through the "
-        "documented slack (RDP tolerance, sqrt(2)/2 - 1/2 cell at 45-degree staircases); "
-        "`min clr` is always >= -(rdp + 0.21) cell = -0.71 cell here, and the issue requires "
-        ">= -1 cell. Figures for o_p = %.2f m (%s cells at 0.05 m, %s at 0.10 m)."
+        "Notes: `cov grid` compares an area with a number of cells times the cell area, so "
+        "it can exceed 1 through the discretisation; `pts grid` (fraction of the cell centres "
+        "with clearance >= o_p that lie in a polytope) is the sharper figure. Its losses are "
+        "the RDP tolerance, half a cell at diagonal contacts of obstacle cells and the mitre "
+        "corners. `min clr` is always >= -(rdp + 0.21) cell = -0.71 cell here (the issue "
+        "requires >= -1 cell). Figures for o_p = %.2f m (%s cells at 0.05 m, %s at 0.10 m)."
         % (args.offset, _fmt(args.offset / 0.05), _fmt(args.offset / 0.1)),
     ]
     text = "\n".join(lines) + "\n"
