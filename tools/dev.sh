@@ -6,6 +6,7 @@
 #   tools/dev.sh test    setup, then lint, unit/property tests and rostests
 #   tools/dev.sh fuzz    setup, then the long fuzz run (HYPOTHESIS_PROFILE=long, >= 10,000 cases)
 #   tools/dev.sh stress  setup, then 60 s of 20 plan requests/s while the map changes every second
+#   tools/dev.sh bench   setup, then the full benchmark against the peers (writes benchmark/)
 #   tools/dev.sh env     print the lines to source for an interactive shell
 #
 # Everything is built below build/ (ignored by git): build/venv, build/ws (catkin workspace with
@@ -154,12 +155,18 @@ cmd_rostest() {
     tail -80 "$BUILD/run_tests.log"; return 1; }
 }
 
+cmd_bench_smoke() {
+  log "benchmark smoke run (one small map, with the peer planners)"
+  "$VENV/bin/python" "$REPO/benchmark/run_benchmark.py" --smoke
+}
+
 cmd_test() {
   setup
   ros_env
   cmd_lint
   cmd_unit
   cmd_rostest
+  cmd_bench_smoke
   log "all tests passed"
 }
 
@@ -172,6 +179,7 @@ case "${1:-}" in
   rostest) setup; cmd_rostest ;;
   fuzz) setup; FUZZ_EXAMPLES="${FUZZ_EXAMPLES:-10000}" HYPOTHESIS_PROFILE=long cmd_unit -k fuzz \
     --hypothesis-show-statistics ;;
+  bench) setup; "$VENV/bin/python" "$REPO/benchmark/run_benchmark.py" ;;
   stress)
     setup; ros_env
     rostest polytope_planner planner_stress.test report:="$BUILD/stress.json"
