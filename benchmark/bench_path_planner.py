@@ -19,6 +19,7 @@ region, fixed seed. Run::
 """
 
 import argparse
+import contextlib
 import os
 import platform
 import sys
@@ -51,7 +52,31 @@ SHARED = {
 }
 METHODS = ("bezier_guarantee", "bezier_min", "bspline_guarantee")
 DEGREES = (2, 3, 4, 5)
+#: rows of the tables: label -> PathOptions fields (besides the degree)
+CONFIGS = {
+    "bezier_guarantee": dict(method="bezier_guarantee"),
+    "bezier_min": dict(method="bezier_min"),
+    "bspline_guarantee": dict(method="bspline_guarantee"),
+    "bezier_guarantee, intervals=length": dict(method="bezier_guarantee", intervals="length"),
+}
 SOLVERS = ("ipopt", "ipm", "highs", "pyomo_ipopt", "pyomo_highs")
+#: extra rows of the solver table: label -> (solver, PathOptions fields)
+SOLVER_EXTRA = {"ipm, intervals=length": ("ipm", dict(intervals="length"))}
+
+
+@contextlib.contextmanager
+def quiet_stdout():
+    """Silence C-level stdout (HiGHS prints a banner when its first solver is created)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(devnull)
+        os.close(saved)
 
 
 def load_maps(names):
@@ -113,8 +138,8 @@ def bench_conversion(reps):
     print()
 
 
-def plan_all(maps, nq, solver="ipopt", methods=METHODS, degrees=DEGREES):
-    """rows: dict per (map, method, degree) -> list of per-query records."""
+def plan_all(maps, nq, solver="ipopt", configs=CONFIGS, degrees=DEGREES):
+    """rows: dict per (map, config label, degree) -> list of per-query records."""
     rows = defaultdict(list)
     for mi, (name, grid, pm) in enumerate(maps):
         for s, g in draw_queries(pm, nq, 1000 + mi):
@@ -123,14 +148,13 @@ def plan_all(maps, nq, solver="ipopt", methods=METHODS, degrees=DEGREES):
             seq_ms = 1e3 * (time.perf_counter() - t0)
             if seq.q < 2:
                 continue
-            for method in methods:
+            for label, fields in configs.items():
                 for d in degrees:
+                    opts = PathOptions(degree=d, solver=solver, **fields)
                     t1 = time.perf_counter()
-                    path = plan_path(
-                        pm, seq, grid, PathOptions(degree=d, method=method, solver=solver)
-                    )
+                    path = plan_path(pm, seq, grid, opts)
                     ms = 1e3 * (time.perf_counter() - t1)
-                    rows[(name, method, d)].append(
+                    rows[(name, label, d)].append(
                         dict(
                             q=seq.q,
                             seq_ms=seq_ms,
@@ -158,9 +182,10 @@ def table_quality(maps, rows):
     )
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, _, _ in maps:
-        for method in METHODS:
+        for label in CONFIGS:
+            method = CONFIGS[label]["method"]
             for d in DEGREES:
-                r = rows.get((name, method, d), [])
+                r = rows.get((name, label, d), [])
                 if not r:
                     continue
                 qs = [x["q"] for x in r]
@@ -169,7 +194,7 @@ def table_quality(maps, rows):
                 print(
                     "| %s | %s | %d | %d | %d (%d) | %.1f | %.1f | %.4f | %.4f | %d | %.3f |"
                     % (
-                        name, method, d, len(r), med(qs), max(qs), med(small),
+                        name, label, d, len(r), med(qs), max(qs), med(small),
                         med([x["total_ms"] for x in r]), med([x["ratio"] for x in r]),
                         max(x["ratio"] for x in r), fb, min(x["clearance"] for x in r),
                     )
@@ -183,16 +208,16 @@ def table_summary(rows):
         "| method | d | queries | time q<=20 median | time q<=20 p90 | ratio median | ratio worst |"
     )
     print("|---|---|---:|---:|---:|---:|---:|")
-    for method in METHODS:
+    for label in CONFIGS:
         for d in DEGREES:
-            r = [x for (m, mm, dd), v in rows.items() if mm == method and dd == d for x in v]
+            r = [x for (m, mm, dd), v in rows.items() if mm == label and dd == d for x in v]
             if not r:
                 continue
             small = [x["total_ms"] for x in r if x["q"] <= 20]
             print(
                 "| %s | %d | %d | %.1f | %.1f | %.4f | %.4f |"
                 % (
-                    method, d, len(r), med(small), float(np.percentile(small, 90)),
+                    label, d, len(r), med(small), float(np.percentile(small, 90)),
                     med([x["ratio"] for x in r]), max(x["ratio"] for x in r),
                 )
             )  # fmt: skip
@@ -205,10 +230,17 @@ def table_solvers(maps, nq):
         "`time` as above (median, q <= 20 / all); `cost vs ipopt` = largest relative difference "
         "of the optimal cost from IPOPT's on the same queries.\n"
     )
+    print("(`intervals=length` solves a different problem, so its cost is not compared.)\n")
     print("| solver | queries | time q<=20 | time all | worst cost vs ipopt | fallbacks |")
     print("|---|---:|---:|---:|---:|---:|")
     base = None
-    for solver in SOLVERS:
+    runs = [(sv, sv, {}) for sv in SOLVERS] + [(k, v[0], v[1]) for k, v in SOLVER_EXTRA.items()]
+    name0, grid0, pm0 = maps[0]
+    s0, g0 = draw_queries(pm0, 1, 0)[0]
+    for label, solver, fields in runs:
+        # warm-up: imports and first calls of this backend are not timed
+        with quiet_stdout():
+            plan_path(pm0, find_sequence(pm0, s0, g0), grid0, PathOptions(solver=solver, **fields))
         rows = defaultdict(list)
         costs = []
         for mi, (_name, grid, pm) in enumerate(maps):
@@ -217,18 +249,19 @@ def table_solvers(maps, nq):
                 seq = find_sequence(pm, s, g)
                 if seq.q < 2:
                     continue
-                path = plan_path(pm, seq, grid, PathOptions(solver=solver, time_limit=5.0))
+                opts = PathOptions(solver=solver, time_limit=5.0, **fields)
+                path = plan_path(pm, seq, grid, opts)
                 rows["all"].append((seq.q, 1e3 * (time.perf_counter() - t0), path.method))
                 costs.append(path.cost)
         costs = np.array(costs)
         if base is None:
             base = costs
         r = rows["all"]
-        worst = float(np.max(np.abs(costs - base) / base))
+        worst = "%.1e" % float(np.max(np.abs(costs - base) / base)) if not fields else "n/a"
         fallbacks = sum(m != "bezier_guarantee" for _, _, m in r)
         print(
-            "| %s | %d | %.1f | %.1f | %.1e | %d |"
-            % (solver, len(r), med([t for q, t, _ in r if q <= 20]), med([t for _, t, _ in r]),
+            "| %s | %d | %.1f | %.1f | %s | %d |"
+            % (label, len(r), med([t for q, t, _ in r if q <= 20]), med([t for _, t, _ in r]),
                worst, fallbacks)
         )  # fmt: skip
     print()
