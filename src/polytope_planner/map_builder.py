@@ -15,11 +15,12 @@ Pipeline (all geometry in cell units, converted to metres in the map frame at th
    boundaries and ``rdp_inner`` for the obstacles. Obstacle components covering fewer cells
    than ``min_obstacle_area`` are dropped (default 0: none; a positive value ignores those
    cells, which is unsafe with respect to them).
-4. *polygons*: each ring is made valid on its own with the even-odd rule
-   (``make_valid(method="linework")``): RDP can make a thin part of a ring cross itself, and
-   one-cell walls are traced forth and back (zero width); those come out as lines, which are
-   dilated on both sides like obstacles. Holes that make_valid creates in a workspace ring
-   (obstacles pinched to the boundary at a one-cell neck) join the obstacles.
+4. *polygons*: each invalid ring is made valid on its own with the even-odd rule of the ring
+   (:func:`_make_valid_evenodd`: noding, polygonising, the faces the ring winds around an odd
+   number of times are kept): RDP can make a thin part of a ring cross itself, and one-cell
+   walls are traced forth and back (zero width); those come out as lines, which are dilated
+   on both sides like obstacles. Holes created in a workspace ring (obstacles pinched to the
+   boundary at a one-cell neck) join the obstacles.
 5. *offset*: workspace polygons shrunk and obstacles (polygons and lines) grown by
    ``o_p + 0.5 cell`` (shapely buffer). Mitre joins (default): the mitre corner lies outside
    the exact round offset, so the result is conservative; where GEOS bevels a mitre longer
@@ -68,6 +69,10 @@ __all__ = [
 ]
 
 LOG = logging.getLogger("polytope_planner")
+
+#: union of polygons that fall into many mutually disjoint groups (grown obstacles):
+#: shapely >= 2.1 (GEOS >= 3.12) unites each group of overlapping envelopes on its own
+_union = getattr(shapely, "disjoint_subset_union_all", shapely.union_all)
 
 #: valid values of ``MapBuildOptions.join_style``
 JOIN_STYLES = ("mitre", "round")
@@ -286,7 +291,7 @@ def _eroded_cells(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer
         return [], n_free, n_dropped, n_in_vertices
     n_reg = len(shells_xy)
 
-    # Every ring is made valid on its own with the even-odd ("linework") rule: RDP may make a
+    # Every ring is made valid on its own with the even-odd rule: RDP may make a
     # thin part cross itself, and zero-width parts (one-cell walls traced forth and back)
     # come out as lines, dilated on both sides below. Rings of different obstacle components
     # are at least sqrt(2) cells apart, so with tolerances below ~0.7 cell they never cross.
@@ -298,7 +303,10 @@ def _eroded_cells(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer
     polys = shapely.polygons(shapely.linearrings(pts, indices=ring_id))
     bad = np.nonzero(~shapely.is_valid(polys))[0]
     if len(bad):
-        polys[bad] = shapely.make_valid(polys[bad], method="linework")
+        try:
+            polys[bad] = _make_valid_evenodd(polys[bad])
+        except shapely.errors.GEOSException:  # noding failed (never seen): GEOS's own repair
+            polys[bad] = shapely.make_valid(polys[bad], method="linework")
     parts, src = _explode(polys)
     tid = shapely.get_type_id(parts)
     is_poly = tid == 3
@@ -371,7 +379,7 @@ def _eroded_cells(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer
             si, gi = si[order], gi[order]
             cuts = np.nonzero(np.r_[True, si[1:] != si[:-1]])[0]
             parts_idx = si[cuts]
-            obst = [shapely.union_all(grown[g]) for g in np.split(gi, cuts[1:])]
+            obst = [_union(grown[g]) for g in np.split(gi, cuts[1:])]
             eroded[parts_idx] = shapely.difference(shrunk[parts_idx], np.array(obst, dtype=object))
     band = band_of_reg[sh_reg]
     sel = np.nonzero(shapely.is_geometry(band) & ~shapely.is_empty(eroded))[0]
@@ -381,6 +389,102 @@ def _eroded_cells(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer
     out, _ = _explode(eroded)
     out = out[shapely.get_type_id(out) == 3]  # polygons only
     return list(out), n_free, n_dropped, n_in_vertices
+
+
+def _ring_parity(ring_xy: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """Even-odd rule: True where the point (px, py) is inside the closed ring ``ring_xy``
+    ((k, 2), first vertex repeated last), by counting the crossings of the ray to +x."""
+    a, b = ring_xy[:-1], ring_xy[1:]
+    ylo = np.minimum(a[:, 1], b[:, 1])
+    yhi = np.maximum(a[:, 1], b[:, 1])
+    count = np.zeros(len(px), dtype=np.int64)
+    step = max(1, 4_000_000 // max(len(a), 1))  # bound the (points x segments) mask
+    for s in range(0, len(px), step):
+        Y = py[s : s + step, None]
+        pi, si = np.nonzero((ylo <= Y) & (Y < yhi))  # segments spanning the ray's height
+        pi += s
+        a_, b_ = a[si], b[si]
+        xi = a_[:, 0] + (py[pi] - a_[:, 1]) * (b_[:, 0] - a_[:, 0]) / (b_[:, 1] - a_[:, 1])
+        count += np.bincount(pi[px[pi] < xi], minlength=len(px))
+    return count % 2 == 1
+
+
+def _make_valid_evenodd(polys) -> np.ndarray:
+    """Single-ring polygons made valid with the even-odd rule of the ring.
+
+    Like ``shapely.make_valid(method="linework")`` (the same geometry on every shared and
+    random map tried) but several times faster on long rings, and exact where a ring runs back
+    along itself: GEOS dissolves such doubled edges before applying the even-odd rule, which
+    can keep a region the ring does not wind around (a notch closed by a doubled edge).
+
+    Each ring is noded and polygonised; a face of the arrangement is kept when the ring winds
+    around it an odd number of times (ray crossings at an interior point of the face), and the
+    kept faces of a ring are united (an exact coverage union: no new vertex). Zero-width parts
+    (face edges with faces of equal parity on both sides, the outside counting as even; cut
+    edges and dangles) come out as lines. Returns one GeometryCollection of polygons and line
+    strings per ring.
+    """
+    rings = shapely.get_exterior_ring(np.asarray(polys, dtype=object))
+    noded = shapely.node(rings)
+    face_sets, zero_width = [], []
+    for nd in noded.tolist():
+        faces, cuts, dangles, _ = shapely.polygonize_full(shapely.get_parts(nd))
+        face_sets.append(faces)
+        zero_width += [cuts, dangles]
+    faces, fring = shapely.get_parts(np.array(face_sets, dtype=object), return_index=True)
+    zw, zw_ring = shapely.get_parts(np.array(zero_width, dtype=object), return_index=True)
+    out_geoms = [zw]
+    out_ring = [zw_ring // 2]
+    if len(faces):
+        # parity of each face, tested at an interior point against its own ring
+        ip = shapely.get_coordinates(shapely.point_on_surface(faces))
+        rxy, rid = shapely.get_coordinates(rings, return_index=True)
+        rcut = np.searchsorted(rid, np.arange(len(rings) + 1))
+        fcut = np.searchsorted(fring, np.arange(len(rings) + 1))
+        odd = np.zeros(len(faces), dtype=bool)
+        for k in np.unique(fring).tolist():
+            f0, f1 = fcut[k], fcut[k + 1]
+            odd[f0:f1] = _ring_parity(rxy[rcut[k] : rcut[k + 1]], ip[f0:f1, 0], ip[f0:f1, 1])
+        # the face edges as exact undirected segment keys (the faces of a ring share the noded
+        # coordinates bit for bit); an edge is zero-width when the faces on its two sides
+        # have the same parity
+        frings, fid = shapely.get_rings(faces, return_index=True)
+        xy, sid = shapely.get_coordinates(frings, return_index=True)
+        same = sid[1:] == sid[:-1]
+        p0, p1, f = xy[:-1][same], xy[1:][same], fid[sid[:-1][same]]
+        swap = (p0[:, 0] > p1[:, 0]) | ((p0[:, 0] == p1[:, 0]) & (p0[:, 1] > p1[:, 1]))
+        q0 = np.where(swap[:, None], p1, p0)
+        q1 = np.where(swap[:, None], p0, p1)
+        order = np.lexsort((q1[:, 1], q1[:, 0], q0[:, 1], q0[:, 0], fring[f]))
+        k4 = np.column_stack([fring[f], q0, q1])[order]
+        start = np.r_[True, (k4[1:] != k4[:-1]).any(axis=1)]
+        grp = np.cumsum(start) - 1
+        first = order[start]
+        cnt = np.bincount(grp)
+        n_odd = np.bincount(grp, weights=odd[f[order]])
+        line = np.where(cnt >= 2, n_odd != 1, n_odd == 0)
+        sel = first[line]
+        out_geoms.append(shapely.linestrings(np.stack([q0[sel], q1[sel]], axis=1)))
+        out_ring.append(fring[f[sel]])
+        # kept faces, united per ring where a ring keeps more than one
+        kept, kring = faces[odd], fring[odd]
+        nk = np.bincount(kring, minlength=len(rings))
+        single = nk[kring] == 1
+        out_geoms.append(kept[single])
+        out_ring.append(kring[single])
+        for k in np.nonzero(nk > 1)[0].tolist():
+            u = shapely.get_parts(shapely.coverage_union_all(kept[kring == k]))
+            out_geoms.append(u)
+            out_ring.append(np.full(len(u), k))
+    geoms = np.concatenate(out_geoms)
+    gring = np.concatenate(out_ring).astype(np.int64)
+    out = np.empty(len(rings), dtype=object)
+    out[:] = shapely.GeometryCollection()  # a ring with nothing left
+    if len(geoms):
+        o = np.argsort(gring, kind="stable")
+        have, idx = np.unique(gring[o], return_inverse=True)
+        out[have] = shapely.geometrycollections(geoms[o], indices=idx.ravel())
+    return out
 
 
 def _sharp_corners(sh_parts, sh_reg, ob_parts, ob_reg, max_angle_deg: float = 30.0):
@@ -636,6 +740,7 @@ def build_polytope_map(grid: GridMap, options: MapBuildOptions = MapBuildOptions
     x1, y1 = coords[flat.v, 0], coords[flat.v, 1]
     piece_area = 0.5 * np.bincount(flat.piece, weights=x0 * y1 - x1 * y0, minlength=len(pieces))
     sliver = piece_area < MIN_PIECE_AREA_CELLS
+    covered = float(piece_area[~sliver].sum()) * res * res  # shoelace, as Polytope.area
     n_slivers = int(np.count_nonzero(sliver))
     if n_slivers:
         on = sliver[flat.piece]
@@ -671,7 +776,6 @@ def build_polytope_map(grid: GridMap, options: MapBuildOptions = MapBuildOptions
     timer.lap("output")
     total = (time.perf_counter() - t_start) * 1e3
 
-    covered = float(sum(p.area for p in polytopes))
     eroded = float(sum(region_areas))
     timings = dict(timer.times)
     timings["total"] = total
