@@ -35,7 +35,7 @@ def triangulate(polygons) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     tris, owner = shapely.get_parts(tri_coll, return_index=True)
     if len(tris) == 0:
         return np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64)
-    xy = shapely.get_coordinates(shapely.get_exterior_ring(tris))
+    xy = shapely.get_coordinates(tris)  # triangles: 4 coordinates each, no hole
     xy = xy.reshape(len(tris), 4, 2)[:, :3, :]
     # exact identity of coordinates; a complex view sorts like rows (x first, then y) and is
     # much faster than np.unique(axis=0)
@@ -84,31 +84,23 @@ def hertel_mehlhorn(
     order = np.argsort(-(d[:, 0] ** 2 + d[:, 1] ** 2), kind="stable")
     X = coords[:, 0].tolist()
     Y = coords[:, 1].tolist()
-    polys = [list(tr) for tr in tris.tolist()]
+    polys = tris.tolist()
     parent = list(range(n_tri))
 
-    def find(i):
-        root = i
-        while parent[root] != root:
-            root = parent[root]
-        while parent[i] != root:
-            parent[i], i = root, parent[i]
-        return root
-
-    def convex(a, b, c):
-        # strict left turn a -> b -> c, relative to the edge lengths
-        ux, uy = X[b] - X[a], Y[b] - Y[a]
-        wx, wy = X[c] - X[b], Y[c] - Y[b]
-        cr = ux * wy - uy * wx
-        return cr > sin_tol * ((ux * ux + uy * uy) * (wx * wx + wy * wy)) ** 0.5
-
-    tl, sl, ul, vl = t.tolist(), s.tolist(), u.tolist(), v.tolist()
-    for k in order.tolist():
-        p = find(tl[k])
-        q = find(sl[k])
+    # (the loop is hot: union-find and the convexity tests are written inline)
+    for tk, sk, uu, vv in zip(
+        t[order].tolist(), s[order].tolist(), u[order].tolist(), v[order].tolist()
+    ):
+        p = tk
+        while parent[p] != p:
+            p = parent[p]
+        q = sk
+        while parent[q] != q:
+            q = parent[q]
         if p == q:
             continue
-        uu, vv = ul[k], vl[k]
+        parent[tk] = p  # path shortcut
+        parent[sk] = q
         P = polys[p]
         Q = polys[q]
         iu = P.index(uu)
@@ -119,16 +111,26 @@ def hertel_mehlhorn(
             m = len(P)
         jv = Q.index(vv)
         n = len(Q)
+        # strict left turns, relative to the edge lengths (cross > sin_tol |e1| |e2|):
         # at u: P[iu-1] -> u -> Q[jv+2];  at v: Q[jv-1] -> v -> P[iu+2]
-        if not convex(P[iu - 1], uu, Q[(jv + 2) % n]):
+        a = P[iu - 1]
+        c = Q[(jv + 2) % n]
+        ux, uy = X[uu] - X[a], Y[uu] - Y[a]
+        wx, wy = X[c] - X[uu], Y[c] - Y[uu]
+        cr = ux * wy - uy * wx
+        if not cr > sin_tol * ((ux * ux + uy * uy) * (wx * wx + wy * wy)) ** 0.5:
             continue
-        if not convex(Q[jv - 1], vv, P[(iu + 2) % m]):
+        a = Q[jv - 1]
+        c = P[(iu + 2) % m]
+        ux, uy = X[vv] - X[a], Y[vv] - Y[a]
+        wx, wy = X[c] - X[vv], Y[c] - Y[vv]
+        cr = ux * wy - uy * wx
+        if not cr > sin_tol * ((ux * ux + uy * uy) * (wx * wx + wy * wy)) ** 0.5:
             continue
-        p_rot = P[iu + 1 :] + P[: iu + 1]  # v ... u
-        q_rot = Q[jv + 1 :] + Q[: jv + 1]  # u ... v
-        merged = p_rot + q_rot[1:-1]
+        # merged: P from v round to u, then Q strictly between u and v
+        rest = Q[jv + 2 :] + Q[:jv] if jv + 1 < n else Q[1:jv]
+        polys[p] = P[iu + 1 :] + P[: iu + 1] + rest
         parent[q] = p
-        polys[p] = merged
         polys[q] = None
     roots = [i for i in range(n_tri) if parent[i] == i]
     if return_roots:

@@ -703,12 +703,11 @@ def _polytopes(flat: _Flat, world: np.ndarray, regions: np.ndarray) -> List[Poly
     nrm = np.column_stack([ed[:, 1], -ed[:, 0]])
     nrm /= np.hypot(nrm[:, 0], nrm[:, 1])[:, None]
     bb = np.einsum("ij,ij->i", nrm, vx)
-    cuts = flat.starts[1:]
+    lo = flat.starts.tolist()
+    hi = (flat.starts + flat.counts).tolist()
     return [
-        Polytope(vertices=v_, A=a_, b=b_, region=int(r_))
-        for v_, a_, b_, r_ in zip(
-            np.split(vx, cuts), np.split(nrm, cuts), np.split(bb, cuts), regions.tolist()
-        )
+        Polytope(vertices=vx[a:b], A=nrm[a:b], b=bb[a:b], region=r)
+        for a, b, r in zip(lo, hi, regions.tolist())
     ]
 
 
