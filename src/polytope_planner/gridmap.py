@@ -11,6 +11,10 @@ so the centre of cell ``(r, c)`` is at cell coordinates ``(c + 0.5, r + 0.5)``.
 Image files of map_server (pgm/png) store the top image row first; :func:`load_map_yaml` flips
 them, exactly as map_server does, so that row 0 is at the origin.
 
+The loaders also keep the cell values of the ``nav_msgs/OccupancyGrid`` that map_server
+(ROS Noetic, ``map_server/src/image_loader.cpp``) publishes for the map (:attr:`GridMap.values`),
+so that a republished grid is map_server's, scale-mode values included.
+
 Clearance (:meth:`GridMap.clearance`) is the exact Euclidean distance from a point to the
 nearest occupied cell *square*, where everything outside the grid counts as occupied (a robot
 never leaves the map). Points inside an occupied cell or outside the grid have clearance 0.
@@ -20,7 +24,7 @@ import logging
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -70,6 +74,20 @@ def _validate_origin(origin) -> Tuple[float, float, float]:
     return (vals[0], vals[1], vals[2])
 
 
+def _validate_values(values, shape) -> np.ndarray:
+    v = np.asarray(values)
+    if v.shape != shape:
+        raise InvalidMapError("values has shape %r, occupied %r" % (v.shape, shape))
+    if v.dtype != np.int8:
+        if v.dtype.kind not in "iu":
+            raise InvalidMapError("values must be integers (int8), got dtype %s" % (v.dtype,))
+        if v.size and (v.min() < -128 or v.max() > 127):
+            raise InvalidMapError(
+                "values must be in the int8 range -128..127, got %d..%d" % (v.min(), v.max())
+            )
+    return np.ascontiguousarray(v, dtype=np.int8)
+
+
 @dataclass(frozen=True, eq=False)
 class GridMap:
     """A boolean occupancy grid with its pose in the map frame.
@@ -82,6 +100,12 @@ class GridMap:
     resolution : metres per cell.
     origin : (x, y, yaw) of the corner of cell (0, 0) in the map frame (yaw in rad).
     frame_id : frame of the coordinates.
+    values : optional (H, W) int8 array, the ``nav_msgs/OccupancyGrid`` cell values the grid
+        was made from, in grid row order (-1 unknown, 0..100 as map_server computes them for
+        its trinary/scale/raw modes; raw mode can hold any int8 value). Filled by
+        :func:`grid_from_image`, :func:`load_map_yaml` and :func:`grid_from_occupancy`; None
+        when the grid was built from boolean masks. Informational: every method of the grid
+        uses ``occupied`` and ``unknown`` only.
     """
 
     occupied: np.ndarray
@@ -89,6 +113,7 @@ class GridMap:
     resolution: float
     origin: Tuple[float, float, float] = (0.0, 0.0, 0.0)
     frame_id: str = "map"
+    values: Optional[np.ndarray] = field(default=None, repr=False)
     _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -102,6 +127,8 @@ class GridMap:
             raise InvalidMapError("unknown has shape %r, occupied %r" % (unk.shape, occ.shape))
         object.__setattr__(self, "occupied", occ)
         object.__setattr__(self, "unknown", unk)
+        if self.values is not None:
+            object.__setattr__(self, "values", _validate_values(self.values, occ.shape))
         object.__setattr__(self, "resolution", _validate_resolution(self.resolution))
         object.__setattr__(self, "origin", _validate_origin(self.origin))
 
@@ -267,7 +294,8 @@ def grid_from_occupancy(
 
     ``data`` is row-major from the origin (row 0 at the origin), values -1 (unknown) or 0..100;
     a cell is occupied when its value is ``>= occupied_thresh``; values outside -1..100 are
-    treated as unknown.
+    treated as unknown. The values are kept in :attr:`GridMap.values` (int8; a value outside
+    the int8 range, which no OccupancyGrid can carry, is kept as -1).
     """
     try:
         w, h = int(width), int(height)
@@ -293,7 +321,12 @@ def grid_from_occupancy(
     occupied = (vals >= occupied_thresh) & ~unknown
     if unknown_as_obstacle:
         occupied = occupied | unknown
-    return GridMap(occupied, unknown, res, org, frame_id)
+    a = arr.reshape(h, w)
+    if a.dtype == np.int8:
+        values = a.copy()
+    else:
+        values = np.where((a >= -128) & (a <= 127), vals, -1).astype(np.int8)
+    return GridMap(occupied, unknown, res, org, frame_id, values=values)
 
 
 def grid_from_image(
@@ -309,7 +342,22 @@ def grid_from_image(
 ) -> GridMap:
     """A :class:`GridMap` from a map_server image (top row first), as map_server reads it.
 
-    ``image`` is (H, W) or (H, W, C) uint8 (C = 2 or 4 has an alpha channel last).
+    ``image`` is (H, W) or (H, W, C) uint8 with the channels in SDL's order (grey; grey +
+    alpha; RGB; RGBA: alpha last); uint16 images keep their high byte, as SDL_image's
+    ``png_set_strip_16`` does. The cell values are those of ROS Noetic's map_server
+    (``image_loader.cpp``), kept in :attr:`GridMap.values`:
+
+    - colour = mean of the channels as a double (alpha included in trinary mode; grey + alpha
+      is read as RGBA, as SDL_image expands it), ``255 - colour`` when ``negate``;
+    - raw: the colour truncated to a byte (int8 in the message: 128..255 wrap to -128..-1);
+    - otherwise, with ``occ = (255 - colour) / 255``: 100 if ``occ > occupied_thresh``, else 0
+      if ``occ < free_thresh``, else -1 in trinary mode or when the last channel of a
+      multi-channel pixel is 0 (transparent; map_server reads the last byte of an RGB pixel,
+      blue, as its alpha too), else ``trunc(1 + 98 * (occ - free_thresh) / (occupied_thresh -
+      free_thresh))`` (scale mode: 1..99).
+
+    A cell is occupied from the value 65 (costmap's usual threshold for scale maps; trinary
+    maps hold only -1/0/100); values outside -1..100 (raw mode) are unknown.
     """
     if mode not in MAP_MODES:
         raise MapFileError("unknown map mode %r; valid modes: %s" % (mode, ", ".join(MAP_MODES)))
@@ -317,41 +365,50 @@ def grid_from_image(
     if img.ndim not in (2, 3) or img.size == 0:
         raise InvalidMapError("map image must be a non-empty 2D image, got shape %r" % (img.shape,))
     if img.dtype != np.uint8:
-        if img.dtype.kind == "u":  # 16-bit images: scale to 8 bits
-            img = (img.astype(np.float64) * 255.0 / np.iinfo(img.dtype).max).round()
-        img = np.clip(img, 0, 255).astype(np.uint8)
+        if img.dtype == np.uint16:  # libpng's strip_16: the high byte
+            img = (img >> 8).astype(np.uint8)
+        else:
+            if img.dtype.kind == "u":  # other unsigned depths: scale to 8 bits
+                img = (img.astype(np.float64) * 255.0 / np.iinfo(img.dtype).max).round()
+            img = np.clip(img, 0, 255).astype(np.uint8)
     if img.ndim == 2:
         img = img[:, :, None]
+    if img.shape[2] == 2:  # grey + alpha: SDL_image makes it RGBA
+        img = img[:, :, [0, 0, 0, 1]]
     nch = img.shape[2]
-    has_alpha = nch in (2, 4)
-    # map_server: integer average of the colour channels (alpha excluded unless trinary)
+    has_alpha = nch == 4
+    # map_server averages every channel in trinary mode or without an alpha channel
     nav = nch - 1 if (has_alpha and mode != "trinary") else nch
     if nav == 1:
-        colour = img[:, :, 0]
+        csum = img[:, :, 0].astype(np.int64)
     else:
-        colour = (img[:, :, :nav].astype(np.int32).sum(axis=2) // nav).astype(np.uint8)
-    # value of each possible colour byte, then one table look-up per pixel
-    c = np.arange(256, dtype=np.float64)
+        csum = img[:, :, :nav].astype(np.int64).sum(axis=2)
+    # value of each possible channel sum (the same double arithmetic as map_server), then one
+    # table look-up per pixel
+    colour = np.arange(255 * nav + 1, dtype=np.int64) / float(nav)
     if negate:
-        c = 255.0 - c
+        colour = 255.0 - colour
     if mode == "raw":
-        lut = c.astype(np.int16)
-        lut[lut > 100] = -1
+        lut = np.trunc(colour).astype(np.uint8).view(np.int8)
+        value = lut[csum]
     else:
-        occ = (255.0 - c) / 255.0
-        lut = np.full(256, -1, dtype=np.int16)
-        if mode == "scale":
-            ratio = (occ - free_thresh) / max(occupied_thresh - free_thresh, 1e-12)
-            lut[:] = (99.0 * ratio).astype(np.int16)
-        lut[occ > occupied_thresh] = 100
-        lut[occ < free_thresh] = 0
-    value = lut[colour]
-    if mode == "scale" and has_alpha:
-        value[img[:, :, nch - 1] == 0] = -1  # fully transparent pixels are unknown
+        occ = (255.0 - colour) / 255.0
+        full = occ > occupied_thresh
+        empty = ~full & (occ < free_thresh)
+        middle = ~full & ~empty
+        lut = np.full(len(colour), -1, dtype=np.int8)
+        lut[full] = 100
+        lut[empty] = 0
+        if mode == "scale" and middle.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                v = 1.0 + 98.0 * (occ[middle] - free_thresh) / (occupied_thresh - free_thresh)
+            v = np.where(np.isfinite(v), v, -1.0)  # degenerate thresholds: unknown
+            lut[middle] = np.clip(np.trunc(v), -1, 100).astype(np.int8)
+        value = lut[csum]
+        if mode == "scale" and nch > 1:
+            value[middle[csum] & (img[:, :, nch - 1] == 0)] = -1  # alpha < 1
     value = value[::-1]  # image rows are top-down; grid row 0 is at the origin
     h, w = value.shape
-    # In scale/raw maps, a cell counts as occupied from the occupancy value 65 (costmap's
-    # usual lethal threshold); trinary maps hold only -1/0/100.
     return grid_from_occupancy(
         value.ravel(), w, h, resolution, origin, frame_id, unknown_as_obstacle, 65
     )

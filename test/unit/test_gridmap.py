@@ -93,8 +93,8 @@ def test_trinary_negate_and_flip(tmp_path):
 def test_scale_and_raw_modes(tmp_path):
     img = np.array([[0, 100, 160, 254]], np.uint8)
     gs = load_map_yaml(write_map(tmp_path, img, name="s", mode="scale"))
-    # occ = (255 - v) / 255: 1.0 (occupied), 0.61 (scale value 99 * (0.61-0.196)/0.454 = 90),
-    # 0.37 (value 38 -> free under the 65 threshold), 0.004 (free)
+    # occ = (255 - v) / 255: 1.0 (occupied), 0.61 (scale value 1 + 98 * (0.61-0.196)/0.454 =
+    # 89), 0.37 (value 39 -> free under the 65 threshold), 0.004 (free)
     assert gs.occupied[0].tolist() == [True, True, False, False]
     assert not gs.unknown.any()
     raw = np.array([[0, 50, 100, 255]], np.uint8)
@@ -104,13 +104,114 @@ def test_scale_and_raw_modes(tmp_path):
 
 
 def test_png_with_alpha_and_colour(tmp_path):
-    img = np.zeros((2, 2, 4), np.uint8)
+    # map_server (image_loader.cpp): the thresholds come first, alpha only decides between
+    # unknown and a scale value in between them
+    img = np.zeros((2, 3, 4), np.uint8)
     img[..., :3] = 254
     img[..., 3] = 255
-    img[0, 0, :3] = 0
-    img[1, 1, 3] = 0  # transparent: unknown in scale mode
+    img[0, 0, :3] = 0  # opaque black: occupied
+    img[1, 0, :3] = 0
+    img[1, 0, 3] = 0  # transparent black: still 100
+    img[1, 1, 3] = 0  # transparent white: still 0
+    img[0, 2, :3] = 160  # opaque grey: a scale value (39: free)
+    img[1, 2, :3] = 160
+    img[1, 2, 3] = 0  # transparent grey: unknown
     g = load_map_yaml(write_map(tmp_path, img, name="a", mode="scale"))
-    assert g.occupied[1, 0] and g.unknown[0, 1] and np.count_nonzero(g.unknown) == 1
+    # grid row 1 is image row 0
+    ratio = ((255 - 160) / 255.0 - 0.196) / (0.65 - 0.196)
+    assert g.values.tolist() == [[100, 0, -1], [100, 0, int(1 + 98 * ratio)]]
+    assert g.unknown.tolist() == [[False, False, True], [False, False, False]]
+    assert g.occupied.tolist() == [[True, False, True], [True, False, False]]
+
+
+def test_map_server_channel_quirks():
+    # RGB without alpha: map_server still reads the last byte (blue) as alpha, so a pixel in
+    # between the thresholds with blue 0 is unknown in scale mode; the mean of the channels is
+    # a double: (90, 90, 92) -> 90.67 -> 97 (an integer mean, 90, would give 98)
+    rgb = np.array([[[160, 160, 0], [90, 90, 92]]], np.uint8)
+    g = grid_from_image(rgb, 0.05, mode="scale")
+    assert g.values.tolist() == [[-1, 97]]
+    # 16-bit images keep their high byte (libpng strip_16): 0x59FF -> 89 -> occ 0.651
+    assert grid_from_image(np.array([[0x59FF]], np.uint16), 0.05).values.tolist() == [[100]]
+
+
+def _spectrum(tmp_path, mode, name):
+    """map_server's own test image (test/spectrum.png): 16 x 16 grey levels 0..255, top row
+    240..255, with its test thresholds (occupied 0.65, free 0.1)."""
+    img = np.arange(256, dtype=np.uint8).reshape(16, 16)[::-1]
+    path_img = str(tmp_path / (name + ".pgm"))
+    assert cv2.imwrite(path_img, img)
+    path = tmp_path / (name + ".yaml")
+    path.write_text(
+        "image: %s.pgm\nresolution: 0.1\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.1\nmode: %s\n" % (name, mode)
+    )
+    return img, load_map_yaml(str(path))
+
+
+def test_scale_mode_keeps_map_server_values(tmp_path):
+    img, g = _spectrum(tmp_path, "scale", "spec_scale")
+    assert g.values.dtype == np.int8 and g.values.shape == (16, 16)
+    # map_server, per pixel: occ = (255 - colour) / 255; 100 above occupied_thresh, 0 below
+    # free_thresh, else (unsigned char)(1 + 98 * (occ - free) / (occupied - free))
+    expect = np.empty((16, 16), dtype=int)
+    for r in range(16):
+        for c in range(16):
+            occ = (255 - float(img[r, c])) / 255.0
+            if occ > 0.65:
+                expect[15 - r, c] = 100  # image rows are top-down, grid row 0 at the origin
+            elif occ < 0.1:
+                expect[15 - r, c] = 0
+            else:
+                expect[15 - r, c] = int(1 + 98 * (occ - 0.1) / (0.65 - 0.1))
+    assert g.values.tolist() == expect.tolist()
+    # the counts map_server's utest expects for this image and mode
+    v = g.values.ravel()
+    assert np.count_nonzero(v == 100) == 90 and np.count_nonzero(v == 0) == 26
+    assert np.count_nonzero((v >= 1) & (v <= 99)) == 140
+    # masks from the values: occupied from 65, no unknown cell
+    assert np.array_equal(g.occupied, g.values >= 65) and not g.unknown.any()
+
+
+def test_trinary_and_raw_modes_keep_map_server_values(tmp_path):
+    _, g = _spectrum(tmp_path, "trinary", "spec_tri")
+    v = g.values.ravel()
+    assert np.count_nonzero(v == 100) == 90 and np.count_nonzero(v == 0) == 26
+    assert np.count_nonzero(v == -1) == 140
+    assert np.array_equal(g.unknown, g.values == -1)
+    img, g = _spectrum(tmp_path, "raw", "spec_raw")
+    # raw: the grey level itself, as the int8 of the message (128..255 wrap to -128..-1)
+    assert np.array_equal(g.values, img[::-1].view(np.int8))
+    assert np.array_equal(g.unknown, (g.values < 0) | (g.values > 100))
+
+
+def test_values_of_occupancy_data_and_boolean_grids():
+    data = np.array([0, 100, -1, 64, 65, 0], dtype=np.int8)
+    g = grid_from_occupancy(data, 3, 2, 0.05)
+    assert g.values.dtype == np.int8 and g.values.tolist() == [[0, 100, -1], [64, 65, 0]]
+    data[0] = 7  # the grid keeps its own copy
+    assert g.values[0, 0] == 0
+    g2 = grid_from_occupancy([0, 300, -5, 50], 2, 2, 0.05)  # 300 fits no int8: kept as -1
+    assert g2.values.tolist() == [[0, -1], [-5, 50]]
+    assert g2.unknown.tolist() == [[False, True], [True, False]]
+    b = GridMap(np.zeros((2, 3), bool), np.zeros((2, 3), bool), 0.05)
+    assert b.values is None
+    # identity semantics are unchanged: equal content is not equality, grids are hashable
+    g3 = grid_from_occupancy(data, 3, 2, 0.05)
+    assert g3 != grid_from_occupancy(data, 3, 2, 0.05) and g3 == g3
+    assert len({g3, g, b}) == 3
+
+
+def test_values_validated():
+    occ = np.zeros((2, 3), bool)
+    with pytest.raises(InvalidMapError, match="values has shape"):
+        GridMap(occ, occ, 0.05, values=np.zeros((3, 2), np.int8))
+    with pytest.raises(InvalidMapError, match="int8"):
+        GridMap(occ, occ, 0.05, values=np.zeros((2, 3), float))
+    with pytest.raises(InvalidMapError, match="-128..127"):
+        GridMap(occ, occ, 0.05, values=np.full((2, 3), 200, np.int16))
+    g = GridMap(occ, occ, 0.05, values=np.full((2, 3), 5, np.int16))
+    assert g.values.dtype == np.int8 and g.values.tolist() == [[5] * 3] * 2
 
 
 def test_origin_and_yaw(tmp_path):
