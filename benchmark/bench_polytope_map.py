@@ -131,6 +131,8 @@ def main():
 
     lines = ["# Polytope map construction benchmark", ""]
     cmd = "build/venv/bin/python benchmark/bench_polytope_map.py --runs %d" % args.runs
+    if args.out:
+        cmd += " --out %s" % os.path.relpath(args.out, REPO)
     lines.append(
         "`%s`; %s, Python %s, %d CPU(s), load average before the run %.2f (the machine is "
         "shared with other jobs: times are wall times and indicative)."
