@@ -7,6 +7,7 @@ from the core's own polytope map of the same grid.
 """
 
 import dataclasses
+import io
 import math
 import sys
 import threading
@@ -19,7 +20,7 @@ import rostest
 import tf2_ros
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from jsk_recognition_msgs.msg import PolygonArray
-from nav_msgs.msg import Path
+from nav_msgs.msg import OccupancyGrid, Path
 from nav_msgs.srv import GetPlan, GetPlanRequest
 from visualization_msgs.msg import MarkerArray
 
@@ -68,7 +69,13 @@ class TestPlannerNodes(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("test_planner_nodes")
-        cls.grid = demo_map()
+        # the grid as the nodes see it: through an OccupancyGrid (float32 resolution/origin)
+        buf = io.BytesIO()
+        conv.gridmap_to_occupancy_grid(demo_map()).serialize(buf)
+        msg = OccupancyGrid()
+        msg.deserialize(buf.getvalue())
+        msg.data = np.array(msg.data, dtype=np.int8)
+        cls.grid = conv.occupancy_grid_to_gridmap(msg)
         cls.config = PlannerConfig()
         cls.pmap = build_polytope_map(cls.grid, cls.config.map)
         big = sorted(range(len(cls.pmap)), key=lambda k: -cls.pmap.polytopes[k].area)
