@@ -194,10 +194,23 @@ def _polytope_set(poly) -> ConvexSet:
     return ConvexSet(A=A[ok], b=b[ok], vertices=np.asarray(poly.vertices, dtype=float))
 
 
-def _edge_rows(S: ConvexSet, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Mask of the rows of ``S`` whose line contains the segment ``[a, b]``."""
-    scale = max(1.0, float(np.abs(S.vertices).max()))
-    tol = 1e-7 * scale
+def _local_tol(V: np.ndarray) -> float:
+    """Geometric tolerance (m) for a polygon: relative to its size, with a floor for the
+    round-off of its absolute coordinates (maps far from their origin)."""
+    V = np.asarray(V, dtype=float)
+    extent = float(np.ptp(V, axis=0).max()) if V.size else 1.0
+    return GEOM_TOL * max(1.0, extent) + 1e-14 * max(1.0, float(np.abs(V).max()))
+
+
+def _portal_rows(S: ConvexSet, a: np.ndarray, b: np.ndarray, edge: Optional[int]) -> np.ndarray:
+    """Mask of the rows of ``S`` on the line of the portal ``[a, b]``: the declared ``edge``
+    row and any row collinear with it; without a usable declared row, every row whose line
+    holds both end points (local tolerance)."""
+    tol = _local_tol(S.vertices)
+    if edge is not None and 0 <= edge < S.b.size:
+        nrm, c = S.A[edge], S.b[edge]
+        if abs(nrm @ a - c) <= 1e3 * tol and abs(nrm @ b - c) <= 1e3 * tol:
+            return (S.A @ nrm > 1.0 - 1e-12) & (np.abs(S.b - c) <= tol)
     return (np.abs(S.A @ a - S.b) <= tol) & (np.abs(S.A @ b - S.b) <= tol)
 
 
@@ -227,20 +240,21 @@ def _cached_polytope_set(pmap, cache: dict, i: int) -> ConvexSet:
     return S
 
 
-def _transition(Sk: ConvexSet, Sn: ConvexSet, pa: np.ndarray, pb: np.ndarray, ik: int):
-    """``(X_k, T_k, tjunction)`` for the portal ``[pa, pb]`` from ``S_k`` to ``S_{k+1}``."""
-    on_line = _edge_rows(Sk, pa, pb)
+def _transition(Sk: ConvexSet, Sn: ConvexSet, pa: np.ndarray, pb: np.ndarray, ik: int, edge=None):
+    """``(X_k, T_k, tjunction)`` for the portal ``[pa, pb]`` from ``S_k`` to ``S_{k+1}``;
+    ``edge`` is the portal's declared edge (row) of ``S_k``."""
+    on_line = _portal_rows(Sk, pa, pb, edge)
     if not on_line.any():
         raise InvalidParameterError("portal %s-%s is not on an edge of polytope %d" % (pa, pb, ik))
-    # S_k's edge on the portal line: its vertices on that line
+    # S_k's edge on the portal line: its vertices on that line, inside the portal segment?
     nrm = Sk.A[on_line][0]
     c = Sk.b[on_line][0]
-    scale = max(1.0, float(np.abs(Sk.vertices).max()))
-    vline = Sk.vertices[np.abs(Sk.vertices @ nrm - c) <= 1e-7 * scale]
-    u = (pb - pa) / max(np.linalg.norm(pb - pa), 1e-300)
+    tol = _local_tol(Sk.vertices)
+    vline = Sk.vertices[np.abs(Sk.vertices @ nrm - c) <= tol]
+    L = float(np.linalg.norm(pb - pa))
+    u = (pb - pa) / max(L, 1e-300)
     s = (vline - pa) @ u
-    L = float((pb - pa) @ u)
-    inside = bool(s.min() >= -GEOM_TOL * scale and s.max() <= L + GEOM_TOL * scale)
+    inside = bool(vline.size and s.min() >= -tol and s.max() <= L + tol)
     if inside:
         T_v = clip_polygon(Sn.vertices, Sk.A[~on_line], Sk.b[~on_line])
         try:
@@ -297,7 +311,13 @@ def build_corridor(pmap, indices: Sequence[int], portals: Optional[Sequence] = N
         if hit is not None and hit[0] is S[k] and hit[1] is S[k + 1]:
             X, T, junction = hit[2]
         else:
-            X, T, junction = _transition(S[k], S[k + 1], pa, pb, idx[k])
+            try:
+                edge = int(portal.edge_of(idx[k]))
+            except (AttributeError, TypeError, ValueError):
+                edge = None
+            if S[k].b.size != len(pmap.polytopes[idx[k]].b):
+                edge = None  # rows were dropped: the declared index no longer applies
+            X, T, junction = _transition(S[k], S[k + 1], pa, pb, idx[k], edge)
             cache[key] = (S[k], S[k + 1], (X, T, junction))
         ext.append(X)
         trans.append(T)

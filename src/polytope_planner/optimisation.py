@@ -195,10 +195,14 @@ class PathProblem:
     """A built instance of (28): geometry, assignment and the QP matrices.
 
     The QP is ``min 1/2 x^T Q x + f^T x + const`` s.t. ``A_in x <= b_in``, ``A_eq x = b_eq``
-    over ``x = [x_2..x_{n-1}, y_2..y_{n-1}]`` (metres). ``b_in`` is already tightened by
-    ``margin``. Constraint rows come from *constrained points*: point ``p`` is
-    ``sum_s point_weights[p, s] * P[point_support[p, s]]``; inequality row ``r`` reads
-    ``ineq_a[r] . point(ineq_point[r]) <= ineq_b[r] - margin`` (likewise ``eq_*``).
+    over ``x = [x_2..x_{n-1}, y_2..y_{n-1}]``, metres **relative to** ``origin`` (the start
+    point: a local frame keeps the numbers small on maps far from their origin; the
+    cost is translation invariant). ``b_in`` is already tightened by ``margin``. Constraint
+    rows come from *constrained points*: point ``p`` is
+    ``sum_s point_weights[p, s] * P[point_support[p, s]]`` (weights sum to 1); inequality
+    row ``r`` reads ``ineq_a[r] . point(ineq_point[r]) <= ineq_b[r] - margin`` with ``P`` and
+    ``ineq_b`` in the local frame (likewise ``eq_*``). :meth:`control_points` and
+    :meth:`bezier_points` return map coordinates.
 
     ``x_feasible`` is a known feasible point (the algebraic point (25) of the guarantee
     methods, the straight segment when ``q = 1``), None when none is known (``bezier_min``,
@@ -211,6 +215,7 @@ class PathProblem:
     method: str
     start: np.ndarray
     goal: np.ndarray
+    origin: np.ndarray
     corridor: Corridor
     slots: np.ndarray
     blocks: np.ndarray
@@ -243,27 +248,37 @@ class PathProblem:
     def q(self) -> int:
         return self.corridor.q
 
-    def control_points(self, x: np.ndarray) -> np.ndarray:
-        """``(n, 2)`` control points from the variable vector ``x``."""
+    def local_control_points(self, x: np.ndarray) -> np.ndarray:
+        """``(n, 2)`` control points relative to :attr:`origin` from the variables ``x``."""
         k = self.n - 2
         P = np.empty((self.n, 2))
-        P[0] = self.start
-        P[-1] = self.goal
+        P[0] = self.start - self.origin
+        P[-1] = self.goal - self.origin
         P[1:-1, 0] = x[:k]
         P[1:-1, 1] = x[k:]
         return P
 
+    def control_points(self, x: np.ndarray) -> np.ndarray:
+        """``(n, 2)`` control points (map frame) from the variable vector ``x``."""
+        P = self.local_control_points(x) + self.origin
+        P[0], P[-1] = self.start, self.goal
+        return P
+
     def variables(self, P: np.ndarray) -> np.ndarray:
-        """The variable vector ``x`` of the ``(n, 2)`` control points ``P``."""
-        P = np.asarray(P, dtype=float)
+        """The variable vector ``x`` of the ``(n, 2)`` control points ``P`` (map frame)."""
+        P = np.asarray(P, dtype=float) - self.origin
         return np.concatenate([P[1:-1, 0], P[1:-1, 1]])
 
     def bezier_points(self, x: np.ndarray) -> np.ndarray:
-        return to_bezier(self.control_points(x), self.degree)
+        """Stacked Bézier points (map frame); the end points are exactly start and goal."""
+        Pb = to_bezier(self.local_control_points(x), self.degree) + self.origin
+        Pb[0], Pb[-1] = self.start, self.goal
+        return Pb
 
     def cost(self, x: np.ndarray) -> float:
-        """``int_0^1 |z'|^2`` at ``x`` (exact)."""
-        P = self.control_points(x)
+        """``int_0^1 |z'|^2`` at ``x`` (exact; translation invariant, so evaluated in the
+        local frame)."""
+        P = self.local_control_points(x)
         return float(np.einsum("ic,ij,jc->", P, self.H, P))
 
     def max_violation(self, x: np.ndarray, tightened: bool = False) -> float:
@@ -543,11 +558,15 @@ def build_problem(
         slots = np.zeros(n - d, dtype=np.int64)
     blocks = conversion_blocks(d, n)
     H = cost_matrix(n, d)
+    # Local frame: everything is relative to ``origin`` (the start), so that maps far from
+    # their origin do not lose the cost and the rows to cancellation.
+    origin = P_s.copy()
+    L_s, L_f = P_s - origin, P_f - origin
     # objective: sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c)
     HII = H[1:-1, 1:-1]
     HIB = H[1:-1][:, [0, n - 1]]
     HBB = H[np.ix_([0, n - 1], [0, n - 1])]
-    Pb = np.vstack([P_s, P_f])  # (2, 2): rows = fixed points
+    Pb = np.vstack([L_s, L_f])  # (2, 2): rows = fixed points
     Hs = sp.csc_matrix(2.0 * HII)
     Q = sp.block_diag([Hs, Hs], format="csc")
     Q.eliminate_zeros()  # block_diag keeps explicit zeros: IPOPT would see a dense Hessian
@@ -571,8 +590,12 @@ def build_problem(
         support, weights, ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b = _append_points(
             (support, weights, ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b), rows
         )
-    A_in, rhs_in, var_in = _assemble(n, support, weights, ineq_point, ineq_a, ineq_b, P_s, P_f)
-    A_eq, rhs_eq, var_eq = _assemble(n, support, weights, eq_point, eq_a, eq_b, P_s, P_f)
+    # every constrained point is an affine combination of control points (weights sum to 1):
+    # in the local frame a . p <= b becomes a . (p - origin) <= b - a . origin
+    ineq_b = ineq_b - ineq_a @ origin
+    eq_b = eq_b - eq_a @ origin
+    A_in, rhs_in, var_in = _assemble(n, support, weights, ineq_point, ineq_a, ineq_b, L_s, L_f)
+    A_eq, rhs_eq, var_eq = _assemble(n, support, weights, eq_point, eq_a, eq_b, L_s, L_f)
     # rows without variables (e.g. Pbar_1 = P_s) must hold as constants
     bad = (~var_in) & (rhs_in < -1e-8)
     bad_eq = (~var_eq) & (np.abs(rhs_eq) > 1e-8)
@@ -585,10 +608,10 @@ def build_problem(
     t2 = time.perf_counter()
 
     x_feasible = None
-    G = _polyline_guess(n, P_s, P_f, polyline)
+    G = _polyline_guess(n, P_s, P_f, polyline) - origin
     x_guess = np.concatenate([G[1:-1, 0], G[1:-1, 1]])
     if q > 1 and method != "bezier_min":
-        Pf = algebraic_control_points(corridor, d, P_s, P_f, polyline, extra=extra)
+        Pf = algebraic_control_points(corridor, d, P_s, P_f, polyline, extra=extra) - origin
         x_alg = np.concatenate([Pf[1:-1, 0], Pf[1:-1, 1]])
         if headings:
             x_guess = x_alg  # a good start, but not feasible with the heading rows
@@ -603,6 +626,7 @@ def build_problem(
         method=method,
         start=P_s,
         goal=P_f,
+        origin=origin,
         corridor=corridor,
         slots=slots,
         blocks=blocks,
@@ -1060,8 +1084,10 @@ def solve_problem(
 def build_pyomo_model(problem: PathProblem):
     """The problem (28) as a ``pyomo.environ.ConcreteModel`` to inspect or extend.
 
-    Components: ``P[i, c]`` control points (``i = 0..n-1``, ``c = 0, 1``; ``P[0, :]`` and
-    ``P[n-1, :]`` are fixed to the start and the goal), ``point[p, c]`` the constrained points
+    Components: ``origin[c]`` (the start point; coordinates below are relative to it, as in
+    :class:`PathProblem`), ``P[i, c]`` control points (``i = 0..n-1``, ``c = 0, 1``;
+    ``P[0, :]`` and ``P[n-1, :]`` are fixed to the start and the goal, i.e. 0 and
+    ``goal - origin``; map coordinates are ``origin + P``), ``point[p, c]`` the constrained points
     (Bézier points, or B-spline points for ``bspline_guarantee``) as expressions of ``P``,
     ``inside[r]`` the tightened half-space rows ``a_r . point <= b_r - margin``, ``on_line[r]``
     the equalities, and ``cost`` = ``int_0^1 |z'|^2`` (the exact Gram form). Solve it with any
@@ -1074,16 +1100,17 @@ def build_pyomo_model(problem: PathProblem):
     m = pyo.ConcreteModel(name="bspline_path_%s_d%d_n%d" % (problem.method, d, n))
     m.I = pyo.RangeSet(0, n - 1)
     m.C = pyo.RangeSet(0, 1)
+    m.origin = pyo.Param(m.C, initialize={c: float(problem.origin[c]) for c in range(2)})
     m.P = pyo.Var(m.I, m.C, initialize=0.0)
-    P0 = problem.control_points(
+    P0 = problem.local_control_points(
         problem.x_feasible if problem.x_feasible is not None else problem.x_guess
     )
     for i in range(n):
         for c in range(2):
             m.P[i, c].value = float(P0[i, c])
     for c in range(2):
-        m.P[0, c].fix(float(problem.start[c]))
-        m.P[n - 1, c].fix(float(problem.goal[c]))
+        m.P[0, c].fix(float(P0[0, c]))
+        m.P[n - 1, c].fix(float(P0[-1, c]))
     m.margin = pyo.Param(initialize=problem.margin, mutable=True)
     used = np.unique(np.concatenate([problem.ineq_point, problem.eq_point]))
     m.Pts = pyo.Set(initialize=[int(p) for p in used])
@@ -1191,7 +1218,7 @@ def _solve_pyomo_highs(model, problem: PathProblem, time_limit: float, t0: float
     if ok:
         res.solution_loader.load_vars()
         P = np.array([[pyo.value(model.P[i, c]) for c in range(2)] for i in range(problem.n)])
-        x = problem.variables(P)
+        x = problem.variables(P + problem.origin)
     return SolveResult(
         x=x,
         ok=ok,

@@ -311,6 +311,30 @@ def test_corridor_invariants_on_every_portal_of_a_real_map(name):
             assert is_convex_ccw(X.vertices)
 
 
+@pytest.mark.parametrize("offset", [(0.0, 1e5), (-3e4, 7e4)])
+@pytest.mark.parametrize("scale", [0.01, 1.0])
+def test_small_polygons_far_from_the_origin(offset, scale):
+    """Regression (pipeline fuzz test): tolerances relative to the absolute coordinates
+    (1e5 m) matched other edges of centimetre-sized polygons and X_k left S_k ∪ S_{k+1}."""
+    base, s, g = rung_map(6, 12)
+    off = np.array(offset)
+    polys = [Polytope.from_vertices(p.vertices * scale + off) for p in base.polytopes]
+    portals = [
+        Portal(p.i, p.j, p.a * scale + off, p.b * scale + off, p.edge_i, p.edge_j)
+        for p in base.portals
+    ]
+    pm = PolytopeMap(polys, portals)
+    cor = build_corridor(pm, range(6))
+    assert cor.tjunction == (False,) * 5
+    check_corridor(pm, cor)
+    seq = sequence(pm, range(6), s * scale + off, g * scale + off)
+    for method in op.METHODS:
+        opts = PathOptions(degree=3, method=method, sample_spacing=0.05 * scale)
+        path = plan_path(pm, seq, options=opts)
+        check_path(path, seq, opts)
+        assert path.method == method
+
+
 def test_corridor_rejects_non_neighbours():
     pm, _, _ = rung_map(4, 0)
     with pytest.raises(InvalidParameterError, match="not neighbours"):
