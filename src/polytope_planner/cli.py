@@ -111,6 +111,8 @@ def result_to_dict(planner, result=None, status=0, message="ok"):
         "cost": None if path is None else float(path.cost),
         "min_clearance": None if path is None else float(path.min_clearance),
         "solver_status": None if path is None else path.solver_status,
+        "start_heading_honoured": None if path is None else bool(path.start_heading_honoured),
+        "goal_heading_honoured": None if path is None else bool(path.goal_heading_honoured),
         "status": int(status),
         "message": message,
         "timings_ms": timings,
@@ -156,6 +158,24 @@ def _summary(planner, result):
         "path         : %s degree %d, %d control points, length %.3f m, min clearance %.3f m"
         % (path.method, path.degree, len(path.control_points), path.length, path.min_clearance),
     ]
+    wanted = [
+        "%s %s" % (name, "honoured" if ok else "NOT honoured")
+        for name, want, ok in (
+            (
+                "start heading",
+                path_options_value(result, "start_heading"),
+                path.start_heading_honoured,
+            ),
+            (
+                "goal heading",
+                path_options_value(result, "goal_heading"),
+                path.goal_heading_honoured,
+            ),
+        )
+        if want is not None
+    ]
+    if wanted:
+        lines.append("  headings   : " + ", ".join(wanted))
     if path.fallback_reason:
         lines.append(
             "  fallback   : %s (requested %s)" % (path.fallback_reason, path.requested_method)
@@ -165,6 +185,11 @@ def _summary(planner, result):
         % (t["sequence"], t["optimisation"], t["total"], planner.map_ms)
     )
     return "\n".join(lines)
+
+
+def path_options_value(result, name):
+    """The requested value of a PathOptions field for ``result`` (None when not requested)."""
+    return getattr(result.path_options, name, None)
 
 
 def main(argv=None):
@@ -206,8 +231,11 @@ def _run(args):
             overrides["start_heading"] = float(start_yaw)
         if goal_yaw is not None:
             overrides["goal_heading"] = float(goal_yaw)
+        warm_ms = planner.warm_up()
         result = planner.plan(start, goal, **overrides)
     print(_summary(planner, result))
+    if result is not None:
+        print("  (solver start-up before the query: %.1f ms)" % warm_ms)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(result_to_dict(planner, result), f, allow_nan=False, default=_json_default)

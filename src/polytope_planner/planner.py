@@ -16,7 +16,7 @@ from typing import Dict, Optional
 
 import numpy as np
 
-from .errors import InvalidPointError
+from .errors import InvalidPointError, PolytopePlannerError
 from .gridmap import GridMap, load_map_yaml
 from .map_builder import MapBuildOptions, build_polytope_map
 from .path_planner import BSplinePath, PathOptions, plan_path
@@ -64,6 +64,7 @@ class PlanResult:
     sequence: PolytopeSequence
     path: BSplinePath
     timings_ms: Dict[str, float]
+    path_options: Optional[PathOptions] = None
 
     @property
     def start_used(self) -> np.ndarray:
@@ -118,6 +119,24 @@ class PolytopePlanner:
         config = config or PlannerConfig()
         return cls(load_map_yaml(path, unknown_as_obstacle=config.map.unknown_as_obstacle), config)
 
+    def warm_up(self) -> float:
+        """Solve one small problem so that the first real query does not pay for the solver's
+        start-up (library loading, first factorisation). Returns the time it took, ms.
+
+        Uses two neighbouring polytopes of the primary region; does nothing on a map without
+        one. Never raises a PolytopePlannerError.
+        """
+        t0 = time.perf_counter()
+        for portal in self.pmap.portals:
+            a, b = self.pmap.polytopes[portal.i], self.pmap.polytopes[portal.j]
+            if a.region == b.region == self.pmap.primary_region:
+                try:
+                    self.plan(a.centroid, b.centroid)
+                except PolytopePlannerError:
+                    continue
+                break
+        return (time.perf_counter() - t0) * 1e3
+
     def plan(
         self,
         start,
@@ -149,4 +168,4 @@ class PolytopePlanner:
             "optimisation": (t2 - t1) * 1e3,
             "total": (t2 - t0) * 1e3,
         }
-        return PlanResult(sequence=seq, path=path, timings_ms=timings)
+        return PlanResult(sequence=seq, path=path, timings_ms=timings, path_options=options)

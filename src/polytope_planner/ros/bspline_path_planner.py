@@ -164,7 +164,10 @@ class BSplinePathPlannerNode:
             )
             self._state = None
             return
-        self._set_state(MapState(PolytopePlanner(grid, self.config, pmap=pmap), msg.header.stamp))
+        planner = PolytopePlanner(grid, self.config, pmap=pmap)
+        if self._state is None:
+            planner.warm_up()  # the first request should not pay for the solver's start-up
+        self._set_state(MapState(planner, msg.header.stamp))
 
     def _build_from_grid(self, item):
         grid, stamp = item
@@ -174,8 +177,13 @@ class BSplinePathPlannerNode:
             rospy.logerr("%s: cannot build the polytope map: %s", rospy.get_name(), exc)
             self._state = None
             return
+        warm_ms = planner.warm_up() if self._state is None else 0.0
         rospy.loginfo(
-            "%s: %d polytopes in %.1f ms", rospy.get_name(), len(planner.pmap), planner.map_ms
+            "%s: %d polytopes in %.1f ms (solver warm-up %.1f ms)",
+            rospy.get_name(),
+            len(planner.pmap),
+            planner.map_ms,
+            warm_ms,
         )
         self._set_state(MapState(planner, stamp))
 
