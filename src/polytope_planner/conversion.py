@@ -10,7 +10,8 @@ Computation (exact closed form, vectorised): the Bézier points of interval ``[u
 the blossom values ``f(u_a^(d-k), u_b^k)``, ``k = 0..d``, evaluated by de Boor's scheme with
 ``d`` different arguments. With uniform clamped knots only the ``d - 1`` intervals at each
 end see the clamped knots; all the others share one block, so at most ``2 d - 1`` blocks are
-computed and the rest is a broadcast. Median cost: tens of microseconds, any ``n``.
+computed and the rest is a broadcast. Median cost: 0.05-0.16 ms for d <= 5, any ``n``
+(measured up to 500).
 
 Bank (Remark 1, Section V-C): ``A(d, n)`` for ``d = 2..5`` and ``n = d + 1..66`` (250
 matrices) ship in ``polytope_planner/conversion_data/A_d<d>.npz`` (written by

@@ -16,7 +16,11 @@ portal) this module uses the conservative valid choice ``X_k = S_k`` and a degen
 ``T_k ⊂ X_k ∩ X_{k+1}``, ``X_k`` convex and inside the safe region, which holds. The
 optimisation then makes the Bézier point joining the two polytopes lie on the portal (an
 equality), see :mod:`polytope_planner.optimisation`. The map builder avoids T-junctions, so
-this case is rare.
+this case is rare (4 of 3636 directed portals on the willow_2010 map, none on the others).
+
+The portal's line in ``S_k`` is its declared edge (``Portal.edge_of``) plus any collinear row;
+geometric tolerances are relative to the polygon's size, with a floor for the round-off of
+its absolute coordinates (maps may sit 1e5 m from their origin with 1 mm cells).
 
 Every set is stored both as half-spaces ``A x <= b`` (unit rows) and as ccw vertices.
 """
