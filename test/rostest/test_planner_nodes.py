@@ -195,6 +195,30 @@ class TestPlannerNodes(unittest.TestCase):
             )
             self.assertGreater(resp.total_ms, 0.0)
 
+    def test_headings_from_tf_and_goal(self):
+        """Leave along the robot's tf yaw (0 here), arrive along the goal arrow's yaw."""
+        goal_yaw = 1.2
+        resp = self.plan_path(
+            PlanPathRequest(
+                goal=pose(self.goal[0], self.goal[1], goal_yaw),
+                use_start_heading=True,
+                use_goal_heading=True,
+            )
+        )
+        self.assertEqual(resp.status, 0, resp.message)
+        self.assertTrue(resp.start_heading_honoured, resp.message)
+        self.assertTrue(resp.goal_heading_honoured, resp.message)
+        self.assert_clear_path(resp.path, start=self.start, goal=self.goal)
+        yaws = [conv.quaternion_to_yaw(p.pose.orientation) for p in resp.path.poses]
+        self.assertAlmostEqual(yaws[0], 0.0, 6)  # the curve's tangent at the start
+        self.assertAlmostEqual(yaws[-1], goal_yaw, 6)
+        # the path really leaves along the heading and arrives along the goal's yaw
+        p0, p1 = resp.path.poses[0].pose.position, resp.path.poses[1].pose.position
+        self.assertLess(abs(math.atan2(p1.y - p0.y, p1.x - p0.x)), 0.2)
+        q0, q1 = resp.path.poses[-2].pose.position, resp.path.poses[-1].pose.position
+        arrive = math.atan2(q1.y - q0.y, q1.x - q0.x)
+        self.assertLess(abs(math.remainder(arrive - goal_yaw, 2 * math.pi)), 0.2)
+
     def test_bad_requests_then_still_serving(self):
         h, w = self.grid.occupied.shape
         far_outside = self.grid.cell_to_world(np.array([[h * 10.0, w * 10.0]]))[0]
