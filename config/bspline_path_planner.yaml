@@ -27,6 +27,7 @@ robot_base_frame: base_link
 tf_timeout: 0.2             # s
 use_polytope_map_topic: false   # true: take poly_map_construct's map instead of building
 polytope_map_topic: poly_map_construct/polytope_map
+polytope_map_timeout: 3.0       # s; without that polytope map by then, build our own
 replan_on_map_change: false     # re-plan the last goal when a new map arrives
 use_start_heading: false        # leave along the robot's yaw
 use_goal_heading: false         # arrive along the goal's yaw

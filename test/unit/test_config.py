@@ -23,6 +23,7 @@ NODE_KEYS = {
         "tf_timeout": 0.2,
         "use_polytope_map_topic": False,
         "polytope_map_topic": "poly_map_construct/polytope_map",
+        "polytope_map_timeout": 3.0,
         "replan_on_map_change": False,
         "use_start_heading": False,
         "use_goal_heading": False,

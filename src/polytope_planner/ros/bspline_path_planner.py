@@ -27,7 +27,9 @@ Parameters (private, read once; defaults in config/bspline_path_planner.yaml)
     ``~min_obstacle_area``, ``~unknown_as_obstacle``, ``~decomposition``, ``~degree``,
     ``~method``, ``~solver``, ``~sample_spacing``, ``~time_limit``, ``~max_move``, ...), and
     ``~global_frame`` ("map"), ``~robot_base_frame`` ("base_link"), ``~tf_timeout`` (s),
-    ``~use_polytope_map_topic`` (false), ``~polytope_map_topic``, ``~replan_on_map_change``
+    ``~use_polytope_map_topic`` (false), ``~polytope_map_topic``, ``~polytope_map_timeout`` (s:
+    without a polytope map for the current grid by then, the node builds its own),
+    ``~replan_on_map_change``
     (false), ``~use_start_heading`` / ``~use_goal_heading`` (false).
 """
 
@@ -67,6 +69,7 @@ NODE_DEFAULTS = {
     "tf_timeout": 0.2,
     "use_polytope_map_topic": False,
     "polytope_map_topic": "poly_map_construct/polytope_map",
+    "polytope_map_timeout": 3.0,
     "replan_on_map_change": False,
     "use_start_heading": False,
     "use_goal_heading": False,
@@ -139,8 +142,26 @@ class BSplinePathPlannerNode:
             return
         if self.params["use_polytope_map_topic"]:
             self._grids = {msg.header.stamp: grid}
+            # poly_map_construct may not be running: build our own if its map does not come
+            rospy.Timer(
+                rospy.Duration(self.params["polytope_map_timeout"]),
+                lambda _event: self._own_map_if_missing(grid, msg.header.stamp),
+                oneshot=True,
+            )
         else:
             self.worker.submit((grid, msg.header.stamp))
+
+    def _own_map_if_missing(self, grid, stamp):
+        state = self._state
+        if self._grids.get(stamp) is grid and (state is None or state.stamp != stamp):
+            rospy.logwarn(
+                "%s: no polytope map on %s for the map of %s within %.1f s: building my own",
+                rospy.get_name(),
+                self.params["polytope_map_topic"],
+                stamp,
+                self.params["polytope_map_timeout"],
+            )
+            self.worker.submit((grid, stamp))
 
     def _on_polytope_map(self, msg):
         grid = self._grids.get(msg.header.stamp)
