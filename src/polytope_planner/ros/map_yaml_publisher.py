@@ -1,7 +1,10 @@
 """ROS node ``map_yaml_publisher``: map_server's job where map_server is not installed.
 
-Reads a map_server yaml (image, resolution, origin, negate, occupied_thresh, free_thresh, mode)
-with the core's loader and publishes it as a latched nav_msgs/OccupancyGrid, like map_server.
+Where map_server is installed (ROS Noetic) and a ``~map_file`` is given without this node's
+test options, the node replaces itself by map_server (same name, arguments and remappings), so
+launch files use map_server when it exists. Otherwise it reads the map_server yaml (image,
+resolution, origin, negate, occupied_thresh, free_thresh, mode) with the core's loader and
+publishes it as a latched nav_msgs/OccupancyGrid with map_server's cell values.
 
 Published topics
     ``map`` (nav_msgs/OccupancyGrid, latched) and ``map_metadata`` (nav_msgs/MapMetaData,
@@ -17,7 +20,11 @@ Parameters (private)
     period (for tests of map replacement).
     ``~alternate`` (bool, default false) - with a period: alternate between the map and a
     variant of it with a square obstacle added (the map really changes).
+    ``~builtin`` (bool, default false) - never hand over to map_server.
 """
+
+import os
+import sys
 
 import rospy
 from nav_msgs.msg import MapMetaData, OccupancyGrid
@@ -53,12 +60,31 @@ def grid_msg(grid):
     return conv.gridmap_to_occupancy_grid(grid, values=getattr(grid, "values", None))
 
 
+def find_map_server():
+    """Path of map_server's executable, or None where it is not installed."""
+    try:
+        import roslib.packages
+
+        paths = roslib.packages.find_node("map_server", "map_server")
+    except Exception:  # noqa: BLE001 - rospkg raises several kinds when the package is absent
+        return None
+    return paths[0] if paths else None
+
+
 def main(argv=None):
+    argv = sys.argv if argv is None else argv
     rospy.init_node("map_server", argv=argv)
     map_file = rospy.get_param("~map_file", "")
     frame_id = rospy.get_param("~frame_id", "map")
     period = float(rospy.get_param("~republish_period", 0.0))
     alternate = bool(rospy.get_param("~alternate", False))
+    exe = None if rospy.get_param("~builtin", False) else find_map_server()
+    if map_file and exe and period <= 0 and not alternate:
+        rospy.loginfo("map_yaml_publisher: handing %s over to %s", map_file, exe)
+        rospy.signal_shutdown("replaced by map_server")
+        # map_server takes the yaml as its argument; ROS remappings (name:=...) pass through
+        ros_args = [a for a in argv[1:] if ":=" in a]
+        os.execv(exe, [exe, map_file] + ros_args)
     try:
         grid = load_grid(map_file, frame_id)
     except PolytopePlannerError as exc:
