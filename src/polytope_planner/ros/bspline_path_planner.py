@@ -53,7 +53,7 @@ from ..errors import InvalidParameterError, InvalidPointError, PolytopePlannerEr
 from ..planner import PolytopePlanner
 from ..srv import PlanPath, PlanPathResponse
 from . import conversions as conv
-from .params import config_defaults, planner_config_from_params, read_params
+from .params import config_defaults, planner_config_from_params, read_params, run_node
 from .poly_map_construct import LatestWorker
 
 __all__ = ["BSplinePathPlannerNode", "main", "STATUS_NO_MAP", "STATUS_FRAME"]
@@ -437,23 +437,9 @@ def _apply_transform(tr, xy, yaw):
 
 
 def _tangent_yaws(path):
-    """Yaw of the curve's tangent at each path point."""
-    headings = getattr(path, "headings", None)
-    if headings is not None:
-        return np.array(headings, dtype=float)
-    pts = np.asarray(path.points, dtype=float)
-    if len(pts) < 2:
-        return np.zeros(len(pts))
-    d = np.gradient(pts, axis=0)
-    return np.arctan2(d[:, 1], d[:, 0])
+    """Yaw of the curve's tangent at each path point (a copy: the caller may change it)."""
+    return np.array(path.headings, dtype=float)
 
 
 def main(argv=None):
-    rospy.init_node("bspline_path_planner_node", argv=argv)
-    try:
-        BSplinePathPlannerNode()
-    except PolytopePlannerError as exc:
-        rospy.logfatal("bspline_path_planner_node: %s", exc)
-        return 1
-    rospy.spin()
-    return 0
+    return run_node("bspline_path_planner_node", BSplinePathPlannerNode, argv)

@@ -4,10 +4,10 @@ import dataclasses
 
 import rospy
 
-from ..errors import InvalidParameterError
+from ..errors import InvalidParameterError, PolytopePlannerError
 from ..planner import PlannerConfig
 
-__all__ = ["read_params", "planner_config_from_params"]
+__all__ = ["read_params", "planner_config_from_params", "config_defaults", "run_node"]
 
 
 def read_params(defaults):
@@ -47,3 +47,15 @@ def planner_config_from_params(params):
         return PlannerConfig.from_dict({k: v for k, v in params.items() if v is not None})
     except (TypeError, ValueError) as exc:
         raise InvalidParameterError("invalid planner parameter: %s" % exc) from exc
+
+
+def run_node(name, node_class, argv=None):
+    """init_node, build the node object (parameters read once), spin; 1 on a bad configuration."""
+    rospy.init_node(name, argv=argv)
+    try:
+        node_class()
+    except PolytopePlannerError as exc:
+        rospy.logfatal("%s: %s", name, exc)
+        return 1
+    rospy.spin()
+    return 0

@@ -33,7 +33,7 @@ from ..errors import PolytopePlannerError
 from ..map_builder import build_polytope_map
 from ..polytope_map import PolytopeMap
 from . import conversions as conv
-from .params import config_defaults, planner_config_from_params, read_params
+from .params import config_defaults, planner_config_from_params, read_params, run_node
 
 __all__ = ["PolyMapConstruct", "main", "LatestWorker"]
 
@@ -147,11 +147,4 @@ class PolyMapConstruct:
 
 
 def main(argv=None):
-    rospy.init_node("poly_map_construct", argv=argv)
-    try:
-        PolyMapConstruct()
-    except PolytopePlannerError as exc:
-        rospy.logfatal("poly_map_construct: %s", exc)
-        return 1
-    rospy.spin()
-    return 0
+    return run_node("poly_map_construct", PolyMapConstruct, argv)
