@@ -16,11 +16,14 @@ zone_tol: 1.0e-09           # point-in-polytope tolerance, m
 # --- B-spline path (polytope_planner.path_planner.PathOptions)
 degree: 3                   # 1..5
 method: bezier_guarantee    # bezier_guarantee | bezier_min | bspline_guarantee
-solver: ipopt               # ipopt | highs | pyomo_ipopt | pyomo_highs
+solver: ipopt               # ipopt | ipm | highs | pyomo_ipopt | pyomo_highs
 sample_spacing: 0.05        # spacing of the path poses, m
 time_limit: 1.0             # s; beyond it the algebraic feasible path is returned
 tol: 1.0e-09                # solver tolerance
 margin: 1.0e-07             # half-spaces tightened by this, m (round-off stays inside)
+intervals: paper            # paper | length (extra intervals where the corridor is long)
+heading_min_length: 0.25    # leg along a start/goal heading, m (about the turning radius)
+smoothing: 0.1              # corner rounding scale of the int |z''|^2 regulariser, m (0: off)
 # --- node
 global_frame: map
 robot_base_frame: base_link

@@ -41,6 +41,7 @@ __all__ = [
     "bezier_derivative_evaluate",
     "derivative_gram_matrix",
     "cost_matrix",
+    "smoothness_matrix",
     "bezier_arc_length",
 ]
 
@@ -289,6 +290,49 @@ def cost_matrix(n: int, d: int) -> np.ndarray:
     H = 0.5 * (H + H.T)
     H.setflags(write=False)
     return H
+
+
+def _difference_matrix(n: int, d: int) -> np.ndarray:
+    """``(n - 1, n)``: the derivative control points of a degree-``d`` spline (no validation)."""
+    knots = _knots(n, d)
+    den = knots[d + 1 : n + d] - knots[1:n]
+    D = np.zeros((n - 1, n))
+    r = np.arange(n - 1)
+    D[r, r] = -d / den
+    D[r, r + 1] = d / den
+    return D
+
+
+@lru_cache(maxsize=512)
+def smoothness_matrix(n: int, d: int) -> np.ndarray:
+    """``H2`` (``n x n``, symmetric PSD) with ``int_0^1 |z''(t)|^2 dt = sum_c P_c^T H2 P_c``
+    (zero for ``d = 1``).
+
+    ``H2 = D1^T D2^T G D2 D1`` with ``D1``, ``D2`` the first and second derivative maps and
+    ``G`` the exact Gram matrix of the degree ``d - 2`` basis (same intervals; Gauss-Legendre
+    with ``d`` points per interval). Cached, read-only.
+    """
+    d = validate_degree(d)
+    n = validate_count(n, d)
+    if d == 1:
+        H2 = np.zeros((n, n))
+        H2.setflags(write=False)
+        return H2
+    m = n - d
+    p = d - 2
+    x, w = _gauss_legendre(d)
+    t = ((np.arange(m)[:, None] + x[None, :]) / m).ravel()
+    wt = np.tile(w / m, m)
+    spans, N = basis_functions(t, n - 2, p)
+    G = np.zeros((n - 2, n - 2))
+    cols = spans[:, None] - p + np.arange(p + 1)[None, :]
+    contrib = wt[:, None, None] * N[:, :, None] * N[:, None, :]
+    np.add.at(G, (cols[:, :, None], cols[:, None, :]), contrib)
+    D = _difference_matrix(n - 1, d - 1) @ _difference_matrix(n, d)
+    H2 = D.T @ G @ D
+    H2 = 0.5 * (H2 + H2.T)
+    H2.setflags(write=False)
+    return H2
 
 
 def _interval_lengths(segs: np.ndarray, d: int, pieces: int, gauss: int) -> np.ndarray:

@@ -12,6 +12,9 @@ certified by three independent checks, all vectorised:
 3. **clearance** (when a grid is given): the same samples, spaced at most half a cell apart,
    have ``grid.clearance >= safety_offset - resolution`` (the polytopes keep ``o_p`` from the
    obstacles of the grid, up to one cell of rasterisation).
+4. **headings** (when given): the curve's end tangents, along ``b_1 - b_0`` and
+   ``b_nbar - b_{nbar-1}`` (the derivative at the ends), point along the honoured start /
+   goal headings within ``heading_tol`` (1e-6 rad), with non-zero legs.
 
 :func:`certify_path` raises :class:`~polytope_planner.errors.CertificateError` naming the
 failed check and the amount; it returns a :class:`Certificate` with the figures otherwise.
@@ -32,6 +35,7 @@ __all__ = ["Certificate", "certify_path", "sample_intervals", "padded_halfspaces
 
 CONTAINMENT_TOL = 1e-9
 UNION_TOL = 1e-7
+HEADING_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -41,7 +45,9 @@ class Certificate:
     ``containment_violation``: largest Bézier-point violation of its assigned set;
     ``union_violation``: largest sample distance outside ``S_k ∪ S_{k+1}`` (half-space
     measure); ``endpoint_error``; ``min_clearance`` / ``required_clearance`` (grid only);
-    ``samples``: number of curve samples; ``checks``: names of the checks run.
+    ``samples``: number of curve samples; ``checks``: names of the checks run;
+    ``heading_error``: largest end-tangent angle from the honoured headings (rad; nan without
+    headings).
     """
 
     containment_violation: float
@@ -52,6 +58,7 @@ class Certificate:
     samples: int
     checks: Tuple[str, ...]
     time_ms: float
+    heading_error: float = math.nan
 
 
 def padded_halfspaces(sets: Sequence[ConvexSet]) -> Tuple[np.ndarray, np.ndarray]:
@@ -95,11 +102,15 @@ def certify_path(
     safety_offset: Optional[float] = None,
     tol: float = CONTAINMENT_TOL,
     union_tol: float = UNION_TOL,
+    start_heading: Optional[float] = None,
+    goal_heading: Optional[float] = None,
+    heading_tol: float = HEADING_TOL,
 ) -> Tuple[Certificate, np.ndarray]:
     """Certify a path or raise :class:`CertificateError`.
 
     Returns the :class:`Certificate` and the clearance of each sample (empty without grid).
     ``slots[j]`` is the sequence position whose extended polytope holds interval ``j``.
+    ``start_heading`` / ``goal_heading`` (rad): headings the path claims to honour.
     """
     t0 = time.perf_counter()
     d = int(degree)
@@ -120,6 +131,24 @@ def certify_path(
     )
     if end_err > 1e-9:
         raise CertificateError("path end points are %.3g m from the start/goal" % end_err)
+    heading_err = math.nan
+    for name, h, v in (
+        ("start", start_heading, Pb[1] - Pb[0]),
+        ("goal", goal_heading, Pb[-1] - Pb[-2]),
+    ):
+        if h is None:
+            continue
+        if "headings" not in checks:
+            checks.append("headings")
+            heading_err = 0.0
+        leg = float(np.hypot(v[0], v[1]))
+        err = abs(math.remainder(math.atan2(v[1], v[0]) - float(h), 2.0 * math.pi))
+        if not (leg > 0.0 and err <= heading_tol):
+            raise CertificateError(
+                "%s tangent is %.3g rad from the %s heading %.6g rad (leg %.3g m); tolerance "
+                "%.1g rad" % (name, err, name, float(h), leg, heading_tol)
+            )
+        heading_err = max(heading_err, err)
 
     # 1. containment of the Bezier points in the assigned extended polytopes
     XA, Xb = padded_halfspaces(corridor.extended)
@@ -184,5 +213,6 @@ def certify_path(
         samples=int(pts.shape[0]),
         checks=tuple(checks),
         time_ms=1e3 * (time.perf_counter() - t0),
+        heading_error=heading_err,
     )
     return cert, clear

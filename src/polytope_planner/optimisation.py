@@ -29,6 +29,11 @@ Pyomo reaches the same optimum. Solvers (:data:`SOLVERS`):
   cyipopt/ipopt interfaces need PyNumero's ASL or an ``ipopt`` executable, neither available);
 - ``"pyomo_highs"``: the Pyomo model solved by Pyomo's ``highs`` interface.
 
+Optional additions, both keeping the problem a convex QP: start / goal headings (linear rows
+on three extra *departure* control points per end, :func:`plan_heading_legs`; they keep the
+guarantee methods' algebraic point feasible) and the ``smoothing`` regulariser
+``(l / L_0)^2 int |z''|^2`` (:func:`polytope_planner.bspline.smoothness_matrix`).
+
 Constrained points and their sets (method by method; ``q`` polytopes, ``X_k = S_{k,k+1}``):
 
 - ``bezier_min``: ``n = q + d``; the Bézier points of interval ``j`` in ``X_j``.
@@ -45,13 +50,13 @@ still passes the 1e-9 containment certificate.
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Dict, Optional, Sequence
 
 import numpy as np
 import scipy.sparse as sp
 
-from .bspline import cost_matrix, validate_degree
+from .bspline import cost_matrix, smoothness_matrix, validate_degree
 from .conversion import conversion_blocks, to_bezier
 from .corridor import ConvexSet, Corridor, portal_crossings
 from .errors import InvalidParameterError, InvalidPointError
@@ -71,14 +76,33 @@ __all__ = [
     "qp_from_pyomo",
     "IPOPT_OPTIONS",
     "HEADING_MIN_LENGTH",
+    "HEADING_FLOOR",
+    "HEADING_ROOM_FRACTION",
+    "HEADING_TURN_FRACTION",
+    "HEADING_TURN_RATIO",
+    "HeadingLeg",
+    "heading_set",
+    "heading_room",
+    "plan_heading_legs",
     "control_layout",
     "layout_slots",
     "extra_points_by_length",
 ]
 
 METHODS = ("bezier_guarantee", "bezier_min", "bspline_guarantee")
-#: smallest ``|P_2 - P_1|`` (m) along a requested start heading (likewise at the goal)
-HEADING_MIN_LENGTH = 1e-3
+#: default requested length (m) of the heading leg ``|P_2 - P_1|`` (``|P_n - P_{n-1}|``):
+#: robot scale, so the curve really leaves along the heading (see :func:`plan_heading_legs`)
+HEADING_MIN_LENGTH = 0.25
+#: shortest heading leg (m) ever used; with less room the heading is dropped
+HEADING_FLOOR = 1e-3
+#: a leg shortened for lack of room takes at most this fraction of the room ahead
+HEADING_ROOM_FRACTION = 0.8
+#: the sideways turn of a heading pointing away from the route is requested this many times
+#: the leg length (the loop is then about as wide as a U-turn of radius ``length``)
+HEADING_TURN_RATIO = 2.0
+#: a heading pointing away from the route needs a turn at least this fraction of the
+#: requested length wide (a narrower loop is a turn in place), else it is dropped
+HEADING_TURN_FRACTION = 0.25
 SOLVERS = ("ipopt", "ipm", "highs", "pyomo_ipopt", "pyomo_highs")
 DEFAULT_MARGIN = 1e-7
 _INF = 2e19  # IPOPT's infinity
@@ -199,15 +223,20 @@ class PathProblem:
     point: a local frame keeps the numbers small on maps far from their origin; the
     cost is translation invariant). ``b_in`` is already tightened by ``margin``. Constraint
     rows come from *constrained points*: point ``p`` is
-    ``sum_s point_weights[p, s] * P[point_support[p, s]]`` (weights sum to 1); inequality
-    row ``r`` reads ``ineq_a[r] . point(ineq_point[r]) <= ineq_b[r] - margin`` with ``P`` and
-    ``ineq_b`` in the local frame (likewise ``eq_*``). :meth:`control_points` and
+    ``sum_s point_weights[p, s] * P[point_support[p, s]]`` (weights sum to 1, or to 0 for the
+    vectors of heading rows); inequality row ``r`` reads
+    ``ineq_a[r] . point(ineq_point[r]) <= ineq_b[r] - margin * ineq_tight[r]`` with ``P`` and
+    ``ineq_b`` in the local frame (likewise ``eq_*``; ``ineq_tight`` is False for the heading
+    rows only, which are not containment rows). :meth:`control_points` and
     :meth:`bezier_points` return map coordinates.
 
     ``x_feasible`` is a known feasible point (the algebraic point (25) of the guarantee
-    methods, the straight segment when ``q = 1``), None when none is known (``bezier_min``,
-    heading rows); ``x_guess`` (points spread along the polyline, or the algebraic point) is
-    the solver's start then.
+    methods, with or without heading legs, the straight segment when ``q = 1``), None when
+    none is known (``bezier_min``); ``heading_legs``: the :class:`HeadingLeg` pair
+    (None entries: no heading); ``x_guess`` (points spread along the polyline, or the
+    algebraic point) is the solver's start then. ``smoothing_weight`` and ``H_objective``:
+    the regulariser's weight and ``H + weight H2`` (the objective's matrix; ``H`` alone is
+    the cost's).
     """
 
     degree: int
@@ -238,6 +267,10 @@ class PathProblem:
     margin: float
     x_feasible: Optional[np.ndarray] = None
     x_guess: Optional[np.ndarray] = None
+    heading_legs: tuple = (None, None)
+    ineq_tight: Optional[np.ndarray] = None
+    smoothing_weight: float = 0.0
+    H_objective: Optional[np.ndarray] = None
     timings_ms: Dict[str, float] = field(default_factory=dict)
 
     @property
@@ -280,6 +313,28 @@ class PathProblem:
         local frame)."""
         P = self.local_control_points(x)
         return float(np.einsum("ic,ij,jc->", P, self.H, P))
+
+    @property
+    def honoured_headings(self) -> tuple:
+        """``(start, goal)`` heading (rad) imposed by this problem, None where none is."""
+        return tuple(
+            None if leg is None or leg.length is None else leg.heading for leg in self.heading_legs
+        )
+
+    def snap_headings(self, x: np.ndarray) -> np.ndarray:
+        """``x`` with ``P_2`` / ``P_{n-1}`` moved onto their heading rays exactly (the solver
+        meets the equality only to its tolerance, 1e-9 m: up to 1e-6 rad on a 1 mm leg)."""
+        x = np.array(x, dtype=float)
+        k = self.n - 2
+        anchors = (self.start - self.origin, self.goal - self.origin)
+        for leg, i, anchor in zip(self.heading_legs, (0, k - 1), anchors):
+            if leg is None or leg.length is None:
+                continue
+            u = leg.direction
+            p = np.array([x[i], x[i + k]])
+            p = anchor + float(u @ (p - anchor)) * u
+            x[i], x[i + k] = p
+        return x
 
     def max_violation(self, x: np.ndarray, tightened: bool = False) -> float:
         """Largest violation (m) of the inequalities (``tightened``: of ``b_in``) and of the
@@ -449,42 +504,348 @@ def _polyline_guess(n: int, start, goal, polyline) -> np.ndarray:
     return np.column_stack([np.interp(u, s, L[:, 0]), np.interp(u, s, L[:, 1])])
 
 
-def _heading_rows(n, d, P_s, P_f, start_heading, goal_heading, min_len):
-    """Constrained points ``P_2`` / ``P_{n-1}`` with their heading rows:
-    ``[(index, ineq_a, ineq_b, eq_a, eq_b), ...]``."""
+@dataclass(frozen=True)
+class HeadingLeg:
+    """The heading constraints of one end (see :func:`plan_heading_legs`).
+
+    ``end``: ``"start"`` or ``"goal"``; ``heading``: the requested yaw (rad); ``length``:
+    ``alpha_min`` (m) of the leg used, None when the heading is dropped; ``requested``: the
+    requested length; ``room``: the room (m) from the end point along the leg to the boundary
+    of the set that holds it; ``run``: ``gamma_min`` (m), the least further straight run of
+    ``P_3`` beyond ``P_2`` (0 for ``d != 2``); ``away``: the heading points away from the
+    route (more than 90 degrees from the direction of the corridor's shortest path at that
+    end); ``side``: +1 / -1, the turn side (left / right of :attr:`departure`); ``turn``:
+    ``beta_min`` (m), the sideways leg of a heading pointing away (0 otherwise); ``reason``:
+    None when the requested lengths are used, else why not.
+    """
+
+    end: str
+    heading: float
+    length: Optional[float]
+    requested: float
+    room: float
+    run: float = 0.0
+    away: bool = False
+    side: float = 1.0
+    turn: float = 0.0
+    reason: Optional[str] = None
+
+    @property
+    def direction(self) -> np.ndarray:
+        """``u = (cos heading, sin heading)``."""
+        return np.array([math.cos(self.heading), math.sin(self.heading)])
+
+    @property
+    def departure(self) -> np.ndarray:
+        """The direction in which the curve leaves this end point: ``u`` at the start,
+        ``-u`` at the goal (the reversed curve leaves the goal against the heading)."""
+        return self.direction if self.end == "start" else -self.direction
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Unit normal of :attr:`departure` toward :attr:`side`."""
+        v = self.departure
+        return self.side * np.array([-v[1], v[0]])
+
+
+def heading_set(corridor: Corridor, method: str, end: str) -> ConvexSet:
+    """The set whose (tightened) half-spaces hold the heading points ``P_2``, ``P_3``
+    (``end = "start"``) or ``P_{n-1}``, ``P_{n-2}`` (``"goal"``): the first / last interval's
+    extended polytope ``X_1`` / ``X_q = S_q`` for the Bézier methods and when ``q = 1``, the
+    control points' polytope ``S_1`` / ``S_q`` for ``bspline_guarantee``."""
+    if end not in ("start", "goal"):
+        raise InvalidParameterError("end must be 'start' or 'goal', got %r" % (end,))
+    k = 0 if end == "start" else corridor.q - 1
+    if method == "bspline_guarantee" and corridor.q > 1:
+        return corridor.polytopes[k]
+    return corridor.extended[k]
+
+
+def heading_room(S: ConvexSet, point, direction, margin: float = DEFAULT_MARGIN):
+    """``(lo, hi)``: the lengths ``alpha >= 0`` with ``point + alpha direction`` inside ``S``
+    tightened by ``margin`` form ``[lo, hi]`` (``hi < lo`` when there are none; ``hi`` may be
+    inf)."""
+    p = np.asarray(point, dtype=float)
+    u = np.asarray(direction, dtype=float)
+    au = S.A @ u
+    slack = S.b - margin - S.A @ p
+    lo, hi = 0.0, math.inf
+    tiny = 1e-15
+    for a, r in zip(au.tolist(), slack.tolist()):
+        if a > tiny:
+            hi = min(hi, r / a)
+        elif a < -tiny:
+            lo = max(lo, r / a)
+        elif r < 0.0:
+            return 0.0, -1.0
+    return lo, hi
+
+
+def _fit(want: float, lo: float, hi: float, floor: float = HEADING_FLOOR) -> Optional[float]:
+    """The leg to use: ``want``, or :data:`HEADING_ROOM_FRACTION` of the room ``hi`` when
+    that is shorter; None when ``[lo, hi]`` is empty or the leg is below ``floor``."""
+    if hi < lo:
+        return None
+    use = min(want, HEADING_ROOM_FRACTION * hi)
+    if use < lo:  # lo > 0 only for an end point on a boundary (round-off)
+        use = 0.5 * (lo + hi)
+    return use if use >= floor else None
+
+
+def _route_direction(corridor: Corridor, start, goal, polyline, end: str) -> np.ndarray:
+    """Unit direction of the corridor's shortest path leaving ``end`` (toward the goal at the
+    start, toward the start at the goal): to the next polyline vertex, else to the first
+    (last) portal crossing, else to the other end."""
+    here, other = (start, goal) if end == "start" else (goal, start)
+    cand = []
+    if polyline is not None:
+        L = np.asarray(polyline, dtype=float).reshape(-1, 2)
+        cand.extend(L[1:] if end == "start" else L[:-1][::-1])
+    x = portal_crossings(corridor, None)
+    cand.extend(x if end == "start" else x[::-1])
+    cand.append(other)
+    for c in cand:
+        v = np.asarray(c, dtype=float) - here
+        nv = float(np.hypot(v[0], v[1]))
+        if nv > 1e-9:
+            return v / nv
+    return np.array([1.0, 0.0])
+
+
+def plan_heading_legs(
+    corridor: Corridor,
+    method: str,
+    start,
+    goal,
+    start_heading: Optional[float] = None,
+    goal_heading: Optional[float] = None,
+    length=HEADING_MIN_LENGTH,
+    margin: float = DEFAULT_MARGIN,
+    polyline=None,
+    degree: int = 3,
+):
+    """The heading constraints :func:`build_problem` imposes: ``(start_leg, goal_leg)``, each
+    a :class:`HeadingLeg` or None (no heading requested).
+
+    At the start (the goal is the mirror image: the reversed curve leaving the goal along
+    ``v = -u_f``), with ``v = u = (cos theta, sin theta)`` and three *departure points*
+    ``P_2``, ``P_3``, ``P_4``:
+
+    1. the **leg** ``P_2 - P_1 = alpha v``, ``alpha >= alpha_min``: the curve leaves along
+       ``theta`` (its end tangent is along ``b_1 - b_0 = P_2 - P_1`` for any knots, so
+       ``alpha`` is the first leg of the Bézier polygon, a purely geometric length);
+    2. the **run** ``P_3 - P_2 = gamma v``, ``gamma >= gamma_min`` (0, or ``alpha_min`` for
+       ``d = 2``): ``b_0``, ``b_1``, ``b_2 = (P_2 + P_3) / 2`` are then on the heading line,
+       so the curvature at the start is 0 and the curve only bends away as the cube of the
+       distance (``d >= 3``; for ``d = 2`` the whole first interval is straight, for ``d = 1``
+       the first ``alpha + gamma``). With ``P_2`` alone the optimum turns right after the
+       start, its curvature ``(d - 1) / d * w / alpha^2`` being set by how far sideways
+       (``w``) the next Bézier point goes;
+    3. **no turning back** at ``P_3``: ``v . (P_4 - P_3) >= 0`` (the control polygon turns by
+       at most 90 degrees there; without it the optimum of a heading that points away from
+       the route is a near-cusp: the curve creeps along the heading, stops and reverses,
+       which is a turn in place); and, for a heading pointing **away** from the route (more
+       than 90 degrees from the shortest path's direction), a **turn**
+       ``n . (P_4 - P_3) >= beta_min`` with ``n`` the normal of ``v`` toward the route's side
+       (the other side if that has no room), so the curve makes a loop of width about
+       ``beta_min`` instead of a cusp (a symmetric convex problem would otherwise pick the
+       symmetric, reversing path).
+
+    All rows are linear, so the problem stays a convex QP. ``alpha_min`` is ``length`` when
+    ``P_3`` fits in its set (:func:`heading_set`, tightened by ``margin``) with room to spare,
+    else :data:`HEADING_ROOM_FRACTION` of the room ahead (over ``1 + gamma_min / alpha_min``);
+    ``beta_min`` likewise sideways from ``P_3``. The heading is dropped (``length`` None, with
+    the reason) when ``alpha_min`` would be below :data:`HEADING_FLOOR`, and for a heading
+    pointing away when ``alpha_min`` or ``beta_min`` would be below
+    :data:`HEADING_TURN_FRACTION` of ``length`` (a narrower loop is a turn in place). The
+    departure points are extra control points of ``S_1`` (``S_q``) in the guarantee methods,
+    and ``P_2 = P_1 + alpha_min v``, ``P_3 = P_2 + gamma_min v``, ``P_4 = P_3 + beta_min n``
+    keep their algebraic point feasible: a kept heading never makes them infeasible.
+    ``length`` may be one value or a ``(start, goal)`` pair.
+    """
+    if np.ndim(length) == 0:
+        lengths = (float(length), float(length))
+    else:
+        lengths = tuple(float(v) for v in length)
+    run_ratio = 1.0  # gamma_min / alpha_min
     out = []
-    for index, heading, anchor, sign in (
-        (1, start_heading, P_s, 1.0),
-        (n - 2, goal_heading, P_f, -1.0),
+    for end, heading, point, want in (
+        ("start", start_heading, start, lengths[0]),
+        ("goal", goal_heading, goal, lengths[1]),
     ):
         if heading is None:
+            out.append(None)
             continue
-        u = np.array([math.cos(heading), math.sin(heading)])
+        h = float(heading)
+        if not math.isfinite(h):
+            raise InvalidParameterError("%s heading must be finite, got %r" % (end, heading))
+        if not (want > 0 and math.isfinite(want)):
+            raise InvalidParameterError("heading leg length must be > 0, got %r" % (want,))
+        point = np.asarray(point, dtype=float)
+        v = HeadingLeg(end, h, None, want, 0.0).departure
+        r = _route_direction(corridor, start, goal, polyline, end)
+        away = float(v @ r) < 0.0
+        side = 1.0 if float(v[0] * r[1] - v[1] * r[0]) >= 0.0 else -1.0
+        S = heading_set(corridor, method, end)
+        lo, hi = heading_room(S, point, v, margin)
+        room = max(0.0, hi)
+        # a heading pointing away needs a loop: legs of at least turn_floor
+        turn_floor = max(HEADING_FLOOR, HEADING_TURN_FRACTION * want)
+        floor = turn_floor if away else HEADING_FLOOR
+        scale = 1.0 + run_ratio  # P_3 is at (1 + run_ratio) alpha along the heading
+        alpha = _fit(want, lo / scale, hi / scale, floor=floor)
+        kind = "%s heading %.4g rad" % (end, h)
+        where = "after the start" if end == "start" else "before the goal"
+        if alpha is None:
+            reason = "%s dropped: %.3g m of room %s along it, a leg needs %.3g m%s" % (
+                kind, room, where, floor * scale / HEADING_ROOM_FRACTION,
+                " (it points away from the route: the curve must loop)" if away else "",
+            )  # fmt: skip
+            out.append(HeadingLeg(end, h, None, want, room, 0.0, away, side, 0.0, reason))
+            continue
+        notes = []
+        if alpha < want:
+            notes.append(
+                "leg %.3g m instead of %.3g m (%.3g m of room %s)" % (alpha, want, room, where)
+            )
+        run = run_ratio * alpha
+        beta = 0.0
+        if away:
+            p3 = point + (alpha + run) * v
+            turn_want = HEADING_TURN_RATIO * want
+            for sd in (side, -side):
+                nrm = sd * np.array([-v[1], v[0]])
+                b = _fit(turn_want, *heading_room(S, p3, nrm, margin), floor=turn_floor)
+                if b is not None:
+                    side, beta = sd, b
+                    break
+            if beta == 0.0:
+                ang = math.degrees(math.acos(max(-1.0, min(1.0, float(v @ r)))))
+                reason = (
+                    "%s dropped: it points %.0f degrees away from the route and the polytope "
+                    "%s has no room to turn (a turn needs %.3g m sideways)"
+                    % (kind, ang, where, turn_floor / HEADING_ROOM_FRACTION)
+                )
+                out.append(HeadingLeg(end, h, None, want, room, 0.0, away, side, 0.0, reason))
+                continue
+            if beta < turn_want:
+                notes.append("turn %.3g m instead of %.3g m" % (beta, turn_want))
+        reason = "%s: %s" % (kind, "; ".join(notes)) if notes else None
+        out.append(HeadingLeg(end, h, alpha, want, room, run, away, side, beta, reason))
+    return tuple(out)
+
+
+def _departure_indices(n: int, legs):
+    """0-based indices of the departure points ``(P_2, P_3, P_4)`` of each active leg (the
+    mirror ``(P_{n-1}, P_{n-2}, P_{n-3})`` at the goal); a point shared with the other end or
+    fixed is None (only ``bezier_min`` can be that short)."""
+    want = [[1, 2, 3], [n - 2, n - 3, n - 4]]
+    active = [leg is not None and leg.length is not None for leg in legs]
+    used = set()
+    out = [None, None]
+    for e in (0, 1):
+        if not active[e]:
+            continue
+        idx = []
+        for i in want[e]:
+            ok = 0 < i < n - 1 and i not in used and (e == 1 or not active[1] or i < n - 4)
+            idx.append(i if ok and (not idx or idx[-1] is not None) else None)
+        used.update(i for i in idx if i is not None)
+        out[e] = idx
+    return out
+
+
+def _heading_rows(n, P_s, P_f, legs):
+    """Rows of the heading legs (map frame), each ``(support, weights, ineq [(a, b)],
+    eq [(a, b)])``: the point ``sum weights * P[support]`` satisfies ``a . point <= b``
+    (``= b``). Weights summing to 1 make a point, summing to 0 a vector."""
+    out = []
+    for leg, idx, anchor in zip(legs, _departure_indices(n, legs), (P_s, P_f)):
+        if idx is None or idx[0] is None:
+            continue
+        v = leg.departure
+        u = leg.direction
         nrm = np.array([-u[1], u[0]])
-        # start: u . (P_2 - P_s) >= min_len; goal: u . (P_f - P_{n-1}) >= min_len
+        i2, i3, i4 = idx
+        # the leg: v . (P_2 - anchor) >= alpha_min, P_2 on the heading line
         out.append(
-            (index, -sign * u, -sign * float(u @ anchor) - min_len, nrm, float(nrm @ anchor))
+            ([i2], [1.0], [(-v, -float(v @ anchor) - leg.length)], [(nrm, float(nrm @ anchor))])
         )
+        if i3 is None:
+            continue
+        # the run: v . (P_3 - P_2) >= gamma_min, P_3 on the heading line
+        out.append(([i3, i2], [1.0, -1.0], [(-v, -leg.run)], [(nrm, 0.0)]))
+        if i4 is None:
+            continue
+        # no turning back at P_3: v . (P_4 - P_3) >= 0; and the turn of a heading away
+        ineq = [(-v, 0.0)]
+        if leg.turn > 0:
+            ineq.append((-leg.normal, -leg.turn))
+        out.append(([i4, i3], [1.0, -1.0], ineq, []))
     return out
 
 
 def _append_points(arrays, rows):
+    """Append the rows of :func:`_heading_rows` (map frame) to the constrained points."""
     support, weights, ip, ia, ib, ep, ea, eb = arrays
     d1 = weights.shape[1]
-    for index, a_in, b_in, a_eq, b_eq in rows:
-        p = support.shape[0]
-        sup = np.full((1, d1), index, dtype=np.int64)
-        w = np.zeros((1, d1))
-        w[0, 0] = 1.0
-        support = np.vstack([support.reshape(-1, d1), sup])
-        weights = np.vstack([weights.reshape(-1, d1), w])
-        ip = np.concatenate([ip, [p]]).astype(np.int64)
-        ia = np.vstack([ia.reshape(-1, 2), a_in[None, :]])
-        ib = np.concatenate([ib, [b_in]])
-        ep = np.concatenate([ep, [p]]).astype(np.int64)
-        ea = np.vstack([ea.reshape(-1, 2), a_eq[None, :]])
-        eb = np.concatenate([eb, [b_eq]])
-    return support, weights, ip, ia, ib, ep, ea, eb
+    support = support.reshape(-1, d1)
+    weights = weights.reshape(-1, d1)
+    ip, ia, ib = list(ip), list(ia.reshape(-1, 2)), list(ib)
+    ep, ea, eb = list(ep), list(ea.reshape(-1, 2)), list(eb)
+    new_sup, new_w = [], []
+    for sup_i, w_i, ineq, eq in rows:
+        p = support.shape[0] + len(new_sup)
+        sup = np.full(d1, sup_i[0], dtype=np.int64)
+        w = np.zeros(d1)
+        sup[: len(sup_i)] = sup_i
+        w[: len(w_i)] = w_i
+        new_sup.append(sup)
+        new_w.append(w)
+        for a, b in ineq:
+            ip.append(p)
+            ia.append(np.asarray(a, dtype=float))
+            ib.append(float(b))
+        for a, b in eq:
+            ep.append(p)
+            ea.append(np.asarray(a, dtype=float))
+            eb.append(float(b))
+    if new_sup:
+        support = np.vstack([support, np.array(new_sup)])
+        weights = np.vstack([weights, np.array(new_w)])
+    return (
+        support,
+        weights,
+        np.array(ip, dtype=np.int64),
+        np.array(ia, dtype=float).reshape(-1, 2),
+        np.array(ib, dtype=float),
+        np.array(ep, dtype=np.int64),
+        np.array(ea, dtype=float).reshape(-1, 2),
+        np.array(eb, dtype=float),
+    )
+
+
+def _set_heading_points(P, P_s, P_f, legs) -> None:
+    """Put the departure points (map frame) where the legs' feasible point has them:
+    ``P_2 = P_s + alpha_min v``, ``P_3 = P_2 + gamma_min v``, ``P_4 = P_3 + beta_min n`` (the
+    mirror at the goal)."""
+    n = P.shape[0]
+    for leg, idx, anchor in zip(legs, _departure_indices(n, legs), (P_s, P_f)):
+        if idx is None or idx[0] is None:
+            continue
+        i2, i3, i4 = idx
+        P[i2] = anchor + leg.length * leg.departure
+        if i3 is not None:
+            P[i3] = P[i2] + leg.run * leg.departure
+        if i4 is not None:
+            P[i4] = P[i3] + leg.turn * leg.normal
+
+
+def layout_extra(layout) -> list:
+    """The ``extra`` counts per polytope of a :func:`control_layout` ``(kind, index)``."""
+    kind, index = layout
+    q = int(index[-1]) + 1
+    return np.bincount(index[1:-1][kind[1:-1] == 0], minlength=q).tolist()
 
 
 def _as_point(p, name: str) -> np.ndarray:
@@ -504,19 +865,31 @@ def build_problem(
     margin: float = DEFAULT_MARGIN,
     start_heading: Optional[float] = None,
     goal_heading: Optional[float] = None,
-    heading_min_length: float = HEADING_MIN_LENGTH,
+    heading_min_length=HEADING_MIN_LENGTH,
     extra: Optional[Sequence[int]] = None,
+    heading_legs=None,
+    smoothing: float = 0.0,
 ) -> PathProblem:
     """Build (28) for ``corridor`` (see :func:`polytope_planner.corridor.build_corridor`).
 
     ``polyline`` (optional, the shortest corridor path) only shapes the starting points.
 
-    ``start_heading`` / ``goal_heading`` (rad, optional) add linear constraints that make the
-    curve leave the start / reach the goal along that direction:
-    ``P_2 = P_s + s u_s`` and ``P_{n-1} = P_f - s' u_f`` with ``s, s' >= heading_min_length``.
-    They can make any method infeasible (the curve has to turn inside the polytopes); such a
-    problem has no known feasible point (``x_feasible`` is None). With ``q = 1`` and a heading,
-    ``n = max(d + 1, 4)`` and every Bézier point is kept in ``S_1``.
+    ``start_heading`` / ``goal_heading`` (rad, optional) add the linear rows of
+    :func:`plan_heading_legs` (for ``heading_min_length``, a length or a ``(start, goal)``
+    pair; or pass the legs as ``heading_legs``; a dropped leg adds nothing) on the departure
+    points ``P_2, P_3, P_4`` (``P_{n-1}, P_{n-2}, P_{n-3}``): ``P_2 = P_s + alpha u_s``,
+    ``alpha >= alpha_min``, and so on. These rows are not tightened by ``margin`` (they are
+    not containment rows). The guarantee methods get the departure points as three more
+    control points of ``S_1`` (``S_q``) (:func:`control_layout`), so their algebraic point
+    (25) with the departure points of the legs stays feasible: the problem is feasible
+    whenever the legs are. ``bezier_min`` with headings has no known feasible point. With
+    ``q = 1`` and headings, ``n = max(d + 1, 2 + 3 * headings + d)``, every Bézier point is
+    kept in ``S_1`` and the feasible point is the straight segment with the departure points.
+
+    ``smoothing`` (m, >= 0): the objective becomes ``int |z'|^2 + (smoothing / L_0)^2
+    int |z''|^2`` (``L_0``: length of the polyline start, portal crossings, goal), see
+    :attr:`polytope_planner.path_planner.PathOptions.smoothing`; :meth:`PathProblem.cost`
+    stays ``int |z'|^2``.
 
     ``extra`` (guarantee methods, ``q >= 2``): extra control points per polytope
     (:func:`control_layout`), e.g. from :func:`extra_points_by_length`; None is the paper's
@@ -540,32 +913,67 @@ def build_problem(
                 "%s %s is %.3g m outside its polytope %d"
                 % (name, p, v, corridor.polytope_ids[0 if name == "start" else -1])
             )
-    headings = [h for h in (start_heading, goal_heading) if h is not None]
-    for h in headings:
-        if not math.isfinite(float(h)):
-            raise InvalidParameterError("heading must be finite, got %r" % (h,))
+    if heading_legs is None:
+        heading_legs = plan_heading_legs(
+            corridor, method, P_s, P_f, start_heading, goal_heading, heading_min_length, margin,
+            polyline, d,
+        )  # fmt: skip
+    heading_legs = tuple(heading_legs)
+    if len(heading_legs) != 2:
+        raise InvalidParameterError("heading_legs must be a (start, goal) pair")
+    active = tuple(leg is not None and leg.length is not None for leg in heading_legs)
+    headings = any(active)
     n = num_control_points(method, d, q)
     slots = interval_slots(method, d, q)
     layout = None
     if q > 1 and method != "bezier_min":
-        layout = control_layout(d, q, extra)
+        e = [0] * q if extra is None else [int(v) for v in extra]
+        if len(e) == q:
+            e[0] += 3 * int(active[0])  # the departure points P_2..P_4: extras of S_1
+            e[-1] += 3 * int(active[1])
+        layout = control_layout(d, q, e)
         n = layout[0].size
         slots = layout_slots(layout[0], layout[1], d)
     elif extra is not None and any(extra):
         raise InvalidParameterError("extra control points need a guarantee method and q >= 2")
     if q == 1 and headings:
-        n = max(d + 1, 4)
+        n = max(d + 1, 2 + 3 * sum(active) + d)
         slots = np.zeros(n - d, dtype=np.int64)
+    if headings:  # bezier_min may have too few control points for a leg
+        legs = list(heading_legs)
+        for e, ix in enumerate(_departure_indices(n, legs)):
+            if legs[e] is not None and legs[e].length is not None and ix[0] is None:
+                legs[e] = replace(
+                    legs[e],
+                    length=None,
+                    reason="%s heading %.4g rad dropped: too few control points (n = %d)"
+                    % (legs[e].end, legs[e].heading, n),
+                )
+        heading_legs = tuple(legs)
+        headings = any(leg is not None and leg.length is not None for leg in heading_legs)
     blocks = conversion_blocks(d, n)
     H = cost_matrix(n, d)
+    H_obj = H
+    w_smooth = 0.0
+    if smoothing > 0 and d >= 2:
+        # weight (l / L0)^2 with L0 the corridor's shortest length: the rounding radius of a
+        # corner is then about proportional to ``smoothing`` whatever the path's length
+        L0 = float(
+            np.linalg.norm(
+                np.diff(np.vstack([P_s, portal_crossings(corridor, polyline), P_f]), axis=0),
+                axis=1,
+            ).sum()
+        )
+        w_smooth = (float(smoothing) / max(L0, 1e-9)) ** 2
+        H_obj = H + w_smooth * smoothness_matrix(n, d)
     # Local frame: everything is relative to ``origin`` (the start), so that maps far from
     # their origin do not lose the cost and the rows to cancellation.
     origin = P_s.copy()
     L_s, L_f = P_s - origin, P_f - origin
     # objective: sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c)
-    HII = H[1:-1, 1:-1]
-    HIB = H[1:-1][:, [0, n - 1]]
-    HBB = H[np.ix_([0, n - 1], [0, n - 1])]
+    HII = H_obj[1:-1, 1:-1]
+    HIB = H_obj[1:-1][:, [0, n - 1]]
+    HBB = H_obj[np.ix_([0, n - 1], [0, n - 1])]
     Pb = np.vstack([L_s, L_f])  # (2, 2): rows = fixed points
     Hs = sp.csc_matrix(2.0 * HII)
     Q = sp.block_diag([Hs, Hs], format="csc")
@@ -585,15 +993,19 @@ def build_problem(
             "bezier_min" if q == 1 else method, d, n, corridor, blocks, slots, layout
         )
         ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b = _point_rows(sets)
+    n_set_rows = ineq_point.size  # containment rows (tightened by the margin)
     if headings:
-        rows = _heading_rows(n, d, P_s, P_f, start_heading, goal_heading, heading_min_length)
+        rows = _heading_rows(n, P_s, P_f, heading_legs)
         support, weights, ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b = _append_points(
             (support, weights, ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b), rows
         )
-    # every constrained point is an affine combination of control points (weights sum to 1):
-    # in the local frame a . p <= b becomes a . (p - origin) <= b - a . origin
-    ineq_b = ineq_b - ineq_a @ origin
-    eq_b = eq_b - eq_a @ origin
+    # a constrained point is an affine combination of control points (weights sum to 1), a
+    # heading row may constrain a difference (sum 0): in the local frame a . p <= b becomes
+    # a . (p - w origin) <= b - w a . origin with w the weight sum
+    wsum = weights.sum(axis=1)
+    ineq_b = ineq_b - (ineq_a @ origin) * wsum[ineq_point]
+    eq_b = eq_b - (eq_a @ origin) * wsum[eq_point]
+    tighten = np.arange(ineq_point.size) < n_set_rows  # heading rows are not tightened
     A_in, rhs_in, var_in = _assemble(n, support, weights, ineq_point, ineq_a, ineq_b, L_s, L_f)
     A_eq, rhs_eq, var_eq = _assemble(n, support, weights, eq_point, eq_a, eq_b, L_s, L_f)
     # rows without variables (e.g. Pbar_1 = P_s) must hold as constants
@@ -602,23 +1014,29 @@ def build_problem(
     if bad.any() or bad_eq.any():
         raise InvalidPointError("start or goal outside the set its Bezier point is assigned to")
     ineq_point, ineq_a, ineq_b = ineq_point[var_in], ineq_a[var_in], ineq_b[var_in]
+    ineq_tight = tighten[var_in]
     eq_point, eq_a, eq_b = eq_point[var_eq], eq_a[var_eq], eq_b[var_eq]
-    A_in, b_in = A_in[var_in], rhs_in[var_in] - margin
+    A_in, b_in = A_in[var_in], rhs_in[var_in] - margin * tighten[var_in]
     A_eq, b_eq = A_eq[var_eq], rhs_eq[var_eq]
     t2 = time.perf_counter()
 
     x_feasible = None
-    G = _polyline_guess(n, P_s, P_f, polyline) - origin
+    G = _polyline_guess(n, P_s, P_f, polyline)
+    if q == 1 and headings:  # inside S_1: pull the free points a little toward its centre
+        c = corridor.polytopes[0].interior_point
+        G[1:-1] += 0.125 * (c - G[1:-1])
+    _set_heading_points(G, P_s, P_f, heading_legs)
+    G -= origin
     x_guess = np.concatenate([G[1:-1, 0], G[1:-1, 1]])
     if q > 1 and method != "bezier_min":
-        Pf = algebraic_control_points(corridor, d, P_s, P_f, polyline, extra=extra) - origin
-        x_alg = np.concatenate([Pf[1:-1, 0], Pf[1:-1, 1]])
-        if headings:
-            x_guess = x_alg  # a good start, but not feasible with the heading rows
-        else:
-            x_feasible = x_alg
-    if q == 1 and not headings:
-        x_feasible = x_guess.copy()  # straight segment, evenly spaced: the optimum
+        Pf = algebraic_control_points(corridor, d, P_s, P_f, polyline, extra=layout_extra(layout))
+        _set_heading_points(Pf, P_s, P_f, heading_legs)
+        Pf -= origin
+        x_feasible = np.concatenate([Pf[1:-1, 0], Pf[1:-1, 1]])
+    if q == 1:
+        # without headings: the straight segment, evenly spaced (the optimum); with them all
+        # control points are in S_1, hence all Bezier points
+        x_feasible = x_guess.copy()
     t3 = time.perf_counter()
     return PathProblem(
         degree=d,
@@ -649,6 +1067,10 @@ def build_problem(
         margin=float(margin),
         x_feasible=x_feasible,
         x_guess=x_guess,
+        heading_legs=heading_legs,
+        ineq_tight=ineq_tight,
+        smoothing_weight=w_smooth,
+        H_objective=H_obj,
         timings_ms={
             "cost_ms": 1e3 * (t1 - t0),
             "constraints_ms": 1e3 * (t2 - t1),
@@ -1036,8 +1458,8 @@ def solve_problem(
     failure (``ok`` is False then).
 
     IPOPT runs Mehrotra's predictor-corrector when the problem has a known feasible point (the
-    guarantee methods without heading rows); otherwise (``bezier_min``, headings), which may be
-    infeasible, the default adaptive barrier is used because it detects infeasibility
+    guarantee methods, also with heading legs; ``q = 1``); otherwise (``bezier_min``), which
+    may be infeasible, the default adaptive barrier is used because it detects infeasibility
     (Mehrotra's variant iterates on until the limit).
     """
     if solver not in SOLVERS:
@@ -1089,8 +1511,9 @@ def build_pyomo_model(problem: PathProblem):
     ``P[0, :]`` and ``P[n-1, :]`` are fixed to the start and the goal, i.e. 0 and
     ``goal - origin``; map coordinates are ``origin + P``), ``point[p, c]`` the constrained points
     (Bézier points, or B-spline points for ``bspline_guarantee``) as expressions of ``P``,
-    ``inside[r]`` the tightened half-space rows ``a_r . point <= b_r - margin``, ``on_line[r]``
-    the equalities, and ``cost`` = ``int_0^1 |z'|^2`` (the exact Gram form). Solve it with any
+    ``inside[r]`` the tightened half-space rows ``a_r . point <= b_r - margin`` (heading rows
+    untightened), ``on_line[r]`` the equalities, and ``cost`` = ``int_0^1 |z'|^2`` (the exact
+    Gram form; plus the ``smoothing`` regulariser when the problem has one). Solve it with any
     Pyomo QP solver (``SolverFactory("highs")`` here) or with :func:`solve_problem`
     (``solver="pyomo_ipopt"``).
     """
@@ -1123,13 +1546,15 @@ def build_pyomo_model(problem: PathProblem):
     m.R_in = pyo.RangeSet(0, problem.ineq_point.size - 1)
     m.R_eq = pyo.RangeSet(0, problem.eq_point.size - 1)
 
+    tight = problem.ineq_tight
+    if tight is None:
+        tight = np.ones(problem.ineq_point.size, dtype=bool)
+
     def in_rule(mdl, r):
         p = int(problem.ineq_point[r])
         a = problem.ineq_a[r]
-        return (
-            float(a[0]) * mdl.point[p, 0] + float(a[1]) * mdl.point[p, 1]
-            <= float(problem.ineq_b[r]) - mdl.margin
-        )
+        rhs = float(problem.ineq_b[r]) - (mdl.margin if tight[r] else 0.0)
+        return float(a[0]) * mdl.point[p, 0] + float(a[1]) * mdl.point[p, 1] <= rhs
 
     def eq_rule(mdl, r):
         p = int(problem.eq_point[r])
@@ -1140,7 +1565,7 @@ def build_pyomo_model(problem: PathProblem):
 
     m.inside = pyo.Constraint(m.R_in, rule=in_rule)
     m.on_line = pyo.Constraint(m.R_eq, rule=eq_rule)
-    H = problem.H
+    H = problem.H if problem.H_objective is None else problem.H_objective
     nz = np.argwhere(np.triu(H) != 0.0)
     m.cost = pyo.Objective(
         expr=sum(

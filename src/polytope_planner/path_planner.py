@@ -15,6 +15,15 @@ algebraic feasible point (25) is returned (``method = "algebraic"``). ``requeste
 algebraic point, and if that fails too, :class:`~polytope_planner.errors.CertificateError` is
 raised. With ``q = 1`` (start and goal in one polytope) the path is the straight segment.
 
+Headings (``PathOptions.start_heading`` / ``goal_heading``, issue 10): linear constraints on
+extra departure control points (:func:`polytope_planner.optimisation.plan_heading_legs`) make
+the curve leave along the start heading and arrive along the goal heading, with a straight
+run of about ``heading_min_length`` and, for a heading pointing away from the route, a loop
+instead of a cusp. The constrained problem of a guarantee method keeps a known feasible point,
+so a heading is only dropped when its polytope has no room for it (or its solve fails): then
+the path is planned without it and ``fallback_reason`` / ``heading_reason`` say why. The
+certificate also checks that the end tangents match the honoured headings to 1e-6 rad.
+
 >>> from polytope_planner.polytope_map import Polytope, PolytopeMap
 >>> pm = PolytopeMap([Polytope.from_vertices([[0, 0], [4, 0], [4, 2], [0, 2]])], [])
 >>> class Seq:  # any object with these attributes works as a sequence
@@ -50,11 +59,14 @@ from .optimisation import (
     PathProblem,
     build_problem,
     extra_points_by_length,
+    plan_heading_legs,
     solve_problem,
 )
 
 #: values of :attr:`PathOptions.intervals`
 INTERVALS = ("paper", "length")
+#: default :attr:`PathOptions.smoothing` (m)
+SMOOTHING = 0.1
 
 __all__ = [
     "INTERVALS",
@@ -95,10 +107,21 @@ class PathOptions:
     tol : solver tolerance (IPOPT ``tol``; default 1e-9).
     margin : the half-spaces are tightened by this much (metres, default 1e-7) so solver
         round-off stays inside the 1e-9 containment certificate.
-    start_heading, goal_heading : optional yaw (rad) to leave the start / reach the goal along
-        (linear constraints on ``P_2`` / ``P_{n-1}``). Best effort: when the constrained
-        problem fails, the heading is dropped, the path says so
-        (``start_heading_honoured`` / ``goal_heading_honoured``, ``fallback_reason``).
+    start_heading, goal_heading : optional yaw (rad) to leave the start / reach the goal along.
+        Linear constraints on three extra control points per end (see
+        :func:`polytope_planner.optimisation.plan_heading_legs`): ``P_2 - P_1 = alpha u``
+        with ``alpha >= alpha_min`` (the end tangent), ``P_3`` further along the heading (a
+        straight run: the curve leaves along the heading, with zero curvature at the start),
+        ``P_4`` not turning back, and for a heading pointing away from the route a sideways
+        turn so that the curve loops instead of reversing. The end tangent is then exactly
+        the heading (certified to 1e-6 rad) and the problem stays a convex QP with a known
+        feasible point. Best effort: the legs are shortened when the polytope boundary ahead
+        is close, and the heading is dropped (the path is planned without it) when there is
+        no room (for a heading pointing away: no room for a loop of about
+        ``heading_min_length / 4``) or the constrained solve fails; the path says so
+        (``start_heading_honoured`` / ``goal_heading_honoured``, ``start_heading_length`` /
+        ``goal_heading_length``, ``heading_reason``, ``fallback_reason``). A heading never
+        makes a plan fail or an invalid path.
     intervals : ``"paper"`` (default): the guarantee methods use the paper's
         ``n = d (q - 1) + 2`` (a fixed number of intervals per polytope); ``"length"``: extra
         control points inside the polytopes where the shortest path is long, so intervals are
@@ -106,10 +129,24 @@ class PathOptions:
         :func:`polytope_planner.optimisation.control_layout`). Shorter paths (length ratio
         median 1.005 instead of 1.02, worst 1.04 instead of 1.2 in the benchmark) for about
         40 % more solver time. ``bezier_min`` ignores it (its retry does not).
-    heading_min_length : the curve's first (last) control leg is at least this long along the
-        heading (m, default 1e-3). Small values keep the request feasible but let the curve
-        turn right after the start; larger ones make it run straight along the heading longer
-        (and fail more often near walls).
+    heading_min_length : ``alpha_min``, the requested length (m, default 0.25) of the
+        curve's first (last) Bézier leg along the heading; the straight run is as long again,
+        and the loop of a heading pointing away twice as wide. Choose it at the robot's scale
+        (about its turning radius): the curve then really leaves along the heading (random
+        headings on the shared maps, benchmark/bench_headings.md: over the first 10 cm the
+        path is within 0.4 degrees of the heading in the median, 3.4 at p90). Where the
+        polytope boundary ahead is closer than ``2 alpha_min / 0.8`` the legs take 80 % of
+        the room; below 1 mm (a quarter of this value for a heading
+        pointing away) the heading is dropped. Tiny values (1e-3) honour the heading only
+        infinitesimally: the curve turns right after the start.
+    smoothing : ``l`` (m, default 0.1; 0 for the paper's pure ``int |z'|^2``): adds
+        ``(l / L_0)^2 int_0^1 |z''|^2`` to the objective (``L_0`` the corridor's shortest
+        length), a convex regulariser that rounds corners with a radius of about ``l``
+        instead of bunching control points into near-cusps. Measured at degree 3
+        (benchmark/bench_path_planner.md, 0.1 against 0): median max-curvature -37 to -59 %
+        per map, paths above 100 1/m 20 -> 5 of 234, median length +0.0 to +0.4 %, same time.
+        It cannot remove the sharp turns the corridor's geometry forces (thin transition
+        zones, e.g. movingai 32room at 1 m per cell); ``cost`` stays ``int |z'|^2``.
     """
 
     degree: int = 3
@@ -123,6 +160,7 @@ class PathOptions:
     goal_heading: Optional[float] = None
     heading_min_length: float = HEADING_MIN_LENGTH
     intervals: str = "paper"
+    smoothing: float = SMOOTHING
 
     def __post_init__(self):
         validate_degree(self.degree)
@@ -138,6 +176,14 @@ class PathOptions:
         _positive("time_limit", self.time_limit, allow_inf=True)
         _positive("tol", self.tol)
         _positive("heading_min_length", self.heading_min_length)
+        try:
+            ok = math.isfinite(float(self.smoothing)) and float(self.smoothing) >= 0.0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise InvalidParameterError(
+                "smoothing must be a length >= 0 (m), got %r" % (self.smoothing,)
+            )
         if self.intervals not in INTERVALS:
             raise InvalidParameterError(
                 "unknown intervals %r; valid values: %s" % (self.intervals, ", ".join(INTERVALS))
@@ -175,8 +221,13 @@ class BSplinePath:
     degree, method, requested_method, fallback_reason (None when the requested method
     produced the path), cost (``int_0^1 |z'|^2``), length (arc length, m), min_clearance (m
     to the grid's obstacles; nan without grid), solver, solver_status, timings_ms,
-    certificate, start_heading_honoured / goal_heading_honoured (the requested heading is
-    met: the curve leaves / arrives along it).
+    certificate (with ``heading_error`` when headings are honoured), start_heading_honoured /
+    goal_heading_honoured (the requested heading is
+    met: the curve leaves / arrives along it, certified to 1e-6 rad), start_heading_length /
+    goal_heading_length (the honoured heading's leg ``|P_2 - P_1|`` / ``|P_n - P_{n-1}|``, m,
+    at least the ``alpha_min`` used; nan when not honoured), heading_reason (None when every
+    requested heading is honoured with the requested ``heading_min_length``; else which leg
+    was shortened or which heading dropped, and why).
     """
 
     points: np.ndarray
@@ -199,6 +250,9 @@ class BSplinePath:
     certificate: Optional[Certificate] = None
     start_heading_honoured: bool = False
     goal_heading_honoured: bool = False
+    start_heading_length: float = math.nan
+    goal_heading_length: float = math.nan
+    heading_reason: Optional[str] = None
 
     @property
     def yaw(self) -> np.ndarray:
@@ -350,9 +404,10 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
     def certify(problem: PathProblem, x: np.ndarray):
         P = problem.control_points(x)
         Pb = problem.bezier_points(x)
+        hs, hg = problem.honoured_headings
         cert, _ = certify_path(
             Pb, d, corridor, problem.slots, problem.start, problem.goal, grid=grid,
-            safety_offset=o_p,
+            safety_offset=o_p, start_heading=hs, goal_heading=hg,
         )  # fmt: skip
         return P, Pb, cert
 
@@ -367,29 +422,47 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
     if has_heading:
         attempts.append((attempts[-1][0], (None, None)))
     reasons: List[str] = []
+    leg_notes: Dict[str, str] = {}  # end -> why its leg was shortened / the heading dropped
     method = requested
     problem = None
     result = None
-    used_heading = (None, None)
     solver_status = ""
     solver_name = options.solver
     cert_ms = 0.0
     build_ms = 0.0
     solve_ms = 0.0
-    for attempt, heads in attempts:
+    for ai, (attempt, heads) in enumerate(attempts):
         if result is not None:
             break
-        label = attempt + (" with headings" if any(h is not None for h in heads) else "")
         t0 = time.perf_counter()
+        legs = plan_heading_legs(
+            corridor, attempt, start, goal, heads[0], heads[1], options.heading_min_length,
+            options.margin, polyline, d,
+        )  # fmt: skip
+        if any(h is not None for h in heads):
+            leg_notes = {leg.end: leg.reason for leg in legs if leg is not None and leg.reason}
+        active = any(leg is not None and leg.length is not None for leg in legs)
+        if any(h is not None for h in heads) and not active:
+            # no room for any requested heading: the next attempt plans without them
+            if ai + 1 < len(attempts) and attempts[ai + 1][0] == attempt:
+                continue
+        label = attempt + (" with headings" if active else "")
         problem = build_problem(
             corridor, start, goal, d, attempt, polyline, options.margin,
-            start_heading=heads[0], goal_heading=heads[1],
-            heading_min_length=options.heading_min_length,
-            extra=None if attempt == "bezier_min" else extra,
+            extra=None if attempt == "bezier_min" else extra, heading_legs=legs,
+            smoothing=options.smoothing,
         )  # fmt: skip
         build_ms += 1e3 * (time.perf_counter() - t0)
+        lost = [
+            leg.reason
+            for leg, kept in zip(problem.heading_legs, legs)
+            if kept is not None and kept.length is not None and leg.length is None
+        ]
+        if lost:  # bezier_min may have too few control points: the next attempt can
+            reasons.append("%s: %s" % (attempt, "; ".join(lost)))
+            continue
         left = deadline - time.perf_counter()
-        if (attempt, heads) != attempts[-1]:  # keep half of the budget for the next attempt
+        if ai + 1 < len(attempts):  # keep half of the budget for the next attempt
             left *= 0.5
         if left <= 0:
             reasons.append("%s: time limit reached before solving" % label)
@@ -406,12 +479,12 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
                 % (label, "infeasible" if sol.infeasible else "solver failed", sol.status)
             )
             continue
-        x, theta = _blend_into(problem, sol.x)
+        x, theta = _blend_into(problem, problem.snap_headings(sol.x))
+        x = problem.snap_headings(x)
         t0 = time.perf_counter()
         try:
             result = (x,) + certify(problem, x)
             method = attempt
-            used_heading = heads
             if theta > 0:
                 solver_status += "; moved %.2g toward the feasible point" % theta
         except CertificateError as exc:
@@ -440,6 +513,27 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
         method = "algebraic"
 
     x, P, Pb, cert = result
+    honoured = problem.honoured_headings
+    leg_len = [math.nan, math.nan]
+    for i, (h, v) in enumerate(((honoured[0], P[1] - P[0]), (honoured[1], P[-1] - P[-2]))):
+        if h is not None:
+            leg_len[i] = float(np.hypot(v[0], v[1]))
+    notes = []
+    for i, end in enumerate(("start", "goal")):
+        if want[i] is None:
+            continue
+        if honoured[i] is not None:  # honoured: was its leg shortened?
+            if problem.heading_legs[i].reason:
+                notes.append(problem.heading_legs[i].reason)
+            continue
+        why = leg_notes.get(end)  # no room for it, or the constrained solve failed
+        if why is None or "dropped" not in why:
+            why = "%s heading %.4g rad dropped: the problem with it was not solved" % (
+                end, float(want[i]),
+            )  # fmt: skip
+        notes.append(why)
+        if why not in reasons:
+            reasons.append(why)
     t0 = time.perf_counter()
     pts, yaw, _ = sample_path(Pb, d, options.sample_spacing)
     length = bezier_arc_length(Pb, d)
@@ -466,8 +560,11 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
         min_clearance=cert.min_clearance,
         solver=solver_name if method != "algebraic" else "none",
         solver_status=solver_status,
-        start_heading_honoured=used_heading[0] is not None,
-        goal_heading_honoured=used_heading[1] is not None,
+        start_heading_honoured=honoured[0] is not None,
+        goal_heading_honoured=honoured[1] is not None,
+        start_heading_length=leg_len[0],
+        goal_heading_length=leg_len[1],
+        heading_reason="; ".join(notes) if notes else None,
         timings_ms=timings,
         certificate=cert,
     )

@@ -105,6 +105,30 @@ def test_cost_matrix_is_the_exact_energy(d, extra):
     assert np.abs(i - j).max() <= d
 
 
+@pytest.mark.parametrize("d", DEGREES)
+@pytest.mark.parametrize("extra", [0, 3, 20])
+def test_smoothness_matrix_is_the_exact_second_derivative_energy(d, extra):
+    rng = np.random.default_rng(200 + 10 * d + extra)
+    n = d + 1 + extra
+    P = rng.normal(size=(n, 2))
+    H2 = bs.smoothness_matrix(n, d)
+    # exact quadrature of |z''|^2: Gauss-Legendre on every knot interval (z'' is a polynomial)
+    m = n - d
+    x, w = np.polynomial.legendre.leggauss(d + 1)
+    t = ((np.arange(m)[:, None] + 0.5 * (x[None, :] + 1)) / m).ravel()
+    wt = np.tile(0.5 * w / m, m)
+    v = bs.evaluate(P, d, t, der=2)
+    ref = float(wt @ (v**2).sum(axis=1))
+    got = float(np.einsum("ic,ij,jc->", P, H2, P))
+    assert got == pytest.approx(ref, rel=1e-10, abs=1e-12)
+    np.testing.assert_allclose(H2, H2.T, atol=0)
+    assert np.abs(H2 @ np.ones(n)).max() <= 1e-9 * max(1.0, np.abs(H2).max())  # constants
+    assert np.linalg.eigvalsh(H2).min() > -1e-9 * max(1.0, np.abs(H2).max())
+    i, j = np.nonzero(H2)
+    if i.size:
+        assert np.abs(i - j).max() <= d
+
+
 def test_cost_of_a_uniform_straight_segment():
     # evenly spaced collinear control points: constant speed |P_n - P_1|, cost = length^2
     for d in DEGREES:

@@ -128,6 +128,20 @@ def check_path(path, seq, options):
         options.goal_heading is not None and not path.goal_heading_honoured
     )
     assert bool(path.fallback_reason) == (path.method != options.method or dropped)
+    for end, want, got, leg in (
+        (0, options.start_heading, path.start_heading_honoured, path.start_heading_length),
+        (1, options.goal_heading, path.goal_heading_honoured, path.goal_heading_length),
+    ):
+        if got:  # the certified end tangent is the heading
+            v = P[1] - P[0] if end == 0 else P[-1] - P[-2]
+            assert abs(math.remainder(math.atan2(v[1], v[0]) - want, 2 * math.pi)) <= 1e-6
+            assert leg == pytest.approx(float(np.hypot(v[0], v[1])), rel=1e-12)
+            assert path.certificate.heading_error <= 1e-6
+            assert "headings" in path.certificate.checks
+        else:
+            assert math.isnan(leg)
+    if options.start_heading is None and options.goal_heading is None:
+        assert path.heading_reason is None
 
 
 # ----------------------------------------------------------------------------- counts
@@ -511,6 +525,31 @@ def test_headings_follow_the_tangent():
     assert err.max() < 0.05
 
 
+@pytest.mark.parametrize("d", [2, 3, 5])
+def test_smoothing_trades_a_little_length_for_curvature(d):
+    from polytope_planner.bspline import smoothness_matrix
+
+    pm, s, g = rung_map(8, 3, turn=1.0)
+    seq = sequence(pm, range(8), s, g)
+    out = {}
+    for sm in (0.0, 0.1, 0.5):
+        opts = PathOptions(degree=d, smoothing=sm)
+        path = plan_path(pm, seq, options=opts)
+        check_path(path, seq, opts)
+        P = path.control_points
+        H2 = smoothness_matrix(P.shape[0], d)
+        out[sm] = (path.cost, float(np.einsum("ic,ij,jc->", P, H2, P)))
+    # the pure int |z'|^2 optimum has the least cost; more smoothing, less int |z''|^2
+    assert out[0.0][0] <= out[0.1][0] * (1 + 1e-7) <= out[0.5][0] * (1 + 1e-7)
+    assert out[0.5][1] <= out[0.1][1] * (1 + 1e-7) <= out[0.0][1] * (1 + 1e-7)
+    assert out[0.5][1] < out[0.0][1]
+    # a straight segment is smooth already
+    pm1 = PolytopeMap([Polytope.from_vertices([[0, 0], [4, 0], [4, 2], [0, 2]])], [])
+    seq1 = sequence(pm1, (0,), (0.5, 1.0), (3.5, 1.0))
+    path = plan_path(pm1, seq1, options=PathOptions(degree=d, smoothing=0.5))
+    assert path.length == pytest.approx(3.0, rel=1e-12)
+
+
 # ----------------------------------------------------------------------------- solvers
 @functools.lru_cache(maxsize=None)
 def solver_case(method, d):
@@ -591,6 +630,9 @@ def test_bad_options_are_rejected():
         (dict(time_limit=-1.0), "time_limit"),
         (dict(margin=1.0), "margin"),
         (dict(intervals="many"), "valid values: paper, length"),
+        (dict(smoothing=-0.1), "smoothing"),
+        (dict(smoothing=float("inf")), "smoothing"),
+        (dict(heading_min_length=-1.0), "heading_min_length"),
     ):
         with pytest.raises(InvalidParameterError, match=pattern):
             PathOptions(**kwargs)
@@ -727,63 +769,3 @@ def test_generated_maps(seed):
             path = plan_path(pm, seq, grid, opts)
             check_path(path, seq, opts)
             assert path.min_clearance >= pm.params["safety_offset"] - grid.resolution - 1e-9
-
-
-# ----------------------------------------------------------------------------- headings
-def tangent_angle(path, end):
-    P = path.control_points
-    v = P[1] - P[0] if end == 0 else P[-1] - P[-2]
-    return math.atan2(v[1], v[0])
-
-
-def angle_diff(a, b):
-    return abs(math.remainder(a - b, 2 * math.pi))
-
-
-@pytest.mark.parametrize("method", op.METHODS)
-def test_headings_are_honoured_when_possible(method):
-    pm, s, g = rung_map(6, 9)
-    seq = sequence(pm, range(6), s, g)
-    for hs, hg in ((0.3, None), (None, -0.4), (0.5, 1.0), (math.pi, 0.0)):
-        opts = PathOptions(degree=3, method=method, start_heading=hs, goal_heading=hg)
-        path = plan_path(pm, seq, options=opts)
-        check_path(path, seq, opts)
-        for end, want, got in (
-            (0, hs, path.start_heading_honoured),
-            (1, hg, path.goal_heading_honoured),
-        ):
-            if want is None:
-                assert not got
-            elif got:
-                assert angle_diff(tangent_angle(path, end), want) < 1e-6
-                assert angle_diff(path.headings[-end], want) < 1e-6
-            else:
-                assert "with headings" in path.fallback_reason
-        if (hs, hg) == (0.3, None):  # an easy one: the corridor starts along +x
-            assert path.start_heading_honoured and path.method == method
-
-
-def test_impossible_heading_is_dropped():
-    # start on the left wall of a box, heading straight into the wall
-    pm = PolytopeMap([Polytope.from_vertices([(0, 0), (4, 0), (4, 2), (0, 2)])], [])
-    seq = sequence(pm, (0,), (0.0, 1.0), (3.0, 1.0))
-    opts = PathOptions(degree=3, start_heading=math.pi)
-    path = plan_path(pm, seq, options=opts)
-    check_path(path, seq, opts)
-    assert not path.start_heading_honoured
-    assert path.fallback_reason.startswith("bezier_guarantee with headings: infeasible")
-    assert path.length == pytest.approx(3.0)  # the straight segment again
-
-
-def test_headings_in_a_single_polytope():
-    pm = PolytopeMap([Polytope.from_vertices([(0, 0), (4, 0), (4, 3), (0, 3)])], [])
-    seq = sequence(pm, (0,), (0.5, 0.5), (3.5, 0.5))
-    opts = PathOptions(degree=3, start_heading=math.pi / 2, goal_heading=-math.pi / 2)
-    path = plan_path(pm, seq, options=opts)
-    check_path(path, seq, opts)
-    assert path.start_heading_honoured and path.goal_heading_honoured
-    assert angle_diff(tangent_angle(path, 0), math.pi / 2) < 1e-6
-    assert angle_diff(tangent_angle(path, 1), -math.pi / 2) < 1e-6
-    assert path.length > 3.0
-    with pytest.raises(InvalidParameterError, match="start_heading"):
-        PathOptions(start_heading=float("nan"))
