@@ -10,6 +10,8 @@ Prints Markdown tables (save them with ``> benchmark/bench_path_planner.md``):
    sequence search proves is the shortest collision-free path of the region); fall-backs.
 3. The default (``bezier_guarantee``, degree 3) with every solver backend.
 4. Where the time of the default goes.
+5. The ``smoothing`` regulariser (``PathOptions.smoothing``, default 0.1 m): max curvature,
+   reversals and length for smoothing 0 (the paper's pure ``int |z'|^2``), 0.1 and 0.2 m.
 
 Maps: the shared maps (``../shared/maps``, or ``$POLYTOPE_PLANNER_MAPS``) plus the package's
 demo map and one random map. Queries: start/goal pairs drawn uniformly (by area) in the primary
@@ -33,7 +35,8 @@ REPO = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(REPO, "src"))
 
 from polytope_planner import conversion  # noqa: E402
-from polytope_planner.gridmap import load_map_yaml  # noqa: E402
+from polytope_planner.bspline import bernstein_matrix  # noqa: E402
+from polytope_planner.gridmap import load_map_yaml, load_movingai_map  # noqa: E402
 from polytope_planner.map_builder import build_polytope_map  # noqa: E402
 from polytope_planner.mapgen import demo_map, random_map  # noqa: E402
 from polytope_planner.path_planner import PathOptions, plan_path  # noqa: E402
@@ -50,6 +53,8 @@ SHARED = {
     "willow_2010": "willow_2010/willow-2010-02-18-0.10.yaml",
     "nav2_planner_bench_100by100_20": "nav2_planner_bench_100by100_20/100by100_20.yaml",
 }
+#: MovingAI maps (only with --maps / --smoothing-maps), loaded at 1 m per cell
+MOVINGAI = {"movingai_room_32room_000": "movingai_room_32room_000/32room_000.map"}
 METHODS = ("bezier_guarantee", "bezier_min", "bspline_guarantee")
 DEGREES = (2, 3, 4, 5)
 #: rows of the tables: label -> PathOptions fields (besides the degree)
@@ -86,6 +91,12 @@ def load_maps(names):
             grid = demo_map()
         elif name == "random_map_7":
             grid = random_map(7)
+        elif name in MOVINGAI:  # at 1 m per cell, as run_benchmark.py
+            path = os.path.join(MAPS_DIR, MOVINGAI[name])
+            if not os.path.exists(path):
+                print("<!-- %s not found at %s: skipped -->" % (name, path))
+                continue
+            grid = load_movingai_map(path, resolution=1.0)
         else:
             path = os.path.join(MAPS_DIR, SHARED[name])
             if not os.path.exists(path):
@@ -285,12 +296,81 @@ def table_breakdown(rows):
     print()
 
 
+def max_curvature(path, per_interval=256):
+    """Max curvature (1/m) from the exact Bezier derivatives, points with speed below 1e-9 of
+    the max skipped (as in run_benchmark.py)."""
+    d = int(path.degree)
+    Pb = np.asarray(path.bezier_points, float)
+    m = (len(Pb) - 1) // d
+    if d < 2:
+        return 0.0
+    segs = Pb[np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]]
+    d1 = d * m * np.diff(segs, axis=1)
+    d2 = (d - 1) * m * np.diff(d1, axis=1)
+    u = np.linspace(0.0, 1.0, per_interval)
+    v1 = np.einsum("sr,mrc->msc", bernstein_matrix(d - 1, u), d1).reshape(-1, 2)
+    v2 = np.einsum("sr,mrc->msc", bernstein_matrix(d - 2, u), d2).reshape(-1, 2)
+    speed = np.hypot(v1[:, 0], v1[:, 1])
+    ok = speed > 1e-9 * speed.max()
+    cross = np.abs(v1[:, 0] * v2[:, 1] - v1[:, 1] * v2[:, 0])
+    return float(np.max(cross[ok] / speed[ok] ** 3))
+
+
+def max_turn_deg(points):
+    """Largest heading change (deg) between consecutive path points."""
+    v = np.diff(points, axis=0)
+    v = v[np.hypot(v[:, 0], v[:, 1]) > 1e-9]
+    a = np.arctan2(v[:, 1], v[:, 0])
+    if len(a) < 2:
+        return 0.0
+    return float(np.degrees(np.max(np.abs(np.angle(np.exp(1j * np.diff(a)))))))
+
+
+def table_smoothing(maps, nq, values=(0.0, 0.1, 0.2), degrees=(2, 3)):
+    print("## Smoothing: the int |z''|^2 regulariser (bezier_guarantee, IPOPT)\n")
+    print(
+        "`smoothing = l` adds `(l / L0)^2 int |z''|^2` to `int |z'|^2` (L0: the corridor's "
+        "shortest length). *kappa*: the path's max curvature (1/m), median and max over the "
+        "queries, and the number of paths above 100 1/m (near-cusps); *reversals*: paths "
+        "turning by more than 150 degrees between consecutive 5 cm samples; *ratio*: length / "
+        "exact shortest length; *time*: `plan_path` median (ms).\n"
+    )
+    print(
+        "| map | d | smoothing m | queries | kappa median | kappa max | kappa > 100 | reversals "
+        "| ratio median | ratio max | time |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for mi, (name, grid, pm) in enumerate(maps):
+        seqs = [find_sequence(pm, s, g) for s, g in draw_queries(pm, nq, 1000 + mi)]
+        seqs = [q for q in seqs if q.q >= 2]
+        for d in degrees:
+            for sm in values:
+                ks, rev, ratio, ms = [], 0, [], []
+                for seq in seqs:
+                    t0 = time.perf_counter()
+                    path = plan_path(pm, seq, grid, PathOptions(degree=d, smoothing=sm))
+                    ms.append(1e3 * (time.perf_counter() - t0))
+                    ks.append(max_curvature(path))
+                    rev += max_turn_deg(path.points) > 150.0
+                    ratio.append(path.length / seq.length)
+                print(
+                    "| %s | %d | %.1f | %d | %.3g | %.3g | %d | %d | %.4f | %.4f | %.1f |"
+                    % (
+                        name, d, sm, len(ks), med(ks), max(ks), sum(k > 100 for k in ks), rev,
+                        med(ratio), max(ratio), med(ms),
+                    )
+                )  # fmt: skip
+    print()
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--queries", type=int, default=30)
     ap.add_argument("--solver-queries", type=int, default=15)
     ap.add_argument("--maps", default=",".join(list(SHARED) + ["demo_map", "random_map_7"]))
     ap.add_argument("--reps", type=int, default=200)
+    ap.add_argument("--smoothing-maps", default=None, help="default: --maps")
+    ap.add_argument("--only-smoothing", action="store_true")
     args = ap.parse_args(argv)
     print("# bench_path_planner\n")
     print(
@@ -304,8 +384,11 @@ def main(argv=None):
             " ".join(argv if argv is not None else sys.argv[1:]),
         )
     )
-    bench_conversion(args.reps)
     maps = load_maps([m for m in args.maps.split(",") if m])
+    if args.only_smoothing:
+        table_smoothing(maps, args.queries)
+        return
+    bench_conversion(args.reps)
     # warm-up: library loading, first IPOPT call
     name, grid, pm = maps[0]
     s, g = draw_queries(pm, 1, 0)[0]
@@ -315,6 +398,9 @@ def main(argv=None):
     table_breakdown(rows)
     table_solvers(maps, args.solver_queries)
     table_quality(maps, rows)
+    if args.smoothing_maps:
+        maps = load_maps([m for m in args.smoothing_maps.split(",") if m])
+    table_smoothing(maps, args.queries)
 
 
 if __name__ == "__main__":
