@@ -57,6 +57,16 @@ class Latest:
             self.msg, self.count = msg, self.count + 1
             self.cv.notify_all()
 
+    def wait_for(self, predicate, timeout=30.0):
+        """The first message (the last one, or one yet to come) for which predicate holds."""
+        end = time.time() + timeout
+        with self.cv:
+            while time.time() < end:
+                if self.msg is not None and predicate(self.msg):
+                    return self.msg
+                self.cv.wait(0.1)
+        return None
+
     def wait(self, after=0, timeout=30.0):
         end = time.time() + timeout
         with self.cv:
@@ -153,10 +163,17 @@ class TestPlannerNodes(unittest.TestCase):
         self.assertGreater(len(markers.markers[0].points), 0)
 
     def test_goal_topic_gives_plan(self):
-        mark = self.plan_topic.count
         yaw = 0.7
-        self.goal_pub.publish(pose(self.goal[0], self.goal[1], yaw))
-        msg = self.plan_topic.wait(after=mark)
+        sent = rospy.Time.now()
+        msg = None
+        for _ in range(30):  # a goal published before the connection is up is lost: repeat
+            self.goal_pub.publish(pose(self.goal[0], self.goal[1], yaw))
+            # ~plan also carries the service calls' plans: wait for one planned after the goal
+            msg = self.plan_topic.wait_for(
+                lambda m: m.header.stamp >= sent and len(m.poses) > 1, timeout=1.0
+            )
+            if msg is not None:
+                break
         self.assertIsNotNone(msg, "no ~plan after a goal")
         self.assert_clear_path(msg, start=self.start, goal=self.goal)
         self.assertAlmostEqual(conv.quaternion_to_yaw(msg.poses[-1].pose.orientation), yaw, 6)
