@@ -25,9 +25,9 @@ from .polytope_map import PolytopeMap
 
 __all__ = ["main", "build_parser", "result_to_dict"]
 
-#: start and goal of ``--demo`` (metres in mapgen.demo_map(): bottom-left room -> top-right room)
-DEMO_START = (0.6, 3.6)
-DEMO_GOAL = (9.3, 6.8)
+#: start and goal of ``--demo`` (x, y, yaw in mapgen.demo_map(): bottom-left -> top-right room)
+DEMO_START = (0.6, 3.6, 0.0)
+DEMO_GOAL = (9.3, 6.8, 0.8)
 
 
 def build_parser():
@@ -113,6 +113,7 @@ def result_to_dict(planner, result=None, status=0, message="ok"):
         "solver_status": None if path is None else path.solver_status,
         "start_heading_honoured": None if path is None else bool(path.start_heading_honoured),
         "goal_heading_honoured": None if path is None else bool(path.goal_heading_honoured),
+        "heading_reason": None if path is None else path.heading_reason,
         "status": int(status),
         "message": message,
         "timings_ms": timings,
@@ -176,6 +177,8 @@ def _summary(planner, result):
     ]
     if wanted:
         lines.append("  headings   : " + ", ".join(wanted))
+        if path.heading_reason:
+            lines.append("  heading    : " + path.heading_reason)
     if path.fallback_reason:
         lines.append(
             "  fallback   : %s (requested %s)" % (path.fallback_reason, path.requested_method)
