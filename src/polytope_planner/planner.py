@@ -49,13 +49,6 @@ class PlannerConfig:
         parts["path"] = PathOptions(**{k: v for k, v in params.items() if k in names})
         return cls(**parts)
 
-    def known_keys(self):
-        return {
-            f.name
-            for opts in (self.map, self.sequence, self.path)
-            for f in dataclasses.fields(opts)
-        }
-
 
 @dataclass(frozen=True)
 class PlanResult:
