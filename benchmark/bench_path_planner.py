@@ -33,6 +33,9 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(REPO, "src"))
+sys.path.insert(0, os.path.join(REPO, "test", "unit"))
+
+from shared_maps import MAPS_DIR, MOVINGAI_MAPS, SHARED_MAPS  # noqa: E402
 
 from polytope_planner import conversion  # noqa: E402
 from polytope_planner.bspline import bernstein_matrix  # noqa: E402
@@ -42,19 +45,9 @@ from polytope_planner.mapgen import demo_map, random_map  # noqa: E402
 from polytope_planner.path_planner import PathOptions, plan_path  # noqa: E402
 from polytope_planner.sequence import find_sequence  # noqa: E402
 
-MAPS_DIR = os.environ.get(
-    "POLYTOPE_PLANNER_MAPS", os.path.join(os.path.dirname(REPO), "shared", "maps")
-)
-SHARED = {
-    "tb3_world": "tb3_world/map.yaml",
-    "aws_bookstore": "aws_bookstore/map.yaml",
-    "aws_small_house": "aws_small_house/map.yaml",
-    "nav2_depot": "nav2_depot/depot.yaml",
-    "willow_2010": "willow_2010/willow-2010-02-18-0.10.yaml",
-    "nav2_planner_bench_100by100_20": "nav2_planner_bench_100by100_20/100by100_20.yaml",
-}
+SHARED = SHARED_MAPS
 #: MovingAI maps (only with --maps / --smoothing-maps), loaded at 1 m per cell
-MOVINGAI = {"movingai_room_32room_000": "movingai_room_32room_000/32room_000.map"}
+MOVINGAI = MOVINGAI_MAPS
 METHODS = ("bezier_guarantee", "bezier_min", "bspline_guarantee")
 DEGREES = (2, 3, 4, 5)
 #: rows of the tables: label -> PathOptions fields (besides the degree)

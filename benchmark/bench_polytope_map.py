@@ -34,21 +34,17 @@ sys.path.insert(0, os.path.join(REPO, "src"))
 sys.path.insert(0, os.path.join(REPO, "test", "unit"))
 
 from polytope_checks import min_clearance_cells, obstacle_mask, sample_points, to_cells  # noqa: E402
+from shared_maps import MAPS_DIR, MOVINGAI_MAPS, SHARED_MAPS  # noqa: E402
 
 from polytope_planner.gridmap import load_map_yaml, load_movingai_map  # noqa: E402
 from polytope_planner.map_builder import MapBuildOptions, build_polytope_map  # noqa: E402
 from polytope_planner.mapgen import demo_map  # noqa: E402
 
-MAPS = [
-    ("tb3_world", "tb3_world/map.yaml"),
-    ("aws_bookstore", "aws_bookstore/map.yaml"),
-    ("aws_small_house", "aws_small_house/map.yaml"),
-    ("nav2_depot", "nav2_depot/depot.yaml"),
-    ("willow_2010", "willow_2010/willow-2010-02-18-0.10.yaml"),
-    ("nav2_planner_bench_100by100_20", "nav2_planner_bench_100by100_20/100by100_20.yaml"),
-    ("movingai_32room_000 (0.5 m/cell)", "movingai_room_32room_000/32room_000.map"),
-    ("demo_map", None),
-]
+MAPS = (
+    list(SHARED_MAPS.items())
+    + [("movingai_32room_000 (0.5 m/cell)", MOVINGAI_MAPS["movingai_room_32room_000"])]
+    + [("demo_map", None)]
+)
 #: MovingAI cells are abstract; at 0.5 m/cell the one-cell doors stay open at o_p = 0.2 m
 MOVINGAI_RES = 0.5
 TARGET_MS = {
@@ -121,9 +117,7 @@ def main():
     ap.add_argument("--offset", type=float, default=0.2)
     ap.add_argument(
         "--maps",
-        default=os.environ.get(
-            "POLYTOPE_PLANNER_MAPS", os.path.join(os.path.dirname(REPO), "shared", "maps")
-        ),
+        default=MAPS_DIR,
     )
     ap.add_argument("--out", default=None)
     ap.add_argument("--no-compare", action="store_true", help="skip the decomposition table")

@@ -23,19 +23,13 @@ sys.path.insert(0, os.path.join(REPO, "src"))
 sys.path.insert(0, os.path.join(REPO, "test", "unit"))
 
 from sequence_oracle import VisibilityOracle, sample_points  # noqa: E402
+from shared_maps import MAPS_DIR, SHARED_MAPS  # noqa: E402
 
 from polytope_planner.gridmap import load_map_yaml  # noqa: E402
 from polytope_planner.map_builder import MapBuildOptions, build_polytope_map  # noqa: E402
 from polytope_planner.sequence import SequenceOptions, _index, find_sequence  # noqa: E402
 
-MAPS = {
-    "tb3_world": "tb3_world/map.yaml",
-    "aws_bookstore": "aws_bookstore/map.yaml",
-    "aws_small_house": "aws_small_house/map.yaml",
-    "nav2_depot": "nav2_depot/depot.yaml",
-    "willow_2010": "willow_2010/willow-2010-02-18-0.10.yaml",
-    "nav2_planner_bench_100by100_20": "nav2_planner_bench_100by100_20/100by100_20.yaml",
-}
+MAPS = SHARED_MAPS
 TARGET_MS = {"tb3_world": 2.0, "willow_2010": 10.0, "nav2_planner_bench_100by100_20": 10.0}
 
 
@@ -202,9 +196,7 @@ def main(argv=None):
     ap.add_argument("--maps", nargs="*", default=list(MAPS), choices=list(MAPS))
     ap.add_argument(
         "--maps-dir",
-        default=os.environ.get(
-            "POLYTOPE_PLANNER_MAPS", os.path.join(os.path.dirname(REPO), "shared", "maps")
-        ),
+        default=MAPS_DIR,
     )
     ap.add_argument("--no-oracle", action="store_true", help="skip the (slow) exact oracle")
     ap.add_argument("--out", help="also write the Markdown table to this file")

@@ -51,6 +51,7 @@ sys.path.insert(0, HERE)
 
 import peers  # noqa: E402
 from sequence_oracle import VisibilityOracle, sample_points  # noqa: E402
+from shared_maps import MAPS_DIR, MOVINGAI_MAPS, SHARED_MAPS  # noqa: E402
 
 from polytope_planner.bspline import bernstein_matrix  # noqa: E402
 from polytope_planner.errors import PolytopePlannerError  # noqa: E402
@@ -61,25 +62,11 @@ from polytope_planner.path_planner import METHODS, PathOptions  # noqa: E402
 from polytope_planner.planner import PlannerConfig, PolytopePlanner  # noqa: E402
 from polytope_planner.sequence import SequenceOptions, prepare  # noqa: E402
 
-MAPS_DIR = os.environ.get(
-    "POLYTOPE_PLANNER_MAPS", os.path.join(os.path.dirname(REPO), "shared", "maps")
-)
 #: name -> (kind, relative path or generator argument)
 MAPS = OrderedDict(
-    [
-        ("tb3_world", ("yaml", "tb3_world/map.yaml")),
-        ("aws_bookstore", ("yaml", "aws_bookstore/map.yaml")),
-        ("aws_small_house", ("yaml", "aws_small_house/map.yaml")),
-        ("nav2_depot", ("yaml", "nav2_depot/depot.yaml")),
-        ("willow_2010", ("yaml", "willow_2010/willow-2010-02-18-0.10.yaml")),
-        (
-            "nav2_planner_bench_100by100_20",
-            ("yaml", "nav2_planner_bench_100by100_20/100by100_20.yaml"),
-        ),
-        ("movingai_room_32room_000", ("movingai", "movingai_room_32room_000/32room_000.map")),
-        ("demo_map", ("demo", None)),
-        ("random_map_7", ("random", 7)),
-    ]
+    [(name, ("yaml", rel)) for name, rel in SHARED_MAPS.items()]
+    + [(name, ("movingai", rel)) for name, rel in MOVINGAI_MAPS.items()]
+    + [("demo_map", ("demo", None)), ("random_map_7", ("random", 7))]
 )
 #: MovingAI cells are unitless: one cell = 1 m here, so that the 1-cell doors stay open with
 #: the 0.2 m offset (an offset >= half a cell closes them)

@@ -20,19 +20,7 @@ settings.register_profile(
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
-MAPS_DIR = os.environ.get(
-    "POLYTOPE_PLANNER_MAPS", os.path.join(os.path.dirname(REPO), "shared", "maps")
-)
-
-#: shared map_server maps: name -> yaml path relative to MAPS_DIR
-SHARED_MAPS = {
-    "tb3_world": "tb3_world/map.yaml",
-    "aws_bookstore": "aws_bookstore/map.yaml",
-    "aws_small_house": "aws_small_house/map.yaml",
-    "nav2_depot": "nav2_depot/depot.yaml",
-    "willow_2010": "willow_2010/willow-2010-02-18-0.10.yaml",
-    "nav2_planner_bench_100by100_20": "nav2_planner_bench_100by100_20/100by100_20.yaml",
-}
+from shared_maps import MAPS_DIR, SHARED_MAPS  # noqa: E402  (one table with the benchmarks)
 
 
 def shared_map_path(name):
