@@ -60,6 +60,7 @@ from polytope_planner.map_builder import MapBuildOptions, build_polytope_map  # 
 from polytope_planner.mapgen import demo_map, random_map  # noqa: E402
 from polytope_planner.path_planner import METHODS, PathOptions  # noqa: E402
 from polytope_planner.planner import PlannerConfig, PolytopePlanner  # noqa: E402
+from polytope_planner.plotting import draw_map  # noqa: E402
 from polytope_planner.sequence import SequenceOptions, prepare  # noqa: E402
 
 #: name -> (kind, relative path or generator argument)
@@ -987,30 +988,10 @@ def make_figures(results, out_dir):
         if grid is not None:
             ex = ex_rec["example"]
             pmap = build_polytope_map(grid, MapBuildOptions(safety_offset=ex_rec["safety_offset"]))
-            from matplotlib.collections import PolyCollection
 
             h, w_ = grid.occupied.shape
-            ox, oy, _ = grid.origin
-            res = grid.resolution
             fig, ax = plt.subplots(figsize=(7, 7 * h / w_))
-            img = np.where(grid.occupied, 0.0, 1.0)
-            ax.imshow(
-                img,
-                cmap="gray",
-                origin="lower",
-                vmin=0,
-                vmax=1,
-                interpolation="nearest",
-                extent=(ox, ox + w_ * res, oy, oy + h * res),
-            )
-            ax.add_collection(
-                PolyCollection(
-                    [p.vertices for p in pmap.polytopes],
-                    facecolors=(0.55, 0.75, 0.95, 0.3),
-                    edgecolors=(0.2, 0.35, 0.6, 0.6),
-                    linewidths=0.4,
-                )
-            )
+            draw_map(ax, grid, pmap, alpha=0.3, linewidth=0.4)
             style = {
                 "ours": ("#2d6a4f", "ours (%s d=%d)" % (DEFAULT.method, DEFAULT.degree), 2.0),
                 "astar": ("#dd8452", "grid A*", 1.0),

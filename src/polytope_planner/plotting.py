@@ -5,13 +5,46 @@ Uses matplotlib's Agg backend (no screen needed).
 
 import numpy as np
 
-__all__ = ["plot_plan"]
+__all__ = ["plot_plan", "draw_map"]
 
 
 def _grid_extent(grid):
     h, w = grid.occupied.shape
     corners = grid.cell_to_world(np.array([[0, 0], [h, w], [0, w], [h, 0]], dtype=float) - 0.5)
     return corners
+
+
+def draw_map(ax, grid, pmap, alpha=0.35, linewidth=0.5):
+    """Draw the grid (in world coordinates) and the polytopes on a matplotlib axis."""
+    from matplotlib.collections import PolyCollection
+
+    h, w = grid.occupied.shape
+    img = np.full((h, w), 1.0)
+    img[grid.occupied] = 0.0
+    img[grid.unknown & grid.occupied] = 0.45
+    ox, oy, yaw = grid.origin
+    r = grid.resolution
+    if abs(yaw) < 1e-12:  # an axis-aligned image
+        ax.imshow(
+            img,
+            cmap="gray",
+            origin="lower",
+            vmin=0,
+            vmax=1,
+            interpolation="nearest",
+            extent=(ox, ox + w * r, oy, oy + h * r),
+        )
+    else:  # rotated map: draw the occupied cells as points
+        xy = grid.cell_to_world(np.argwhere(grid.occupied).astype(float))
+        ax.plot(xy[:, 0], xy[:, 1], "s", color="0.2", markersize=1)
+    ax.add_collection(
+        PolyCollection(
+            [p.vertices for p in pmap.polytopes],
+            facecolors=(0.55, 0.75, 0.95, alpha),
+            edgecolors=(0.2, 0.35, 0.6, 0.9),
+            linewidths=linewidth,
+        )
+    )
 
 
 def plot_plan(filename, grid, pmap, result=None, hulls=False, title=None, dpi=150):
@@ -24,35 +57,8 @@ def plot_plan(filename, grid, pmap, result=None, hulls=False, title=None, dpi=15
 
     h, w = grid.occupied.shape
     fig, ax = plt.subplots(figsize=(8, 8 * h / max(w, 1) + 0.5))
-    # the grid, drawn in world coordinates (an axis-aligned image when yaw = 0)
-    img = np.full((h, w), 1.0)
-    img[grid.occupied] = 0.0
-    img[grid.unknown & grid.occupied] = 0.45
-    ox, oy, yaw = grid.origin
-    r = grid.resolution
-    if abs(yaw) < 1e-12:
-        ax.imshow(
-            img,
-            cmap="gray",
-            origin="lower",
-            vmin=0,
-            vmax=1,
-            interpolation="nearest",
-            extent=(ox, ox + w * r, oy, oy + h * r),
-        )
-    else:  # rotated map: draw the occupied cells as points
-        rc = np.argwhere(grid.occupied).astype(float)
-        xy = grid.cell_to_world(rc)
-        ax.plot(xy[:, 0], xy[:, 1], "s", color="0.2", markersize=1)
+    draw_map(ax, grid, pmap)
     polys = [p.vertices for p in pmap.polytopes]
-    ax.add_collection(
-        PolyCollection(
-            polys,
-            facecolors=(0.55, 0.75, 0.95, 0.35),
-            edgecolors=(0.2, 0.35, 0.6, 0.9),
-            linewidths=0.5,
-        )
-    )
     if result is not None:
         seq, path = result.sequence, result.path
         ax.add_collection(
