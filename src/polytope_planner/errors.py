@@ -8,6 +8,7 @@ status code (see :attr:`PolytopePlannerError.code`), so a failure becomes respon
 __all__ = [
     "PolytopePlannerError",
     "InvalidParameterError",
+    "SolverUnavailableError",
     "MapError",
     "MapFileError",
     "InvalidMapError",
@@ -34,6 +35,12 @@ class InvalidParameterError(PolytopePlannerError, ValueError):
     """An option or parameter has an invalid value (the message lists the valid ones)."""
 
     code = 2
+
+
+class SolverUnavailableError(InvalidParameterError):
+    """The chosen solver needs an optional package that is missing or too old."""
+
+    code = 3
 
 
 class MapError(PolytopePlannerError):

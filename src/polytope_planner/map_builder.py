@@ -74,6 +74,19 @@ LOG = logging.getLogger("polytope_planner")
 #: shapely >= 2.1 (GEOS >= 3.12) unites each group of overlapping envelopes on its own
 _union = getattr(shapely, "disjoint_subset_union_all", shapely.union_all)
 
+
+def _coverage_union(faces):
+    """Union of polygons that meet only along shared edges (a polygonised arrangement).
+
+    GEOS's coverage union is exact and fast, but before GEOS 3.12 it rejects some valid
+    coverages; the general union gives the same polygons there.
+    """
+    try:
+        return shapely.coverage_union_all(faces)
+    except shapely.errors.GEOSException:
+        return shapely.union_all(faces)
+
+
 #: valid values of ``MapBuildOptions.join_style``
 JOIN_STYLES = ("mitre", "round")
 
@@ -306,7 +319,7 @@ def _eroded_cells(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer
         try:
             polys[bad] = _make_valid_evenodd(polys[bad])
         except shapely.errors.GEOSException:  # noding failed (never seen): GEOS's own repair
-            polys[bad] = shapely.make_valid(polys[bad], method="linework")
+            polys[bad] = shapely.make_valid(polys[bad])  # the "linework" method
     parts, src = _explode(polys)
     tid = shapely.get_type_id(parts)
     is_poly = tid == 3
@@ -473,7 +486,7 @@ def _make_valid_evenodd(polys) -> np.ndarray:
         out_geoms.append(kept[single])
         out_ring.append(kring[single])
         for k in np.nonzero(nk > 1)[0].tolist():
-            u = shapely.get_parts(shapely.coverage_union_all(kept[kring == k]))
+            u = shapely.get_parts(_coverage_union(kept[kring == k]))
             out_geoms.append(u)
             out_ring.append(np.full(len(u), k))
     geoms = np.concatenate(out_geoms)

@@ -48,6 +48,7 @@ inequalities. Inequalities are tightened by ``margin`` (1e-7 m) so that solver r
 still passes the 1e-9 containment certificate.
 """
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -59,11 +60,14 @@ import scipy.sparse as sp
 from .bspline import cost_matrix, smoothness_matrix, validate_degree
 from .conversion import conversion_blocks, to_bezier
 from .corridor import ConvexSet, Corridor, portal_crossings
-from .errors import InvalidParameterError, InvalidPointError
+from .errors import InvalidParameterError, InvalidPointError, SolverUnavailableError
 
 __all__ = [
     "METHODS",
     "SOLVERS",
+    "SOLVER_REQUIREMENTS",
+    "require_solver",
+    "solver_unavailable",
     "DEFAULT_MARGIN",
     "num_control_points",
     "interval_slots",
@@ -104,6 +108,75 @@ HEADING_TURN_RATIO = 2.0
 #: requested length wide (a narrower loop is a turn in place), else it is dropped
 HEADING_TURN_FRACTION = 0.25
 SOLVERS = ("ipopt", "ipm", "highs", "pyomo_ipopt", "pyomo_highs")
+
+#: what each solver needs beyond numpy and scipy: (distribution, import name, minimum version)
+SOLVER_REQUIREMENTS = {
+    "ipopt": (("cyipopt", "cyipopt", "1.1"),),
+    "ipm": (),
+    "highs": (("highspy", "highspy", "1.7"),),
+    "pyomo_ipopt": (("pyomo", "pyomo", "6.4"), ("cyipopt", "cyipopt", "1.1")),
+    "pyomo_highs": (("pyomo", "pyomo", "6.9.2"), ("highspy", "highspy", "1.7")),
+}
+
+
+def _version_tuple(text: str):
+    parts = []
+    for piece in text.split("."):
+        digits = "".join(ch for ch in piece if ch.isdigit()) if piece[:1].isdigit() else ""
+        if not digits:
+            break
+        parts.append(int(digits))
+    return tuple(parts)
+
+
+@functools.lru_cache(maxsize=None)
+def solver_unavailable(solver: str) -> Optional[str]:
+    """Why ``solver`` cannot run here, in one line, or None when it can.
+
+    Checks the optional packages of :data:`SOLVER_REQUIREMENTS` without importing them, so
+    a missing optional solver costs nothing until it is asked for.
+    """
+    import importlib.util
+
+    try:
+        from importlib import metadata
+    except ImportError:  # pragma: no cover - Python < 3.8
+        metadata = None
+    for dist, module, minimum in SOLVER_REQUIREMENTS.get(solver, ()):
+        if importlib.util.find_spec(module) is None:
+            return "solver %r needs the Python package %s >= %s, which is not installed" % (
+                solver,
+                dist,
+                minimum,
+            )
+        version = None
+        if metadata is not None:
+            try:
+                version = metadata.version(dist)
+            except metadata.PackageNotFoundError:
+                version = None
+        if version is not None and _version_tuple(version) < _version_tuple(minimum):
+            return "solver %r needs %s >= %s; this environment has %s %s" % (
+                solver,
+                dist,
+                minimum,
+                dist,
+                version,
+            )
+    return None
+
+
+def require_solver(solver: str) -> None:
+    """Raise :class:`SolverUnavailableError` unless ``solver`` is known and can run here."""
+    if solver not in SOLVERS:
+        raise InvalidParameterError(
+            "unknown solver %r; valid solvers: %s" % (solver, ", ".join(SOLVERS))
+        )
+    reason = solver_unavailable(solver)
+    if reason is not None:
+        raise SolverUnavailableError(reason)
+
+
 DEFAULT_MARGIN = 1e-7
 _INF = 2e19  # IPOPT's infinity
 
@@ -1462,10 +1535,7 @@ def solve_problem(
     may be infeasible, the default adaptive barrier is used because it detects infeasibility
     (Mehrotra's variant iterates on until the limit).
     """
-    if solver not in SOLVERS:
-        raise InvalidParameterError(
-            "unknown solver %r; valid solvers: %s" % (solver, ", ".join(SOLVERS))
-        )
+    require_solver(solver)
     x0 = problem.x_feasible if problem.x_feasible is not None else problem.x_guess
     if problem.q == 1 and problem.A_in.shape[0] == 0 and problem.A_eq.shape[0] == 0:
         return SolveResult(x0.copy(), True, "straight segment", False, 0, 0.0, "none")

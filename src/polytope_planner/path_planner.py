@@ -60,6 +60,7 @@ from .optimisation import (
     build_problem,
     extra_points_by_length,
     plan_heading_legs,
+    require_solver,
     solve_problem,
 )
 
@@ -168,10 +169,7 @@ class PathOptions:
             raise InvalidParameterError(
                 "unknown method %r; valid methods: %s" % (self.method, ", ".join(METHODS))
             )
-        if self.solver not in SOLVERS:
-            raise InvalidParameterError(
-                "unknown solver %r; valid solvers: %s" % (self.solver, ", ".join(SOLVERS))
-            )
+        require_solver(self.solver)
         _positive("sample_spacing", self.sample_spacing)
         _positive("time_limit", self.time_limit, allow_inf=True)
         _positive("tol", self.tol)

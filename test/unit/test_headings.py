@@ -319,6 +319,8 @@ def test_pyomo_model_with_heading_rows_equals_the_direct_matrices():
     ref = solve_problem(problem, "ipopt")
     assert ref.ok
     for solver in ("ipm", "highs", "pyomo_ipopt"):
+        if op.solver_unavailable(solver):
+            continue
         r = solve_problem(problem, solver)
         assert r.ok, (solver, r.status)
         assert problem.cost(r.x) == pytest.approx(problem.cost(ref.x), rel=1e-6), solver

@@ -297,7 +297,8 @@ def test_ring_repair_matches_geos_linework_on_generic_rings():
     polys = polys[~shapely.is_valid(polys)]
     assert len(polys) > 200
     for poly, mine in zip(polys, _make_valid_evenodd(polys)):
-        ref_area, ref_lines = _areas_and_lines(shapely.make_valid(poly, method="linework"))
+        # shapely.make_valid uses the "linework" method (the only one before shapely 2.1)
+        ref_area, ref_lines = _areas_and_lines(shapely.make_valid(poly))
         area, lines = _areas_and_lines(mine)
         assert shapely.symmetric_difference(area, ref_area).area <= 1e-9 * max(ref_area.area, 1)
         assert shapely.symmetric_difference(lines, ref_lines).length <= 1e-9

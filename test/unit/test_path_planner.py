@@ -18,7 +18,12 @@ from polytope_planner.bspline import evaluate
 from polytope_planner.certificate import certify_path
 from polytope_planner.conversion import to_bezier
 from polytope_planner.corridor import ConvexSet, Corridor, build_corridor
-from polytope_planner.errors import CertificateError, InvalidParameterError, InvalidPointError
+from polytope_planner.errors import (
+    CertificateError,
+    InvalidParameterError,
+    InvalidPointError,
+    SolverUnavailableError,
+)
 from polytope_planner.optimisation import (
     build_problem,
     interval_slots,
@@ -406,7 +411,9 @@ def test_bezier_min_infeasible_falls_back_to_bezier_guarantee():
         problem = build_problem(
             build_corridor(pm, seq.indices), seq.start, seq.goal, d, "bezier_min"
         )
-        assert solve_problem(problem, "highs").infeasible  # a proof of infeasibility
+        # a proof of infeasibility (HiGHS, an active-set method, where it is installed)
+        proof = "ipopt" if op.solver_unavailable("highs") else "highs"
+        assert solve_problem(problem, proof).infeasible
         opts = PathOptions(degree=d, method="bezier_min")
         path = plan_path(pm, seq, options=opts)
         check_path(path, seq, opts)
@@ -557,19 +564,47 @@ def solver_case(method, d):
     return build_problem(build_corridor(pm, range(6)), s, g, d, method)
 
 
+def skip_unless_available(solver):
+    reason = op.solver_unavailable(solver)
+    if reason:
+        pytest.skip(reason)
+
+
+@pytest.mark.parametrize("solver", ["ipm", "highs", "pyomo_ipopt", "pyomo_highs"])
 @pytest.mark.parametrize("method", op.METHODS)
 @pytest.mark.parametrize("d", [2, 3])
-def test_solvers_agree(method, d):
+def test_solvers_agree(method, d, solver):
+    skip_unless_available(solver)
     problem = solver_case(method, d)
     ref = solve_problem(problem, "ipopt")
     assert ref.ok
     c0 = problem.cost(ref.x)
     assert problem.max_violation(ref.x, tightened=True) <= 1e-8
-    for solver in ("ipm", "highs", "pyomo_ipopt", "pyomo_highs"):
-        r = solve_problem(problem, solver)
-        assert r.ok, (solver, r.status)
-        assert problem.cost(r.x) == pytest.approx(c0, rel=1e-6), solver
-        assert problem.max_violation(r.x) <= 1e-9
+    r = solve_problem(problem, solver)
+    assert r.ok, (solver, r.status)
+    assert problem.cost(r.x) == pytest.approx(c0, rel=1e-6), solver
+    assert problem.max_violation(r.x) <= 1e-9
+
+
+@pytest.mark.parametrize(
+    "requirement, pattern",
+    [
+        (("no-such-solver-dist", "no_such_solver_module", "1.0"), "which is not installed"),
+        (("numpy", "numpy", "999.0"), "numpy >= 999.0; this environment has numpy"),
+    ],
+)
+def test_a_missing_or_old_optional_solver_is_a_one_line_error(monkeypatch, requirement, pattern):
+    monkeypatch.setitem(op.SOLVER_REQUIREMENTS, "highs", (requirement,))
+    op.solver_unavailable.cache_clear()
+    try:
+        with pytest.raises(SolverUnavailableError, match=pattern) as info:
+            PathOptions(solver="highs")
+        assert "\n" not in str(info.value) and info.value.code == 3
+        problem = solver_case("bezier_guarantee", 3)
+        with pytest.raises(SolverUnavailableError, match=pattern):
+            solve_problem(problem, "highs")
+    finally:
+        op.solver_unavailable.cache_clear()
 
 
 @pytest.mark.parametrize("method", op.METHODS)
@@ -611,11 +646,15 @@ def test_pyomo_model_equals_the_direct_matrices(method):
     np.testing.assert_allclose(b_in, problem.b_in, atol=1e-9)
     A_eq, b_eq = rows(model.on_line)
     assert A_eq.shape == problem.A_eq.shape
-    # HiGHS on the Pyomo model reaches IPOPT's optimum
-    res = pyo.SolverFactory("highs").solve(model)
-    assert "optimal" in str(res.solver.termination_condition).lower()
+    # the Pyomo model through cyipopt (and HiGHS, where installed) reaches IPOPT's optimum
     ref = solve_problem(problem, "ipopt")
-    assert pyo.value(model.cost) == pytest.approx(problem.cost(ref.x), rel=1e-6)
+    via_pyomo = solve_problem(problem, "pyomo_ipopt")
+    assert via_pyomo.ok
+    assert problem.cost(via_pyomo.x) == pytest.approx(problem.cost(ref.x), rel=1e-6)
+    if not op.solver_unavailable("highs"):
+        res = pyo.SolverFactory("highs").solve(model)
+        assert "optimal" in str(res.solver.termination_condition).lower()
+        assert pyo.value(model.cost) == pytest.approx(problem.cost(ref.x), rel=1e-6)
 
 
 # ----------------------------------------------------------------------------- bad input
