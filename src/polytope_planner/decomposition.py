@@ -38,15 +38,18 @@ def _rings(polys):
     return xy, ring_start, ring_end, first_ring, last_ring
 
 
-def _incircle(X, Y, rank, a, b, c, d):
+def _incircle(X, Y, weight, a, b, c, d):
     """Incircle test of ``d`` against the ccw triangle ``a, b, c``, symbolically perturbed.
 
-    Returns ``(det, tie, eps)``: ``det > 0`` when ``d`` is strictly inside the circle through
-    ``a, b, c``; ``tie`` where ``|det|`` is within the rounding band of a scale that depends on
-    the four points only (so that both diagonals of a quad agree on it); ``eps`` the derivative
-    of ``det`` when each point's lifted height ``x^2 + y^2`` is raised by ``epsilon * rank``
-    (a canonical tie-break: the result of the flips does not depend on the triangulation they
-    start from, even where grid maps put four or more vertices on one circle).
+    Returns ``(illegal, det, ma, mb, mc)``: ``illegal`` where ``d`` is inside the circle
+    through ``a, b, c``; the determinant (0 for a tie); the doubled signed areas
+    ``ma = |d b c|``, ``mb = |a d c|``, ``mc = |a b d|`` (``|a b c| = ma + mb + mc``).
+
+    A determinant within the rounding band of a scale that depends on the four points only
+    (so both diagonals of a quad agree) is a tie. Ties are decided by the derivative of the
+    determinant when each point's lifted height ``x^2 + y^2`` is raised by
+    ``epsilon * weight``: a canonical tie-break, so the flips end in the same triangulation
+    whatever they start from, even where grid maps put four or more vertices on one circle.
     """
     xd, yd = X[d], Y[d]
     adx, ady = X[a] - xd, Y[a] - yd
@@ -59,16 +62,14 @@ def _incircle(X, Y, rank, a, b, c, d):
     mb = cdx * ady - adx * cdy
     mc = adx * bdy - bdx * ady
     det = la * ma + lb * mb + lc * mc
-    # spread of the four points around their centroid (relative to d)
-    gx = 0.25 * (adx + bdx + cdx)
-    gy = 0.25 * (ady + bdy + cdy)
-    spread = gx * gx + gy * gy
-    for qx, qy in ((adx, ady), (bdx, bdy), (cdx, cdy)):
-        spread = np.maximum(spread, (qx - gx) ** 2 + (qy - gy) ** 2)
+    # 4 x the squared distances of the four points to their centroid: symmetric in them
+    gx = adx + bdx + cdx
+    gy = ady + bdy + cdy
+    spread = la + lb + lc - 0.25 * (gx * gx + gy * gy)
     tie = np.abs(det) <= INCIRCLE_TOL * spread * spread
-    rd = rank[d]
-    eps = (rank[a] - rd) * ma + (rank[b] - rd) * mb + (rank[c] - rd) * mc
-    return det, tie, eps
+    wd = weight[d]
+    eps = (weight[a] - wd) * ma + (weight[b] - wd) * mb + (weight[c] - wd) * mc
+    return np.where(tie, eps > 0, det > 0), np.where(tie, 0.0, det), ma, mb, mc
 
 
 def _orient(X, Y, a, b, c):
@@ -86,21 +87,41 @@ INCIRCLE_TOL = 1e-10
 MAX_FLIP_ROUNDS = 2_000
 
 
-def _neighbours(tris: np.ndarray, n_vertices: int, rows=None) -> np.ndarray:
-    """``nb[k, i]``: the triangle across edge ``i`` (``tris[k, i] -> tris[k, i + 1]``) of the
-    triangles ``rows`` (default: all), matched among those rows only; -1 where none."""
-    sub = tris if rows is None else tris[rows]
-    ids = np.arange(len(tris)) if rows is None else rows
-    u = sub.ravel()
-    v = sub[:, [1, 2, 0]].ravel()
+def _vertex_weights(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """A pseudo-random weight in [0, 1) per vertex, a hash of its coordinates' bits.
+
+    The tie-break of :func:`_incircle` raises each lifted height by ``epsilon * weight``; the
+    weights must not be an affine function of the position (that lifts every circle to a
+    plane again, so ties stay ties), which rules out ranks on a grid map. A hash of the bits
+    is generic and the same on every machine and for every starting triangulation.
+    """
+    bx = np.ascontiguousarray(X, dtype=np.float64).view(np.uint64)
+    by = np.ascontiguousarray(Y, dtype=np.float64).view(np.uint64)
+    with np.errstate(over="ignore"):
+        h = bx * np.uint64(0x9E3779B97F4A7C15) ^ by * np.uint64(0xC2B2AE3D27D4EB4F)
+        h ^= h >> np.uint64(33)
+        h *= np.uint64(0xFF51AFD7ED558CCD)
+        h ^= h >> np.uint64(33)
+        h *= np.uint64(0xC4CEB9FE1A85EC53)
+        h ^= h >> np.uint64(33)
+    return (h >> np.uint64(11)).astype(np.float64) / float(1 << 53)
+
+
+def _neighbours(tris: np.ndarray, n_vertices: int):
+    """``nb[k, i]``: the triangle across edge ``i`` (``tris[k, i] -> tris[k, i + 1]``), -1 where
+    none, and ``slot[k, i]``: the edge's index in that triangle."""
+    u = tris.ravel()
+    v = tris[:, [1, 2, 0]].ravel()
     key = u * n_vertices + v
     order = np.argsort(key, kind="stable")
     skey = key[order]
-    pos = np.searchsorted(skey, v * n_vertices + u)
-    pos = np.minimum(pos, len(skey) - 1)
-    match = skey[pos] == v * n_vertices + u
-    nb = np.where(match, ids[order[pos] // 3], -1)
-    return nb.reshape(-1, 3)
+    rkey = v * n_vertices + u
+    pos = np.minimum(np.searchsorted(skey, rkey), len(skey) - 1)
+    match = skey[pos] == rkey
+    other = order[pos]
+    nb = np.where(match, other // 3, -1).reshape(-1, 3)
+    slot = np.where(match, other % 3, -1).reshape(-1, 3)
+    return nb, slot
 
 
 def delaunay_flips(coords: np.ndarray, tris: np.ndarray) -> np.ndarray:
@@ -122,64 +143,84 @@ def delaunay_flips(coords: np.ndarray, tris: np.ndarray) -> np.ndarray:
     n_tri = len(tris)
     if n_tri < 2:
         return tris
-    n_v = len(coords)
     X = np.ascontiguousarray(coords[:, 0], dtype=float)
     Y = np.ascontiguousarray(coords[:, 1], dtype=float)
-    rank_v = np.empty(n_v)
-    rank_v[np.lexsort((Y, X))] = np.arange(n_v)
-    nb = _neighbours(tris, n_v)
+    weight = _vertex_weights(X, Y)
+    nb, slot = _neighbours(tris, len(coords))
     nxt = np.array([1, 2, 0])
     prv = np.array([2, 0, 1])
+    partner = np.full(n_tri, -1, dtype=np.int64)
+    is_dirty = np.ones(n_tri, dtype=bool)
     dirty = np.arange(n_tri)
     for _ in range(MAX_FLIP_ROUNDS):
         # candidate edges: those of the dirty triangles with a neighbour, each once
         t_idx = np.repeat(dirty, 3)
         ti = np.tile(np.arange(3), len(dirty))
         s_idx = nb[dirty].ravel()
-        has = s_idx >= 0
-        t_idx, ti, s_idx = t_idx[has], ti[has], s_idx[has]
-        k = np.unique(np.minimum(t_idx, s_idx) * n_tri + np.maximum(t_idx, s_idx), True)[1]
-        t_idx, ti, s_idx = t_idx[k], ti[k], s_idx[k]
-        if len(t_idx) == 0:
+        sj = slot[dirty].ravel()
+        k = np.nonzero((s_idx >= 0) & ((t_idx < s_idx) | ~is_dirty[np.maximum(s_idx, 0)]))[0]
+        if len(k) == 0:
             break
-        sj = np.argmax(nb[s_idx] == t_idx[:, None], axis=1)
+        t_idx, ti, s_idx, sj = t_idx[k], ti[k], s_idx[k], sj[k]
         u = tris[t_idx, ti]
         v = tris[t_idx, nxt[ti]]
         w = tris[t_idx, prv[ti]]
         x = tris[s_idx, prv[sj]]
-        det, tie, eps = _incircle(X, Y, rank_v, u, v, w, x)
-        area_t = _orient(X, Y, u, v, w)
-        area_s = _orient(X, Y, v, u, x)
+        illegal, det, new2, new1, mc = _incircle(X, Y, weight, u, v, w, x)
+        # t = (u v w), s = (v u x); after a flip (u x w) and (x v w)
+        area_t = new1 + new2 + mc
+        area_s = -mc
         scale = 1e-12 * np.maximum(np.abs(area_t), np.abs(area_s))
-        ok = (_orient(X, Y, u, x, w) > scale) & (_orient(X, Y, x, v, w) > scale)
         degenerate = (area_t <= scale) | (area_s <= scale)
-        bad = ok & (np.where(tie, eps > 0, det > 0) | degenerate)
+        bad = (new1 > scale) & (new2 > scale) & (illegal | degenerate)
         if not bad.any():
             break
         e = np.nonzero(bad)[0]
         # the most illegal edge of each triangle wins the round
-        score = np.where(degenerate[e], np.inf, np.where(tie[e], 0.0, det[e]))
-        order = e[np.argsort(-score, kind="stable")]
-        rank = np.empty(len(t_idx), dtype=np.int64)
-        rank[order] = np.arange(len(order))
-        best = np.full(n_tri, len(t_idx), dtype=np.int64)
-        np.minimum.at(best, t_idx[order], rank[order])
-        np.minimum.at(best, s_idx[order], rank[order])
-        win = order[(best[t_idx[order]] == rank[order]) & (best[s_idx[order]] == rank[order])]
-        tw, sw = t_idx[win], s_idx[win]
-        tris[tw] = np.column_stack([u[win], x[win], w[win]])
-        tris[sw] = np.column_stack([x[win], v[win], w[win]])
-        # neighbours again among the flipped triangles and their old neighbours; an edge of
-        # an old neighbour that finds no partner there keeps its (unchanged) neighbour
-        flipped = np.concatenate([tw, sw])
-        around = nb[flipped].ravel()
-        rows = np.unique(np.concatenate([flipped, around[around >= 0]]))
-        local = _neighbours(tris, n_v, rows)
-        is_flipped = np.zeros(n_tri, dtype=bool)
-        is_flipped[flipped] = True
-        keep_old = (local < 0) & ~is_flipped[rows][:, None]
-        nb[rows] = np.where(keep_old, nb[rows], local)
-        dirty = flipped
+        # an independent set of illegal edges (no two share a triangle): an edge wins when it
+        # is the most illegal of both its triangles (degenerate ones first; fewest rounds)
+        order = e[np.argsort(np.where(degenerate[e], -np.inf, -det[e]), kind="stable")]
+        rank = np.arange(len(order))
+        best = np.full(n_tri, len(order), dtype=np.int64)
+        te, se = t_idx[order], s_idx[order]
+        np.minimum.at(best, te, rank)
+        np.minimum.at(best, se, rank)
+        win = order[(best[te] == rank) & (best[se] == rank)]
+        tw, sw, tiw, sjw = t_idx[win], s_idx[win], ti[win], sj[win]
+        uw, vw, ww, xw = u[win], v[win], w[win], x[win]
+        # the old neighbours across the quad's four sides: v->w and w->u of t, u->x and x->v
+        # of s; after the flip t = (u, x, w) and s = (x, v, w)
+        nA, nB = nb[tw, nxt[tiw]], nb[tw, prv[tiw]]
+        nC, nD = nb[sw, nxt[sjw]], nb[sw, prv[sjw]]
+        tris[tw] = np.column_stack([uw, xw, ww])
+        tris[sw] = np.column_stack([xw, vw, ww])
+        nb[tw, 1], slot[tw, 1] = sw, 2
+        nb[sw, 2], slot[sw, 2] = tw, 1
+        partner[tw], partner[sw] = sw, tw
+        zero, one, two = (np.full(len(tw), i) for i in range(3))
+        T = np.concatenate([tw, tw, sw, sw])
+        K = np.concatenate([zero, two, zero, one])
+        N = np.concatenate([nC, nB, nD, nA])
+        ea = np.concatenate([uw, ww, xw, vw])  # the side runs ea -> eb in T
+        eb = np.concatenate([xw, uw, vw, ww])
+        inner = N >= 0
+        nb[T[~inner], K[~inner]] = -1
+        T, K, N, ea, eb = T[inner], K[inner], N[inner], ea[inner], eb[inner]
+        # the triangle now across the side: the old neighbour, or (when that was flipped in
+        # this round too) its partner; found by the reversed side eb -> ea
+        rows = tris[N]
+        hit = (rows == eb[:, None]) & (rows[:, [1, 2, 0]] == ea[:, None])
+        miss = ~hit.any(axis=1)
+        N[miss] = partner[N[miss]]
+        rows = tris[N[miss]]
+        hit[miss] = (rows == eb[miss, None]) & (rows[:, [1, 2, 0]] == ea[miss, None])
+        M = np.argmax(hit, axis=1)
+        nb[T, K], slot[T, K] = N, M
+        nb[N, M], slot[N, M] = T, K
+        partner[tw] = partner[sw] = -1
+        is_dirty[dirty] = False
+        dirty = np.concatenate([tw, sw])
+        is_dirty[dirty] = True
     return tris
 
 

@@ -300,8 +300,10 @@ def test_ring_repair_matches_geos_linework_on_generic_rings():
         # shapely.make_valid uses the "linework" method (the only one before shapely 2.1)
         ref_area, ref_lines = _areas_and_lines(shapely.make_valid(poly))
         area, lines = _areas_and_lines(mine)
-        assert shapely.symmetric_difference(area, ref_area).area <= 1e-9 * max(ref_area.area, 1)
-        assert shapely.symmetric_difference(lines, ref_lines).length <= 1e-9
+        # GEOS < 3.12 (shapely 2.0 wheels) nodes some nearly touching edges a few 1e-6 apart
+        tol = 1e-9 if shapely.geos_version >= (3, 12, 0) else 1e-5
+        assert shapely.symmetric_difference(area, ref_area).area <= tol * max(ref_area.area, 1)
+        assert shapely.symmetric_difference(lines, ref_lines).length <= tol
         assert shapely.is_valid(area)
 
 

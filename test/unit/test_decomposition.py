@@ -1,0 +1,167 @@
+"""Constrained Delaunay triangulation and convex partition (decomposition), checked against
+definitions: tiling, edge-to-edge, empty circles, and GEOS's triangulation where shapely has it."""
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from polytope_planner.decomposition import convex_partition, delaunay_flips, triangulate
+
+
+def triangle_set(coords, tris):
+    """Triangles as sets of coordinate tuples (independent of ids and rotation)."""
+    return {frozenset(map(tuple, coords[t].tolist())) for t in tris}
+
+
+def check_triangulation(polys, coords, tris, owner):
+    polys = np.asarray(polys, dtype=object)
+    a, b, c = coords[tris[:, 0]], coords[tris[:, 1]], coords[tris[:, 2]]
+    cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    assert (cross > 0).all(), "every triangle ccw with positive area"
+    # a tiling of each polygon: the areas add up and every triangle is inside its polygon
+    area = np.bincount(owner, weights=0.5 * cross, minlength=len(polys))
+    np.testing.assert_allclose(area, shapely.area(polys), rtol=1e-9)
+    tri_geoms = shapely.polygons(np.concatenate([a, b, c, a], axis=1).reshape(-1, 4, 2))
+    centroids = shapely.centroid(tri_geoms)
+    assert shapely.contains(polys[owner], centroids).all()
+    # no Steiner point: the vertices are the polygons' own, bit for bit
+    ring_xy = {tuple(p) for p in shapely.get_coordinates(polys).tolist()}
+    assert {tuple(p) for p in coords[np.unique(tris)].tolist()} <= ring_xy
+    # edge-to-edge: an edge of one triangle only lies on a polygon's boundary
+    edges = {}
+    for t in tris.tolist():
+        for i in range(3):
+            edges[(t[i], t[(i + 1) % 3])] = True
+    lone = [(u, v) for (u, v) in edges if (v, u) not in edges]
+    boundary = shapely.boundary(polys)
+    segs = shapely.linestrings(
+        np.stack([coords[[u for u, _ in lone]], coords[[v for _, v in lone]]], 1)
+    )
+    all_boundary = shapely.union_all(boundary)
+    for seg in segs:
+        on = shapely.intersection(seg, all_boundary).length
+        assert on == pytest.approx(seg.length, rel=1e-9), "an edge through a vertex"
+    # empty circles: for every interior edge, the opposite vertex is not inside the circle
+    ids = {}
+    for k, t in enumerate(tris.tolist()):
+        for i in range(3):
+            ids[(t[i], t[(i + 1) % 3])] = (k, t[(i + 2) % 3])
+    for (u, v), (_, w) in ids.items():
+        if (v, u) not in ids or u > v:
+            continue
+        x = ids[(v, u)][1]
+        P = coords[[u, v, w]] - coords[x]
+        M = np.column_stack([P, (P**2).sum(1)])
+        scale = np.abs(P).max() ** 4
+        assert np.linalg.det(M) <= 1e-9 * scale, "an illegal edge is left"
+
+
+CASES = {
+    "square with a hole": shapely.Polygon(
+        [(0, 0), (10, 0), (10, 10), (0, 10)], [[(2, 2), (2, 8), (8, 8), (8, 2)]]
+    ),
+    # a hole whose corners line up with the outer ring's vertices (ear clipping bridges along
+    # the line and leaves edges through vertices unless repaired)
+    "collinear bridge": shapely.Polygon(
+        [(0, 0), (4, 0), (4, 6), (5, 6), (5, 0), (30, 0), (30, 12), (0, 12)],
+        [[(17, 6.0), (18, 6.0), (18, 9), (17, 9)]],
+    ),
+    "comb": shapely.Polygon(
+        [(0, 0), (12, 0), (12, 1), (11, 1), (11, 5), (10, 5), (10, 1), (8, 1), (8, 5), (7, 5)]
+        + [(7, 1), (5, 1), (5, 5), (4, 5), (4, 1), (2, 1), (2, 5), (1, 5), (1, 1), (0, 1)]
+    ),
+    "grid staircase": shapely.Polygon(
+        [(0, 0), (6, 0), (6, 1), (5, 1), (5, 2), (4, 2), (4, 3), (3, 3), (3, 4), (0, 4)]
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_triangulation_of_hand_made_polygons(name):
+    polys = np.array([CASES[name]], dtype=object)
+    coords, tris, owner = triangulate(polys)
+    check_triangulation(polys, coords, tris, owner)
+    # a triangulation of a simple polygon with h holes and n vertices has n + 2h - 2 triangles
+    n = len(shapely.get_coordinates(polys)) - 1 - len(CASES[name].interiors)
+    assert len(tris) == n + 2 * len(CASES[name].interiors) - 2
+
+
+def test_the_result_does_not_depend_on_the_starting_triangulation():
+    # a grid polygon: many vertices on common circles, where only the tie-break decides
+    poly = shapely.Polygon(
+        [
+            (0, 0),
+            (1, 0),
+            (2, 0),
+            (3, 0),
+            (4, 0),
+            (4, 1),
+            (4, 2),
+            (3, 2),
+            (2, 2),
+            (1, 2),
+            (0, 2),
+            (0, 1),
+        ]
+    )
+    coords, tris, _ = triangulate(np.array([poly], dtype=object))
+    ref = triangle_set(coords, tris)
+    # other starting triangulations: fans from every vertex of the (convex) rectangle
+    ring_ids = [
+        int(np.nonzero((coords == p).all(1))[0][0]) for p in np.array(poly.exterior.coords)[:-1]
+    ]
+    for start in range(len(ring_ids)):
+        r = ring_ids[start:] + ring_ids[:start]
+        fan = np.array([[r[0], r[i], r[i + 1]] for i in range(1, len(r) - 1)], dtype=np.int64)
+        # a fan from a vertex in the middle of a side has zero-area triangles: flipped away
+        out = delaunay_flips(coords, fan)
+        a, b, c = coords[out[:, 0]], coords[out[:, 1]], coords[out[:, 2]]
+        cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (
+            c[:, 0] - a[:, 0]
+        )
+        assert (cross > 0).all(), start
+        assert triangle_set(coords, out) == ref, start
+
+
+def random_polygon_with_holes(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(5, 40))
+    ang = np.sort(rng.choice(3600, n, replace=False)) * (2 * np.pi / 3600)
+    rad = 5 + 4 * rng.random(n)
+    outer = shapely.Polygon(np.column_stack([rad * np.cos(ang), rad * np.sin(ang)]))
+    holes = []
+    for _ in range(int(rng.integers(0, 4))):
+        c = rng.random(2) * 6 - 3
+        k = int(rng.integers(3, 8))
+        a = np.sort(rng.choice(360, k, replace=False)) * (2 * np.pi / 360)
+        r = 0.3 + 0.6 * rng.random(k)
+        h = shapely.Polygon(c + np.column_stack([r * np.cos(a), r * np.sin(a)]))
+        if outer.buffer(-0.2).contains(h) and all(h.distance(o) > 0.1 for o in holes):
+            holes.append(h)
+    return shapely.Polygon(outer.exterior, [h.exterior for h in holes])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10_000))
+def test_random_polygons_with_holes(seed):
+    poly = random_polygon_with_holes(seed)
+    if not poly.is_valid:  # a hole too close to a spike of the outer ring
+        return
+    polys = np.array([poly], dtype=object)
+    coords, tris, owner = triangulate(polys)
+    check_triangulation(polys, coords, tris, owner)
+    if hasattr(shapely, "constrained_delaunay_triangles"):  # shapely >= 2.1: GEOS's own CDT
+        ref = shapely.get_parts(shapely.constrained_delaunay_triangles(poly))
+        ref_set = {frozenset(map(tuple, np.asarray(t.exterior.coords)[:3].tolist())) for t in ref}
+        # random coordinates: no four vertices on a circle, so the CDT is unique
+        assert triangle_set(coords, tris) == ref_set
+    # and the convex partition tiles the polygon with convex pieces
+    coords, pieces, _ = convex_partition(polys)
+    areas = []
+    for p in pieces:
+        g = shapely.Polygon(coords[p])
+        assert g.is_valid and g.convex_hull.area == pytest.approx(g.area, rel=1e-9, abs=1e-12)
+        areas.append(g.area)
+    assert sum(areas) == pytest.approx(poly.area, rel=1e-9)
