@@ -1,12 +1,16 @@
-"""Convex partition of polygons with holes: constrained triangulation + Hertel-Mehlhorn.
+"""Convex partition of polygons with holes: constrained Delaunay triangulation + Hertel-Mehlhorn.
 
-:func:`convex_partition` triangulates the polygons (GEOS constrained Delaunay triangulation,
-no Steiner points, so every triangle vertex is an input vertex, bit for bit), then removes
-diagonals (Hertel-Mehlhorn) while both end points of the diagonal stay *strictly* convex.
-Because every merge keeps strictly convex corners, the result is edge-to-edge: each interior
-edge of a piece is exactly one edge of exactly one neighbour (no T-junctions), and no piece
-has a 180-degree vertex. Diagonals are tried longest first (a single pass is enough: a merge
-only widens the angles at other diagonals' end points, so a rejected diagonal stays rejected).
+:func:`triangulate` ear-clips each polygon (mapbox earcut, ISC licence), repairs the edges that
+ear clipping runs through collinear vertices, and flips edges until the triangulation is the
+constrained Delaunay triangulation (:func:`delaunay_flips`, Lawson's algorithm with a
+canonical tie-break, so the result is the same whatever earcut version made the start). No
+Steiner points: every triangle vertex is an input vertex, bit for bit.
+:func:`hertel_mehlhorn` then removes diagonals while both end points of the diagonal stay
+*strictly* convex. Because every merge keeps strictly convex corners, the result is
+edge-to-edge: each interior edge of a piece is exactly one edge of exactly one neighbour (no
+T-junctions), and no piece has a 180-degree vertex. Diagonals are tried longest first (a single
+pass is enough: a merge only widens the angles at other diagonals' end points, so a rejected
+diagonal stays rejected).
 """
 
 from typing import Tuple
@@ -17,7 +21,13 @@ import shapely
 
 from .errors import InvalidParameterError
 
-__all__ = ["DECOMPOSITIONS", "triangulate", "hertel_mehlhorn", "convex_partition"]
+__all__ = [
+    "DECOMPOSITIONS",
+    "triangulate",
+    "delaunay_flips",
+    "hertel_mehlhorn",
+    "convex_partition",
+]
 
 #: valid values of ``MapBuildOptions.decomposition``
 DECOMPOSITIONS = ("hm", "triangles")
