@@ -280,21 +280,105 @@ def _split_t_junctions(coords: np.ndarray, tris: np.ndarray, owner: np.ndarray, 
     return tris, owner
 
 
+#: polygons with at most this many vertices start from GEOS's Delaunay triangulation
+DELAUNAY_START_MAX_VERTICES = 400
+
+
+def _next_in_rings(sel: np.ndarray, ring_next: np.ndarray) -> np.ndarray:
+    """``ring_next`` (index of the next vertex of each ring vertex) restricted to ``sel``."""
+    new_index = np.cumsum(sel) - 1
+    return new_index[ring_next[sel]]
+
+
+def _delaunay_start(polys, uniq, ring_ids, ring_poly, ring_next):
+    """Triangles of the polygons whose edges all are edges of the (unconstrained) Delaunay
+    triangulation of their vertices (GEOS): there, the Delaunay triangles inside the polygon
+    are its constrained Delaunay triangulation, up to ties. Returns ``(tris, owner, done)``
+    (``done[k]``: polygon k is triangulated)."""
+    n = len(uniq)
+    done = np.zeros(len(polys), dtype=bool)
+    nothing = np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64), done
+    try:
+        parts, owner = shapely.get_parts(shapely.delaunay_triangles(polys), return_index=True)
+    except shapely.errors.GEOSException:  # pragma: no cover - GEOS gave up: ear clipping
+        return nothing
+    if len(parts) == 0:
+        return nothing
+    xy = shapely.get_coordinates(parts)
+    if len(xy) != 4 * len(parts):  # pragma: no cover - not triangles
+        return nothing
+    xy = xy.reshape(-1, 4, 2)[:, :3, :]
+    cz = np.ascontiguousarray(xy.reshape(-1, 2)).view(np.complex128).ravel()
+    pos = np.minimum(np.searchsorted(uniq, cz), n - 1)
+    exact = (uniq[pos] == cz).reshape(-1, 3).all(axis=1)
+    ids = pos.reshape(-1, 3).astype(np.int64)
+    centre = xy.mean(axis=1)
+    shapely.prepare(polys)
+    inside = exact & shapely.contains_xy(polys[owner], centre[:, 0], centre[:, 1])
+    ids, owner = ids[inside], owner[inside]
+    # a polygon is done when each of its edges is an edge of one of its inside triangles
+    tri_keys = np.concatenate(
+        [
+            np.minimum(ids[:, i], ids[:, j]) * n + np.maximum(ids[:, i], ids[:, j])
+            for i, j in ((0, 1), (1, 2), (2, 0))
+        ]
+    )
+    tri_keys = np.tile(owner, 3) * (n * n) + tri_keys
+    ra, rb = ring_ids, ring_ids[ring_next]
+    ring_keys = ring_poly * (n * n) + np.minimum(ra, rb) * n + np.maximum(ra, rb)
+    missing = np.bincount(ring_poly[~np.isin(ring_keys, tri_keys)], minlength=len(polys))
+    done = missing == 0
+    sel = done[owner]
+    return ids[sel], owner[sel], done
+
+
 def triangulate(polygons) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Constrained Delaunay triangulation of an array of polygons (with holes).
 
-    No Steiner points: every triangle vertex is an input vertex, bit for bit. Each polygon is
-    ear-clipped (mapbox earcut), then made Delaunay by :func:`delaunay_flips`, the polygon's
-    edges being the constraints. Returns ``(coords (n, 2), triangles (t, 3) vertex ids ccw,
-    part (t,) index of the input polygon)``. Vertex ids identify equal coordinates exactly.
+    No Steiner points: every triangle vertex is an input vertex, bit for bit. A polygon whose
+    edges are all Delaunay edges of its vertices starts from GEOS's Delaunay triangulation;
+    any other is ear-clipped (mapbox earcut). Both are then made (canonically) Delaunay by
+    :func:`delaunay_flips`, the polygon's edges being the constraints. Returns ``(coords (n,
+    2), triangles (t, 3) vertex ids ccw, part (t,) index of the input polygon)``. Vertex ids
+    identify equal coordinates exactly.
     """
     polys = np.asarray(polygons, dtype=object).ravel()
     empty = np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64)
     if len(polys) == 0:
         return empty
     xy, ring_start, ring_end, first_ring, last_ring = _rings(polys)
+    if len(xy) == 0:
+        return empty
+    # exact identity of coordinates; a complex view sorts like rows (x first, then y) and is
+    # much faster than np.unique(axis=0)
+    flat = np.ascontiguousarray(xy)
+    uniq, inv = np.unique(flat.view(np.complex128).ravel(), return_inverse=True)
+    coords = np.column_stack([uniq.real, uniq.imag])
+    n = len(coords)
+    ring_ids = inv.ravel().astype(np.int64)
+    ring_next = np.arange(1, len(ring_ids) + 1)
+    ring_next[ring_end - 1] = ring_start
+    ring_poly = np.repeat(
+        np.repeat(np.arange(len(polys)), last_ring - first_ring), ring_end - ring_start
+    )
+    # small polygons start from GEOS's Delaunay triangulation (fewer flip rounds than from
+    # ear clipping); on large ones GEOS's triangulation and the inside test cost more than
+    # the flips they save
+    n_vert = np.bincount(ring_poly, minlength=len(polys))
+    small = np.nonzero(n_vert <= DELAUNAY_START_MAX_VERTICES)[0]
+    done = np.zeros(len(polys), dtype=bool)
     tri_list, owner_list = [], []
-    for k in range(len(polys)):
+    if len(small):
+        sel = np.isin(ring_poly, small)
+        remap = np.full(len(polys), -1, dtype=np.int64)
+        remap[small] = np.arange(len(small))
+        t0, o0, d0 = _delaunay_start(
+            polys[small], uniq, ring_ids[sel], remap[ring_poly[sel]], _next_in_rings(sel, ring_next)
+        )
+        tri_list.append(t0)
+        owner_list.append(small[o0])
+        done[small[d0]] = True
+    for k in np.nonzero(~done)[0].tolist():  # ear clipping
         r0, r1 = int(first_ring[k]), int(last_ring[k])
         if r1 <= r0:
             continue
@@ -302,27 +386,19 @@ def triangulate(polygons) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         ends = (ring_end[r0:r1] - v0).astype(np.uint32)
         ids = mapbox_earcut.triangulate_float64(xy[v0 : int(ring_end[r1 - 1])], ends)
         if len(ids):
-            tri_list.append(ids.reshape(-1, 3).astype(np.int64) + v0)
+            tri_list.append(ring_ids[ids.reshape(-1, 3).astype(np.int64) + v0])
             owner_list.append(np.full(len(ids) // 3, k, dtype=np.int64))
     if not tri_list:
         return empty
-    tris = np.concatenate(tri_list)
+    ids = np.concatenate(tri_list)
     owner = np.concatenate(owner_list)
-    # exact identity of coordinates; a complex view sorts like rows (x first, then y) and is
-    # much faster than np.unique(axis=0)
-    flat = np.ascontiguousarray(xy)
-    uniq, inv = np.unique(flat.view(np.complex128).ravel(), return_inverse=True)
-    coords = np.column_stack([uniq.real, uniq.imag])
-    ids = inv.ravel()[tris].astype(np.int64)
+    if len(ids) == 0:
+        return empty
     X, Y = coords[:, 0], coords[:, 1]
     cross = _orient(X, Y, ids[:, 0], ids[:, 1], ids[:, 2])
     cw = cross < 0
     ids[cw] = ids[cw][:, ::-1]
-    ring_ids = inv.ravel()
-    nxt_in_ring = np.arange(1, len(ring_ids) + 1)
-    nxt_in_ring[ring_end - 1] = ring_start
-    n = len(coords)
-    ra, rb = ring_ids, ring_ids[nxt_in_ring]
+    ra, rb = ring_ids, ring_ids[ring_next]
     boundary = np.unique(np.minimum(ra, rb) * n + np.maximum(ra, rb))
     ids, owner = _split_t_junctions(coords, ids, owner, boundary)
     ids = delaunay_flips(coords, ids)
