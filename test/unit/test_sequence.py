@@ -78,8 +78,10 @@ def _check_sequence(pmap, seq, tol=1e-7):
     seg = np.diff(seq.polyline, axis=0)
     assert math.isclose(seq.length, float(np.sum(np.hypot(seg[:, 0], seg[:, 1]))), rel_tol=1e-12)
     corridor = shapely.union_all([Polygon(pmap.polytopes[k].vertices) for k in idx])
-    if len(seq.polyline) >= 2 and seq.length > 0:
+    if len(seq.polyline) >= 2 and seq.length > 1e-12:  # GEOS 3.11 misjudges shorter lines
         assert corridor.buffer(tol).covers(LineString(seq.polyline))
+    for p in seq.polyline:
+        assert corridor.buffer(tol).covers(shapely.Point(p))
 
 
 # ----------------------------------------------------------------------------- hand-made maps
