@@ -355,7 +355,8 @@ def portal_crossings(corridor: Corridor, polyline: Optional[np.ndarray]) -> np.n
         with np.errstate(divide="ignore", invalid="ignore"):
             t = (w[:, 0] * e[1] - w[:, 1] * e[0]) / den
             s = (w[:, 0] * r[:, 1] - w[:, 1] * r[:, 0]) / den
-        ok = (np.abs(den) > 1e-15) & (t >= -1e-9) & (t <= 1 + 1e-9) & (s >= -1e-9) & (s <= 1 + 1e-9)
+            ok = (np.abs(den) > 1e-15) & (t >= -1e-9) & (t <= 1 + 1e-9) & (s >= -1e-9)
+            ok &= s <= 1 + 1e-9
         if ok.any():
             i = int(np.flatnonzero(ok)[0])
             out[k] = a + np.clip(s[i], 0.0, 1.0) * e

@@ -404,7 +404,13 @@ def triangulate(polygons) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     ids = delaunay_flips(coords, ids)
     cross = _orient(X, Y, ids[:, 0], ids[:, 1], ids[:, 2])
     keep = cross > 0
-    return coords, ids[keep], owner[keep]
+    ids, owner = ids[keep], owner[keep]
+    # canonical order (vertex ids follow the coordinates): each triangle from its smallest id,
+    # triangles sorted, so that what comes next does not depend on how the flips started
+    first = np.argmin(ids, axis=1)
+    ids = ids[np.arange(len(ids))[:, None], (first[:, None] + np.arange(3)) % 3]
+    order = np.lexsort((ids[:, 2], ids[:, 1], ids[:, 0]))
+    return coords, ids[order], owner[order]
 
 
 def _interior_edges(tris: np.ndarray, n_vertices: int, return_slots: bool = False):
