@@ -55,3 +55,17 @@ def test_ros_adapter_needs_rospy():
     )
     assert proc.returncode != 0
     assert "blocked by the test" in proc.stderr
+
+
+def test_an_old_shapely_is_a_clear_import_error(tmp_path):
+    """ROS Noetic's apt shapely is 1.7: importing the core says what to install."""
+    fake = tmp_path / "shapely"
+    fake.mkdir()
+    (fake / "__init__.py").write_text('__version__ = "1.7.0"\n')
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), SRC]))
+    proc = subprocess.run(
+        [sys.executable, "-c", "import polytope_planner"], env=env, capture_output=True, text=True
+    )
+    assert proc.returncode != 0
+    assert "needs shapely >= 2.0, found shapely 1.7.0" in proc.stderr
+    assert "requirements-noetic.txt" in proc.stderr
