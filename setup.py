@@ -2,22 +2,32 @@
 
 from setuptools import setup
 
+PACKAGES = [
+    "polytope_planner",
+    "polytope_planner.app",
+    "polytope_planner.maps",
+    "polytope_planner.path",
+    "polytope_planner.path.solvers",
+    "polytope_planner.ros",
+    "polytope_planner.sequence",
+]
+
 try:  # inside a catkin build
     from catkin_pkg.python_setup import generate_distutils_setup
 
     kwargs = generate_distutils_setup(
-        packages=["polytope_planner", "polytope_planner.ros"],
+        packages=PACKAGES,
         package_dir={"": "src"},
-        package_data={"polytope_planner": ["conversion_data/*.npz"]},
+        package_data={"polytope_planner.path": ["conversion_data/*.npz"]},
     )
 except ImportError:  # plain pip install (no ROS): the core and the command line
     kwargs = dict(
         name="polytope_planner",
         version="0.1.0",
-        packages=["polytope_planner", "polytope_planner.ros"],
+        packages=PACKAGES,
         package_dir={"": "src"},
-        package_data={"polytope_planner": ["conversion_data/*.npz"]},
-        entry_points={"console_scripts": ["polytope-plan=polytope_planner.cli:main"]},
+        package_data={"polytope_planner.path": ["conversion_data/*.npz"]},
+        entry_points={"console_scripts": ["polytope-plan=polytope_planner.app.cli:main"]},
     )
 
 setup(**kwargs)

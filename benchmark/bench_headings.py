@@ -40,8 +40,8 @@ sys.path.insert(0, HERE)
 
 from bench_path_planner import SHARED, draw_queries, load_maps  # noqa: E402
 
-from polytope_planner.bspline import bernstein_matrix  # noqa: E402
-from polytope_planner.path_planner import PathOptions, plan_path  # noqa: E402
+from polytope_planner.path.bspline import bernstein_matrix  # noqa: E402
+from polytope_planner.path.plan import PathOptions, plan_path  # noqa: E402
 from polytope_planner.sequence import find_sequence  # noqa: E402
 
 

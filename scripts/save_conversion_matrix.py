@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """(Re)generate the shipped bank of B-spline -> Bézier matrices A(d, n) (paper Remark 1).
 
-Writes one compressed ``A_d<d>.npz`` per degree into ``src/polytope_planner/conversion_data``
+Writes one compressed ``A_d<d>.npz`` per degree into ``src/polytope_planner/path/conversion_data``
 (or ``--out``), each holding the stacked per-interval ``(d + 1) x (d + 1)`` blocks of
 ``A(d, n)`` for ``n = d + 1 .. --max-n``. The default (degrees 2..5, n up to 66) gives the 250
 matrices the package ships. Matrices outside the bank are computed on demand at run time and
@@ -23,7 +23,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(HERE), "src"))
 
-from polytope_planner import conversion  # noqa: E402
+from polytope_planner.path import bezier_matrix as conversion  # noqa: E402
 
 
 def main(argv=None) -> int:

@@ -126,7 +126,7 @@ cmd_demo() {
   local out="$BUILD/demo"
   mkdir -p "$out"
   log "demo: polytope map + path on the package's own demo map"
-  "$VENV/bin/python" -m polytope_planner.cli --demo --plot "$out/demo.png" --json "$out/demo.json"
+  "$VENV/bin/python" -m polytope_planner.app.cli --demo --plot "$out/demo.png" --json "$out/demo.json"
   log "figure: $out/demo.png  result: $out/demo.json"
 }
 

@@ -4,7 +4,7 @@
 threads may plan on it) and answers :meth:`PolytopePlanner.plan` queries. Every stage lives in
 its own module; this one only composes them and times them.
 
->>> from polytope_planner.mapgen import demo_map
+>>> from polytope_planner.maps.mapgen import demo_map
 >>> planner = PolytopePlanner(demo_map())
 >>> result = planner.plan((1.0, 1.0), (8.0, 6.0))  # doctest: +SKIP
 """
@@ -17,10 +17,10 @@ from typing import Dict, Optional
 import numpy as np
 
 from .errors import InvalidPointError, PolytopePlannerError
-from .gridmap import GridMap, load_map_yaml
-from .map_builder import MapBuildOptions, build_polytope_map
-from .path_planner import BSplinePath, PathOptions, plan_path
-from .polytope_map import PolytopeMap
+from .maps.gridmap import GridMap, load_map_yaml
+from .maps.builder import MapBuildOptions, build_polytope_map
+from .path.plan import BSplinePath, PathOptions, plan_path
+from .maps.polytope_map import PolytopeMap
 from .sequence import PolytopeSequence, SequenceOptions, find_sequence, prepare
 
 __all__ = ["PlannerConfig", "PlanResult", "PolytopePlanner", "as_point"]

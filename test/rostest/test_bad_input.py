@@ -19,7 +19,7 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid
 from nav_msgs.srv import GetPlan, GetPlanRequest
 
-from polytope_planner.mapgen import demo_map
+from polytope_planner.maps.mapgen import demo_map
 from polytope_planner.msg import PolytopeMap as PolytopeMapMsg
 from polytope_planner.ros import conversions as conv
 from polytope_planner.ros.bspline_path_planner import STATUS_FRAME, STATUS_NO_MAP

@@ -24,8 +24,8 @@ from nav_msgs.msg import OccupancyGrid, Path
 from nav_msgs.srv import GetPlan, GetPlanRequest
 from visualization_msgs.msg import MarkerArray
 
-from polytope_planner.map_builder import build_polytope_map
-from polytope_planner.mapgen import demo_map
+from polytope_planner.maps.builder import build_polytope_map
+from polytope_planner.maps.mapgen import demo_map
 from polytope_planner.msg import PolytopeMap as PolytopeMapMsg
 from polytope_planner.planner import PlannerConfig
 from polytope_planner.ros import conversions as conv

@@ -29,8 +29,8 @@ def reference_maps():
     """(name, grid) of the demo map and of every shared map present on this machine."""
     from shared_maps import MAPS_DIR, SHARED_MAPS
 
-    from polytope_planner.gridmap import load_map_yaml
-    from polytope_planner.mapgen import demo_map
+    from polytope_planner.maps.gridmap import load_map_yaml
+    from polytope_planner.maps.mapgen import demo_map
 
     out = [("demo_map", demo_map())]
     for name in sorted(SHARED_MAPS):

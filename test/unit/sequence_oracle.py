@@ -21,7 +21,7 @@ from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.polygon import orient
 
-from polytope_planner.polytope_map import Polytope, PolytopeMap, Portal
+from polytope_planner.maps.polytope_map import Polytope, PolytopeMap, Portal
 
 __all__ = [
     "VisibilityOracle",

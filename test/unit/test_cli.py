@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import SHARED_MAPS, shared_map_path
 
-from polytope_planner.cli import main
+from polytope_planner.app.cli import main
 from polytope_planner.planner import PlannerConfig, PolytopePlanner
 from polytope_planner.sequence import find_suitable_zone
 

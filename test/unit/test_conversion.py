@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from polytope_planner import conversion as cv
-from polytope_planner.bspline import bezier_evaluate, clamped_uniform_knots
+from polytope_planner.path import bezier_matrix as cv
+from polytope_planner.path.bspline import bezier_evaluate, clamped_uniform_knots
 from polytope_planner.errors import InvalidParameterError
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-DATA_DIR = os.path.join(REPO, "src", "polytope_planner", "conversion_data")
+DATA_DIR = os.path.join(REPO, "src", "polytope_planner", "path", "conversion_data")
 
 
 @pytest.fixture

@@ -7,7 +7,7 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from polytope_planner.decomposition import convex_partition, delaunay_flips, triangulate
+from polytope_planner.maps.decomposition import convex_partition, delaunay_flips, triangulate
 
 
 def triangle_set(coords, tris):

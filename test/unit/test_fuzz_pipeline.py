@@ -19,8 +19,8 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from polytope_planner.errors import CertificateError, OptimisationError, PolytopePlannerError
-from polytope_planner.gridmap import GridMap
-from polytope_planner.mapgen import random_map
+from polytope_planner.maps.gridmap import GridMap
+from polytope_planner.maps.mapgen import random_map
 from polytope_planner.planner import PlannerConfig, PolytopePlanner
 
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "40"))
@@ -191,7 +191,7 @@ def test_fuzz_polytope_map_save_load(grid, tmp_path_factory):
         return
     path = tmp_path_factory.mktemp("pmap") / "map.npz"
     planner.pmap.save(str(path))
-    from polytope_planner.polytope_map import PolytopeMap
+    from polytope_planner.maps.polytope_map import PolytopeMap
 
     back = PolytopeMap.load(str(path))
     assert len(back) == len(planner.pmap)
@@ -201,7 +201,7 @@ def test_fuzz_polytope_map_save_load(grid, tmp_path_factory):
 
 @pytest.mark.parametrize("bad", [None, "x", (1.0,), (1.0, 2.0, 3.0), (np.nan, 1.0)])
 def test_fuzz_bad_points_are_typed_errors(bad):
-    from polytope_planner.mapgen import demo_map
+    from polytope_planner.maps.mapgen import demo_map
 
     planner = PolytopePlanner(demo_map())
     with pytest.raises(PolytopePlannerError):

@@ -10,7 +10,7 @@ import pytest
 from conftest import MAPS_DIR, shared_map_path
 
 from polytope_planner.errors import InvalidMapError, MapFileError
-from polytope_planner.gridmap import (
+from polytope_planner.maps.gridmap import (
     GridMap,
     grid_from_image,
     grid_from_occupancy,

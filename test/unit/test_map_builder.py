@@ -21,15 +21,15 @@ from polytope_planner.errors import (
     NoFreeSpaceError,
     OffsetTooLargeError,
 )
-from polytope_planner.gridmap import GridMap, grid_from_occupancy, load_map_yaml
-from polytope_planner.map_builder import (
+from polytope_planner.maps.gridmap import GridMap, grid_from_occupancy, load_map_yaml
+from polytope_planner.maps.builder import (
     MapBuildOptions,
     _make_valid_evenodd,
     build_polytope_map,
     eroded_free_space,
 )
-from polytope_planner.mapgen import demo_map, draw_rect
-from polytope_planner.polytope_map import PolytopeMap
+from polytope_planner.maps.mapgen import demo_map, draw_rect
+from polytope_planner.maps.polytope_map import PolytopeMap
 
 #: worst clearance loss (cells) the builder documents: RDP tolerance + sqrt(2)/2 - 1/2
 STAIRCASE_LOSS = math.sqrt(0.5) - 0.5

@@ -12,26 +12,26 @@ from hypothesis import given
 from hypothesis import strategies as st
 from shapely.geometry import Polygon
 
-from polytope_planner import optimisation as op
-from polytope_planner import path_planner as pp
-from polytope_planner.bspline import evaluate
-from polytope_planner.certificate import certify_path
-from polytope_planner.conversion import to_bezier
-from polytope_planner.corridor import ConvexSet, Corridor, build_corridor
+from polytope_planner.path import problem as op
+from polytope_planner.path import plan as pp
+from polytope_planner.path.bspline import evaluate
+from polytope_planner.path.certificate import certify_path
+from polytope_planner.path.bezier_matrix import to_bezier
+from polytope_planner.path.corridor import ConvexSet, Corridor, build_corridor
 from polytope_planner.errors import (
     CertificateError,
     InvalidParameterError,
     InvalidPointError,
     SolverUnavailableError,
 )
-from polytope_planner.optimisation import (
+from polytope_planner.path.problem import (
     build_problem,
     interval_slots,
     num_control_points,
     solve_problem,
 )
-from polytope_planner.path_planner import PathOptions, plan_path
-from polytope_planner.polytope_map import Polytope, PolytopeMap, Portal
+from polytope_planner.path.plan import PathOptions, plan_path
+from polytope_planner.maps.polytope_map import Polytope, PolytopeMap, Portal
 
 GUARANTEED = ("bezier_guarantee", "bspline_guarantee")
 
@@ -265,7 +265,7 @@ def test_tjunction_rule():
 
 
 def hull_contains(H, pts, tol=1e-9):
-    from polytope_planner.polytope_map import halfspaces_from_vertices
+    from polytope_planner.maps.polytope_map import halfspaces_from_vertices
 
     A, b = halfspaces_from_vertices(H)
     return float((np.asarray(pts) @ A.T - b).max()) <= tol
@@ -274,7 +274,7 @@ def hull_contains(H, pts, tol=1e-9):
 def test_convex_hull_with_round_off_on_a_vertical_edge():
     """Regression (aws_bookstore): three points on x = -0.35 whose x differ by 1e-16 sort out
     of order along the line; the true end point (-0.35, -2.968) must stay a vertex."""
-    from polytope_planner.corridor import convex_hull
+    from polytope_planner.path.corridor import convex_hull
 
     pts = [
         [0.23180194846605495, -2.3999999999999995],
@@ -298,7 +298,7 @@ def test_convex_hull_with_round_off_on_a_vertical_edge():
     jitter=st.sampled_from([0.0, 1e-16, 1e-13, 1e-10]),
 )
 def test_convex_hull_contains_its_points(n, seed, jitter):
-    from polytope_planner.corridor import convex_hull
+    from polytope_planner.path.corridor import convex_hull
 
     rng = np.random.default_rng(seed)
     V = rng.uniform(-5, 5, size=(n, 2))
@@ -534,7 +534,7 @@ def test_headings_follow_the_tangent():
 
 @pytest.mark.parametrize("d", [2, 3, 5])
 def test_smoothing_trades_a_little_length_for_curvature(d):
-    from polytope_planner.bspline import smoothness_matrix
+    from polytope_planner.path.bspline import smoothness_matrix
 
     pm, s, g = rung_map(8, 3, turn=1.0)
     seq = sequence(pm, range(8), s, g)
@@ -746,8 +746,8 @@ def test_guarantee_methods_with_tjunctions(data, d, method, intervals):
 # ----------------------------------------------------------------------------- real maps
 @functools.lru_cache(maxsize=None)
 def real_map(name):
-    from polytope_planner.gridmap import load_map_yaml
-    from polytope_planner.map_builder import build_polytope_map
+    from polytope_planner.maps.gridmap import load_map_yaml
+    from polytope_planner.maps.builder import build_polytope_map
 
     grid = load_map_yaml(shared_map_path(name))
     return grid, build_polytope_map(grid)
@@ -797,8 +797,8 @@ def test_all_methods_on_the_shared_maps(name):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_generated_maps(seed):
-    from polytope_planner.map_builder import build_polytope_map
-    from polytope_planner.mapgen import demo_map, random_map
+    from polytope_planner.maps.builder import build_polytope_map
+    from polytope_planner.maps.mapgen import demo_map, random_map
 
     grid = demo_map() if seed == 0 else random_map(seed)
     pm = build_polytope_map(grid)

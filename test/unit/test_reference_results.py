@@ -6,7 +6,7 @@ import json
 import pytest
 from reference_results import REFERENCE, compute, pairs_for, reference_maps
 
-from polytope_planner.mapgen import demo_map
+from polytope_planner.maps.mapgen import demo_map
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from polytope_planner.errors import PolytopePlannerError
-from polytope_planner.gridmap import GridMap
+from polytope_planner.maps.gridmap import GridMap
 from polytope_planner.planner import PlannerConfig, PolytopePlanner
 
 

@@ -14,8 +14,8 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..errors import InvalidMapError, InvalidPointError
-from ..gridmap import grid_from_occupancy
-from ..polytope_map import Polytope, PolytopeMap, Portal
+from ..maps.gridmap import grid_from_occupancy
+from ..maps.polytope_map import Polytope, PolytopeMap, Portal
 
 try:  # upstream or the wire-compatible copy the set-up provides
     from jsk_recognition_msgs.msg import PolygonArray

@@ -31,8 +31,8 @@ from nav_msgs.msg import MapMetaData, OccupancyGrid
 from nav_msgs.srv import GetMap, GetMapResponse
 
 from ..errors import PolytopePlannerError
-from ..gridmap import GridMap, load_map_yaml
-from ..mapgen import demo_map
+from ..maps.gridmap import GridMap, load_map_yaml
+from ..maps.mapgen import demo_map
 from . import conversions as conv
 
 __all__ = ["main"]

@@ -30,8 +30,8 @@ from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
 from ..errors import PolytopePlannerError
-from ..map_builder import build_polytope_map
-from ..polytope_map import PolytopeMap
+from ..maps.builder import build_polytope_map
+from ..maps.polytope_map import PolytopeMap
 from . import conversions as conv
 from .params import config_defaults, planner_config_from_params, read_params, run_node
 

@@ -15,7 +15,7 @@ portal) this module uses the conservative valid choice ``X_k = S_k`` and a degen
 ``T_k = E_k`` (the portal segment): Proposition 1 only needs ``T_k`` non-empty with
 ``T_k ⊂ X_k ∩ X_{k+1}``, ``X_k`` convex and inside the safe region, which holds. The
 optimisation then makes the Bézier point joining the two polytopes lie on the portal (an
-equality), see :mod:`polytope_planner.optimisation`. The map builder avoids T-junctions, so
+equality), see :mod:`polytope_planner.path.problem`. The map builder avoids T-junctions, so
 this case is rare (4 of 3636 directed portals on the willow_2010 map, none on the others).
 
 The portal's line in ``S_k`` is its declared edge (``Portal.edge_of``) plus any collinear row;
@@ -31,8 +31,8 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .errors import InvalidParameterError
-from .polytope_map import halfspaces_from_vertices
+from ..errors import InvalidParameterError
+from ..maps.polytope_map import halfspaces_from_vertices
 
 __all__ = [
     "ConvexSet",
@@ -275,7 +275,7 @@ def _transition(Sk: ConvexSet, Sn: ConvexSet, pa: np.ndarray, pb: np.ndarray, ik
 def build_corridor(pmap, indices: Sequence[int], portals: Optional[Sequence] = None) -> Corridor:
     """Transition zones and extended polytopes of the sequence ``indices`` of ``pmap``.
 
-    ``portals`` (optional) are the :class:`~polytope_planner.polytope_map.Portal` between
+    ``portals`` (optional) are the :class:`~polytope_planner.maps.polytope_map.Portal` between
     consecutive polytopes (looked up in ``pmap`` when omitted). Each directed transition is
     computed once per map and cached on the map object.
     """

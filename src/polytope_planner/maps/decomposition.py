@@ -19,7 +19,7 @@ import mapbox_earcut
 import numpy as np
 import shapely
 
-from .errors import InvalidParameterError
+from ..errors import InvalidParameterError
 
 __all__ = [
     "DECOMPOSITIONS",

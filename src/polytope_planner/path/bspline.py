@@ -5,7 +5,7 @@ A clamped uniform B-spline of degree ``d`` with ``n >= d + 1`` control points ``
 knots and ``d + 1`` copies of ``t_f`` (9)-(12); it has ``m = n - d`` intervals of length
 ``Delta = (t_f - t_s) / m``. Every interval is a degree-``d`` Bézier curve (13); the Bézier
 points of all intervals, stacked with the shared end points once, are ``nbar = m d + 1`` points
-(17) (see :mod:`polytope_planner.conversion` for the matrix ``A(d, n)``).
+(17) (see :mod:`polytope_planner.path.bezier_matrix` for the matrix ``A(d, n)``).
 
 Arrays of points are ``(k, 2)`` (one row per point; the paper writes ``P`` as ``2 x n``).
 Everything here is vectorised with numpy; degrees ``1..5`` are supported
@@ -21,7 +21,7 @@ from typing import Tuple
 
 import numpy as np
 
-from .errors import InvalidParameterError
+from ..errors import InvalidParameterError
 
 __all__ = [
     "MIN_DEGREE",

@@ -1,6 +1,6 @@
 """Polytope sequence search: which connected polytopes S_1..S_q to plan in (Section V-B).
 
-Given a :class:`~polytope_planner.polytope_map.PolytopeMap`, a start and a goal (metres, map
+Given a :class:`~polytope_planner.maps.polytope_map.PolytopeMap`, a start and a goal (metres, map
 frame), :func:`find_sequence` returns a :class:`PolytopeSequence`: the polytope indices
 S_1..S_q, the portals (shared segments) between consecutive polytopes, the points actually
 used and the shortest collision-free polyline through the corridor with its length.
@@ -39,7 +39,7 @@ Sequence, ``rule="midpoint"``: the seed's rule, for comparison
     directed portals, which finds the same route as enumerating every simple route), then the
     funnel algorithm inside that corridor.
 
->>> from polytope_planner.polytope_map import Polytope, Portal, PolytopeMap
+>>> from polytope_planner.maps.polytope_map import Polytope, Portal, PolytopeMap
 >>> import numpy as np
 >>> sq = lambda x: Polytope.from_vertices([[x, 0], [x + 1, 0], [x + 1, 1], [x, 1]])
 >>> pm = PolytopeMap([sq(0), sq(1)], [Portal(0, 1, np.array([1., 0.]), np.array([1., 1.]), 1, 3)])
@@ -56,7 +56,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .errors import (
+from ..errors import (
     EmptyMapError,
     GoalUnreachableError,
     InvalidParameterError,
@@ -64,7 +64,7 @@ from .errors import (
     NoSequenceError,
     PointTooFarError,
 )
-from .polytope_map import PolytopeMap, Portal
+from ..maps.polytope_map import PolytopeMap, Portal
 
 __all__ = [
     "PointMove",
@@ -176,7 +176,7 @@ class PolytopeSequence:
     Attributes
     ----------
     indices : S_1..S_q, indices into ``pmap.polytopes``; start in S_1, goal in S_q.
-    portals : the q-1 :class:`~polytope_planner.polytope_map.Portal` objects between
+    portals : the q-1 :class:`~polytope_planner.maps.polytope_map.Portal` objects between
         consecutive polytopes (``portals[k]`` joins ``indices[k]`` and ``indices[k + 1]``; use
         ``Portal.edge_of(indices[k])`` for the edge of S_k that holds it).
     start, goal : (2,) the points actually used.
@@ -483,7 +483,7 @@ def find_suitable_zone(pmap: PolytopeMap, point, tol: float = 1e-9, region=None)
     polytopes of that region id. Raises :class:`~polytope_planner.errors.InvalidPointError` for
     a non-finite or non-2D point. An empty map gives None.
 
-    >>> from polytope_planner.polytope_map import Polytope, PolytopeMap
+    >>> from polytope_planner.maps.polytope_map import Polytope, PolytopeMap
     >>> pm = PolytopeMap([Polytope.from_vertices([[0, 0], [1, 0], [1, 1], [0, 1]])], [])
     >>> find_suitable_zone(pm, (0.5, 0.5)), find_suitable_zone(pm, (2.0, 0.5))
     (0, None)

@@ -32,7 +32,7 @@ Pyomo reaches the same optimum. Solvers (:data:`SOLVERS`):
 Optional additions, both keeping the problem a convex QP: start / goal headings (linear rows
 on three extra *departure* control points per end, :func:`plan_heading_legs`; they keep the
 guarantee methods' algebraic point feasible) and the ``smoothing`` regulariser
-``(l / L_0)^2 int |z''|^2`` (:func:`polytope_planner.bspline.smoothness_matrix`).
+``(l / L_0)^2 int |z''|^2`` (:func:`polytope_planner.path.bspline.smoothness_matrix`).
 
 Constrained points and their sets (method by method; ``q`` polytopes, ``X_k = S_{k,k+1}``):
 
@@ -58,9 +58,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from .bspline import cost_matrix, smoothness_matrix, validate_degree
-from .conversion import conversion_blocks, to_bezier
+from .bezier_matrix import conversion_blocks, to_bezier
 from .corridor import ConvexSet, Corridor, portal_crossings
-from .errors import InvalidParameterError, InvalidPointError, SolverUnavailableError
+from ..errors import InvalidParameterError, InvalidPointError, SolverUnavailableError
 
 __all__ = [
     "METHODS",
@@ -943,7 +943,7 @@ def build_problem(
     heading_legs=None,
     smoothing: float = 0.0,
 ) -> PathProblem:
-    """Build (28) for ``corridor`` (see :func:`polytope_planner.corridor.build_corridor`).
+    """Build (28) for ``corridor`` (see :func:`polytope_planner.path.corridor.build_corridor`).
 
     ``polyline`` (optional, the shortest corridor path) only shapes the starting points.
 
@@ -961,7 +961,7 @@ def build_problem(
 
     ``smoothing`` (m, >= 0): the objective becomes ``int |z'|^2 + (smoothing / L_0)^2
     int |z''|^2`` (``L_0``: length of the polyline start, portal crossings, goal), see
-    :attr:`polytope_planner.path_planner.PathOptions.smoothing`; :meth:`PathProblem.cost`
+    :attr:`polytope_planner.path.plan.PathOptions.smoothing`; :meth:`PathProblem.cost`
     stays ``int |z'|^2``.
 
     ``extra`` (guarantee methods, ``q >= 2``): extra control points per polytope

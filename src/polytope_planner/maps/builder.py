@@ -32,7 +32,7 @@ Pipeline (all geometry in cell units, converted to metres in the map frame at th
 7. *clean*: coordinates snapped to ``SNAP_CELLS``, nearly collinear vertices (within
    ``COLLINEAR_TOL_CELLS``) removed, regions smaller than ``min_region_area`` dropped.
 8. *partition*: constrained Delaunay triangulation (Lawson flips) merged by Hertel-Mehlhorn
-   with strictly convex merges only (:mod:`polytope_planner.decomposition`): edge-to-edge, no
+   with strictly convex merges only (:mod:`polytope_planner.maps.decomposition`): edge-to-edge, no
    T-junctions, no 180-degree vertex; slivers below ``MIN_PIECE_AREA_CELLS`` are dropped.
 9. *adjacency*: interior edges hashed by their vertex-id pair (exact, the partition is
    edge-to-edge); edges that are neither shared nor on the boundary of the free space go to a
@@ -57,7 +57,7 @@ import numpy as np
 import shapely
 
 from .decomposition import DECOMPOSITIONS, convex_partition
-from .errors import InvalidParameterError, NoFreeSpaceError, OffsetTooLargeError
+from ..errors import InvalidParameterError, NoFreeSpaceError, OffsetTooLargeError
 from .gridmap import GridMap
 from .polytope_map import Polytope, PolytopeMap, Portal
 

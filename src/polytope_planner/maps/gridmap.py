@@ -28,7 +28,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from .errors import InvalidMapError, InvalidParameterError, MapFileError
+from ..errors import InvalidMapError, InvalidParameterError, MapFileError
 
 __all__ = [
     "GridMap",

@@ -17,11 +17,11 @@ import time
 
 import numpy as np
 
-from . import __version__
-from .errors import PolytopePlannerError
-from .gridmap import load_map_yaml
-from .planner import PlannerConfig, PolytopePlanner
-from .polytope_map import PolytopeMap
+from .. import __version__
+from ..errors import PolytopePlannerError
+from ..maps.gridmap import load_map_yaml
+from ..planner import PlannerConfig, PolytopePlanner
+from ..maps.polytope_map import PolytopeMap
 
 __all__ = ["main", "build_parser", "result_to_dict"]
 
@@ -209,7 +209,7 @@ def _run(args):
         raise SystemExit("polytope-plan: error: give a map yaml or --demo (not both)")
     config = _config(args)
     if args.demo:
-        from .mapgen import demo_map
+        from ..maps.mapgen import demo_map
 
         grid = demo_map()
         if args.start is None and args.goal is None:

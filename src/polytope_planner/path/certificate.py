@@ -29,7 +29,7 @@ import numpy as np
 
 from .bspline import bernstein_matrix
 from .corridor import ConvexSet, Corridor
-from .errors import CertificateError
+from ..errors import CertificateError
 
 __all__ = ["Certificate", "certify_path", "sample_intervals", "padded_halfspaces"]
 

@@ -2,7 +2,7 @@
 
 This module holds the data model shared by every later stage (:class:`Polytope`,
 :class:`Portal`, :class:`PolytopeMap`) and its file format (``.npz``). The construction
-from an occupancy grid lives in :mod:`polytope_planner.map_builder`.
+from an occupancy grid lives in :mod:`polytope_planner.maps.builder`.
 
 Coordinates are metres in the map frame. Vertices are counter-clockwise, without repeating
 the first vertex; half-spaces ``A x <= b`` have unit-norm rows of ``A``.
@@ -14,7 +14,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .errors import MapFileError
+from ..errors import MapFileError
 
 __all__ = ["Polytope", "Portal", "PolytopeMap", "halfspaces_from_vertices"]
 

@@ -11,12 +11,12 @@ Methods (notes §4): ``bezier_guarantee`` (default, Prop. 1, always feasible), `
 ``bspline_guarantee`` ((25) as constraints). If the solver fails or hits the time limit, the
 algebraic feasible point (25) is returned (``method = "algebraic"``). ``requested_method``,
 ``method`` and ``fallback_reason`` say what happened. Every returned path has passed
-:func:`polytope_planner.certificate.certify_path`; a path that fails it is replaced by the
+:func:`polytope_planner.path.certificate.certify_path`; a path that fails it is replaced by the
 algebraic point, and if that fails too, :class:`~polytope_planner.errors.CertificateError` is
 raised. With ``q = 1`` (start and goal in one polytope) the path is the straight segment.
 
 Headings (``PathOptions.start_heading`` / ``goal_heading``, issue 10): linear constraints on
-extra departure control points (:func:`polytope_planner.optimisation.plan_heading_legs`) make
+extra departure control points (:func:`polytope_planner.path.problem.plan_heading_legs`) make
 the curve leave along the start heading and arrive along the goal heading, with a straight
 run of about ``heading_min_length`` and, for a heading pointing away from the route, a loop
 instead of a cusp. The constrained problem of a guarantee method keeps a known feasible point,
@@ -24,7 +24,7 @@ so a heading is only dropped when its polytope has no room for it (or its solve 
 the path is planned without it and ``fallback_reason`` / ``heading_reason`` say why. The
 certificate also checks that the end tangents match the honoured headings to 1e-6 rad.
 
->>> from polytope_planner.polytope_map import Polytope, PolytopeMap
+>>> from polytope_planner.maps.polytope_map import Polytope, PolytopeMap
 >>> pm = PolytopeMap([Polytope.from_vertices([[0, 0], [4, 0], [4, 2], [0, 2]])], [])
 >>> class Seq:  # any object with these attributes works as a sequence
 ...     indices, portals = (0,), ()
@@ -50,8 +50,8 @@ from .bspline import (
 )
 from .certificate import Certificate, certify_path, sample_intervals
 from .corridor import Corridor, build_corridor
-from .errors import CertificateError, InvalidParameterError, InvalidPointError
-from .optimisation import (
+from ..errors import CertificateError, InvalidParameterError, InvalidPointError
+from .problem import (
     DEFAULT_MARGIN,
     HEADING_MIN_LENGTH,
     METHODS,
@@ -101,7 +101,7 @@ class PathOptions:
     method : ``"bezier_guarantee"`` (default) | ``"bezier_min"`` | ``"bspline_guarantee"``.
     solver : ``"ipopt"`` (default, cyipopt) | ``"ipm"`` (banded interior point, fastest) |
         ``"highs"`` | ``"pyomo_ipopt"`` | ``"pyomo_highs"`` (see
-        :mod:`polytope_planner.optimisation`).
+        :mod:`polytope_planner.path.problem`).
     sample_spacing : spacing of the returned path points along the curve, metres (0.05).
     time_limit : seconds for the optimisation (IPOPT ``max_cpu_time``; default 1.0); when it
         is exceeded the algebraic feasible point is returned.
@@ -110,7 +110,7 @@ class PathOptions:
         round-off stays inside the 1e-9 containment certificate.
     start_heading, goal_heading : optional yaw (rad) to leave the start / reach the goal along.
         Linear constraints on three extra control points per end (see
-        :func:`polytope_planner.optimisation.plan_heading_legs`): ``P_2 - P_1 = alpha u``
+        :func:`polytope_planner.path.problem.plan_heading_legs`): ``P_2 - P_1 = alpha u``
         with ``alpha >= alpha_min`` (the end tangent), ``P_3`` further along the heading (a
         straight run: the curve leaves along the heading, with zero curvature at the start),
         ``P_4`` not turning back, and for a heading pointing away from the route a sideways
@@ -127,7 +127,7 @@ class PathOptions:
         ``n = d (q - 1) + 2`` (a fixed number of intervals per polytope); ``"length"``: extra
         control points inside the polytopes where the shortest path is long, so intervals are
         spent roughly in proportion to length (still guaranteed feasible: see
-        :func:`polytope_planner.optimisation.control_layout`). Shorter paths (length ratio
+        :func:`polytope_planner.path.problem.control_layout`). Shorter paths (length ratio
         median 1.005 instead of 1.02, worst 1.04 instead of 1.2 in the benchmark) for about
         40 % more solver time. ``bezier_min`` ignores it (its retry does not).
     heading_min_length : ``alpha_min``, the requested length (m, default 0.25) of the
@@ -377,7 +377,7 @@ def _safety_offset(pmap) -> Optional[float]:
 def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -> BSplinePath:
     """Plan and certify the minimal-``int |z'|^2`` B-spline path through ``sequence``.
 
-    ``grid`` (a :class:`~polytope_planner.gridmap.GridMap`, optional) enables the clearance
+    ``grid`` (a :class:`~polytope_planner.maps.gridmap.GridMap`, optional) enables the clearance
     certificate (``o_p`` from ``pmap.params["safety_offset"]``). Raises
     :class:`InvalidParameterError` / :class:`InvalidPointError` on bad input,
     :class:`CertificateError` if no path (not even the algebraic point) can be certified.
@@ -569,7 +569,7 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
 
 
 def corridor_of(pmap, sequence) -> Corridor:
-    """The :class:`~polytope_planner.corridor.Corridor` (transition zones, extended
+    """The :class:`~polytope_planner.path.corridor.Corridor` (transition zones, extended
     polytopes) that :func:`plan_path` uses for ``sequence``."""
     indices, portals, _, _, _ = _sequence_fields(sequence)
     return build_corridor(pmap, indices, portals)

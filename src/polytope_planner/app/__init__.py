@@ -1,0 +1,1 @@
+"""Applications on top of the core: the command line and its figures."""

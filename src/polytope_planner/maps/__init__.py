@@ -1,0 +1,1 @@
+"""Polytope map: occupancy grid -> eroded free space -> convex polytopes with adjacency."""

@@ -1,0 +1,1 @@
+"""QP back-ends of the B-spline problem."""
