@@ -37,11 +37,11 @@ sys.path.insert(0, os.path.join(REPO, "test", "unit"))
 
 from shared_maps import MAPS_DIR, MOVINGAI_MAPS, SHARED_MAPS  # noqa: E402
 
+from polytope_planner.maps.builder import build_polytope_map  # noqa: E402
+from polytope_planner.maps.gridmap import load_map_yaml, load_movingai_map  # noqa: E402
+from polytope_planner.maps.mapgen import demo_map, random_map  # noqa: E402
 from polytope_planner.path import bezier_matrix as conversion  # noqa: E402
 from polytope_planner.path.bspline import bernstein_matrix  # noqa: E402
-from polytope_planner.maps.gridmap import load_map_yaml, load_movingai_map  # noqa: E402
-from polytope_planner.maps.builder import build_polytope_map  # noqa: E402
-from polytope_planner.maps.mapgen import demo_map, random_map  # noqa: E402
 from polytope_planner.path.plan import PathOptions, plan_path  # noqa: E402
 from polytope_planner.sequence import find_sequence  # noqa: E402
 

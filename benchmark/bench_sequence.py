@@ -25,8 +25,8 @@ sys.path.insert(0, os.path.join(REPO, "test", "unit"))
 from sequence_oracle import VisibilityOracle, sample_points  # noqa: E402
 from shared_maps import MAPS_DIR, SHARED_MAPS  # noqa: E402
 
-from polytope_planner.maps.gridmap import load_map_yaml  # noqa: E402
 from polytope_planner.maps.builder import MapBuildOptions, build_polytope_map  # noqa: E402
+from polytope_planner.maps.gridmap import load_map_yaml  # noqa: E402
 from polytope_planner.sequence import SequenceOptions, _index, find_sequence  # noqa: E402
 
 MAPS = SHARED_MAPS

@@ -53,14 +53,14 @@ import peers  # noqa: E402
 from sequence_oracle import VisibilityOracle, sample_points  # noqa: E402
 from shared_maps import MAPS_DIR, MOVINGAI_MAPS, SHARED_MAPS  # noqa: E402
 
-from polytope_planner.path.bspline import bernstein_matrix  # noqa: E402
+from polytope_planner.app.plotting import draw_map  # noqa: E402
 from polytope_planner.errors import PolytopePlannerError  # noqa: E402
-from polytope_planner.maps.gridmap import load_map_yaml, load_movingai_map  # noqa: E402
 from polytope_planner.maps.builder import MapBuildOptions, build_polytope_map  # noqa: E402
+from polytope_planner.maps.gridmap import load_map_yaml, load_movingai_map  # noqa: E402
 from polytope_planner.maps.mapgen import demo_map, random_map  # noqa: E402
+from polytope_planner.path.bspline import bernstein_matrix  # noqa: E402
 from polytope_planner.path.plan import METHODS, PathOptions  # noqa: E402
 from polytope_planner.planner import PlannerConfig, PolytopePlanner  # noqa: E402
-from polytope_planner.app.plotting import draw_map  # noqa: E402
 from polytope_planner.sequence import SequenceOptions, prepare  # noqa: E402
 
 #: name -> (kind, relative path or generator argument)

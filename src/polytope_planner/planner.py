@@ -17,10 +17,10 @@ from typing import Dict, Optional
 import numpy as np
 
 from .errors import InvalidPointError, PolytopePlannerError
-from .maps.gridmap import GridMap, load_map_yaml
 from .maps.builder import MapBuildOptions, build_polytope_map
-from .path.plan import BSplinePath, PathOptions, plan_path
+from .maps.gridmap import GridMap, load_map_yaml
 from .maps.polytope_map import PolytopeMap
+from .path.plan import BSplinePath, PathOptions, plan_path
 from .sequence import PolytopeSequence, SequenceOptions, find_sequence, prepare
 
 __all__ = ["PlannerConfig", "PlanResult", "PolytopePlanner", "as_point"]

@@ -6,9 +6,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.interpolate import BSpline
 
+from polytope_planner.errors import InvalidParameterError
 from polytope_planner.path import bspline as bs
 from polytope_planner.path.bezier_matrix import to_bezier
-from polytope_planner.errors import InvalidParameterError
 
 DEGREES = range(1, 6)
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
+from polytope_planner.errors import InvalidParameterError
 from polytope_planner.path import bezier_matrix as cv
 from polytope_planner.path.bspline import bezier_evaluate, clamped_uniform_knots
-from polytope_planner.errors import InvalidParameterError
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DATA_DIR = os.path.join(REPO, "src", "polytope_planner", "path", "conversion_data")

@@ -20,14 +20,14 @@ from test_path_planner import (
     sequence,
 )
 
-from polytope_planner.path import problem as op
+from polytope_planner.errors import CertificateError, InvalidParameterError
+from polytope_planner.maps.polytope_map import Polytope, PolytopeMap
 from polytope_planner.path import plan as pp
+from polytope_planner.path import problem as op
 from polytope_planner.path.certificate import certify_path
 from polytope_planner.path.corridor import build_corridor
-from polytope_planner.errors import CertificateError, InvalidParameterError
-from polytope_planner.path.problem import build_problem, plan_heading_legs, solve_problem
 from polytope_planner.path.plan import PathOptions, plan_path
-from polytope_planner.maps.polytope_map import Polytope, PolytopeMap
+from polytope_planner.path.problem import build_problem, plan_heading_legs, solve_problem
 
 
 def angle_diff(a, b):

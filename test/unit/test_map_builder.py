@@ -21,13 +21,13 @@ from polytope_planner.errors import (
     NoFreeSpaceError,
     OffsetTooLargeError,
 )
-from polytope_planner.maps.gridmap import GridMap, grid_from_occupancy, load_map_yaml
 from polytope_planner.maps.builder import (
     MapBuildOptions,
     _make_valid_evenodd,
     build_polytope_map,
     eroded_free_space,
 )
+from polytope_planner.maps.gridmap import GridMap, grid_from_occupancy, load_map_yaml
 from polytope_planner.maps.mapgen import demo_map, draw_rect
 from polytope_planner.maps.polytope_map import PolytopeMap
 

@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 from test_map_builder import check_all
 
 from polytope_planner.errors import NoFreeSpaceError, OffsetTooLargeError
-from polytope_planner.maps.gridmap import GridMap
 from polytope_planner.maps.builder import MapBuildOptions, build_polytope_map
+from polytope_planner.maps.gridmap import GridMap
 from polytope_planner.maps.mapgen import random_map
 
 

@@ -12,26 +12,26 @@ from hypothesis import given
 from hypothesis import strategies as st
 from shapely.geometry import Polygon
 
-from polytope_planner.path import problem as op
-from polytope_planner.path import plan as pp
-from polytope_planner.path.bspline import evaluate
-from polytope_planner.path.certificate import certify_path
-from polytope_planner.path.bezier_matrix import to_bezier
-from polytope_planner.path.corridor import ConvexSet, Corridor, build_corridor
 from polytope_planner.errors import (
     CertificateError,
     InvalidParameterError,
     InvalidPointError,
     SolverUnavailableError,
 )
+from polytope_planner.maps.polytope_map import Polytope, PolytopeMap, Portal
+from polytope_planner.path import plan as pp
+from polytope_planner.path import problem as op
+from polytope_planner.path.bezier_matrix import to_bezier
+from polytope_planner.path.bspline import evaluate
+from polytope_planner.path.certificate import certify_path
+from polytope_planner.path.corridor import ConvexSet, Corridor, build_corridor
+from polytope_planner.path.plan import PathOptions, plan_path
 from polytope_planner.path.problem import (
     build_problem,
     interval_slots,
     num_control_points,
     solve_problem,
 )
-from polytope_planner.path.plan import PathOptions, plan_path
-from polytope_planner.maps.polytope_map import Polytope, PolytopeMap, Portal
 
 GUARANTEED = ("bezier_guarantee", "bspline_guarantee")
 
@@ -746,8 +746,8 @@ def test_guarantee_methods_with_tjunctions(data, d, method, intervals):
 # ----------------------------------------------------------------------------- real maps
 @functools.lru_cache(maxsize=None)
 def real_map(name):
-    from polytope_planner.maps.gridmap import load_map_yaml
     from polytope_planner.maps.builder import build_polytope_map
+    from polytope_planner.maps.gridmap import load_map_yaml
 
     grid = load_map_yaml(shared_map_path(name))
     return grid, build_polytope_map(grid)

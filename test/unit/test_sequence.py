@@ -408,8 +408,8 @@ _BUILT = {}
 
 def _shared(name):
     if name not in _BUILT:
-        from polytope_planner.maps.gridmap import load_map_yaml
         from polytope_planner.maps.builder import MapBuildOptions, build_polytope_map
+        from polytope_planner.maps.gridmap import load_map_yaml
 
         grid = load_map_yaml(shared_map_path(name))
         _BUILT[name] = (grid, build_polytope_map(grid, MapBuildOptions(safety_offset=0.2)))

@@ -20,8 +20,8 @@ import numpy as np
 from .. import __version__
 from ..errors import PolytopePlannerError
 from ..maps.gridmap import load_map_yaml
-from ..planner import PlannerConfig, PolytopePlanner
 from ..maps.polytope_map import PolytopeMap
+from ..planner import PlannerConfig, PolytopePlanner
 
 __all__ = ["main", "build_parser", "result_to_dict"]
 

@@ -56,8 +56,8 @@ import cv2
 import numpy as np
 import shapely
 
-from .decomposition import DECOMPOSITIONS, convex_partition
 from ..errors import InvalidParameterError, NoFreeSpaceError, OffsetTooLargeError
+from .decomposition import DECOMPOSITIONS, convex_partition
 from .gridmap import GridMap
 from .polytope_map import Polytope, PolytopeMap, Portal
 

@@ -27,9 +27,9 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
+from ..errors import CertificateError
 from .bspline import bernstein_matrix
 from .corridor import ConvexSet, Corridor
-from ..errors import CertificateError
 
 __all__ = ["Certificate", "certify_path", "sample_intervals", "padded_halfspaces"]
 

@@ -41,6 +41,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from ..errors import CertificateError, InvalidParameterError, InvalidPointError
 from .bspline import (
     bernstein_matrix,
     bezier_arc_length,
@@ -50,7 +51,6 @@ from .bspline import (
 )
 from .certificate import Certificate, certify_path, sample_intervals
 from .corridor import Corridor, build_corridor
-from ..errors import CertificateError, InvalidParameterError, InvalidPointError
 from .problem import (
     DEFAULT_MARGIN,
     HEADING_MIN_LENGTH,

@@ -57,10 +57,10 @@ from typing import Dict, Optional, Sequence
 import numpy as np
 import scipy.sparse as sp
 
-from .bspline import cost_matrix, smoothness_matrix, validate_degree
-from .bezier_matrix import conversion_blocks, to_bezier
-from .corridor import ConvexSet, Corridor, portal_crossings
 from ..errors import InvalidParameterError, InvalidPointError, SolverUnavailableError
+from .bezier_matrix import conversion_blocks, to_bezier
+from .bspline import cost_matrix, smoothness_matrix, validate_degree
+from .corridor import ConvexSet, Corridor, portal_crossings
 
 __all__ = [
     "METHODS",
