@@ -662,8 +662,8 @@ def test_bad_options_are_rejected():
     for kwargs, pattern in (
         (dict(degree=0), "degree"),
         (dict(degree=9), "degree"),
-        (dict(method="fastest"), "valid methods: bezier_guarantee, bezier_min"),
-        (dict(solver="gurobi"), "valid solvers: ipopt"),
+        (dict(method="fastest"), "valid values: bezier_guarantee, bezier_min"),
+        (dict(solver="gurobi"), "valid values: ipopt"),
         (dict(sample_spacing=0.0), "sample_spacing"),
         (dict(sample_spacing=float("nan")), "sample_spacing"),
         (dict(time_limit=-1.0), "time_limit"),

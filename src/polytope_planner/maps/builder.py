@@ -49,15 +49,15 @@ contacts of obstacle cells, and (mitre joins) the mitre corners at convex obstac
 import logging
 import math
 import time
-from dataclasses import asdict, dataclass
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional
 
 import cv2
 import numpy as np
 import shapely
 
 from ..errors import InvalidParameterError, NoFreeSpaceError, OffsetTooLargeError
-from .decomposition import DECOMPOSITIONS, convex_partition
+from ..options import JOIN_STYLES, MapBuildOptions
+from .decomposition import convex_partition
 from .gridmap import GridMap
 from .polytope_map import Polytope, PolytopeMap, Portal
 
@@ -87,9 +87,6 @@ def _coverage_union(faces):
         return shapely.union_all(faces)
 
 
-#: valid values of ``MapBuildOptions.join_style``
-JOIN_STYLES = ("mitre", "round")
-
 #: pieces of the partition smaller than this (cells^2) are dropped as slivers
 MIN_PIECE_AREA_CELLS = 1e-6
 
@@ -101,97 +98,6 @@ COLLINEAR_TOL_CELLS = 1e-4
 
 #: the eroded free space is snapped to a grid of this size (cells) before the partition
 SNAP_CELLS = 1e-5
-
-
-@dataclass(frozen=True)
-class MapBuildOptions:
-    """Parameters of :func:`build_polytope_map` (lengths in metres, areas in m^2).
-
-    Attributes
-    ----------
-    safety_offset : o_p, clearance kept from every obstacle (m), >= 0.
-    rdp_outer : RDP tolerance of the workspace boundary (m); None = half a cell.
-    rdp_inner : RDP tolerance of the obstacle boundaries (m); None = half a cell.
-    min_obstacle_area : obstacle components (8-connected, inside a free region) covering less
-        area (cells enclosed by their outer boundary x resolution^2) are ignored (m^2).
-        Default 0: every obstacle cell is kept (a positive value is unsafe near those cells).
-    min_region_area : eroded free regions smaller than this are dropped (m^2); None = 4 cells.
-    unknown_as_obstacle : unknown cells are obstacles (True) or free (False).
-    decomposition : "hm" (constrained triangulation + Hertel-Mehlhorn) or "triangles".
-    join_style : "mitre" (default) or "round" joins of the offset.
-    quad_segs : segments per quarter circle of round joins.
-    robot : optional (x, y) in the map frame; its region is the primary one.
-    """
-
-    safety_offset: float = 0.2
-    rdp_outer: Optional[float] = None
-    rdp_inner: Optional[float] = None
-    min_obstacle_area: float = 0.0
-    min_region_area: Optional[float] = None
-    unknown_as_obstacle: bool = True
-    decomposition: str = "hm"
-    join_style: str = "mitre"
-    quad_segs: int = 4
-    robot: Optional[Tuple[float, float]] = None
-
-    def __post_init__(self):
-        def number(name, allow_none=False):
-            val = getattr(self, name)
-            if val is None and allow_none:
-                return
-            try:
-                f = float(val)
-            except (TypeError, ValueError) as exc:
-                raise InvalidParameterError("%s must be a number, got %r" % (name, val)) from exc
-            if not math.isfinite(f) or f < 0:
-                raise InvalidParameterError("%s must be finite and >= 0, got %r" % (name, val))
-
-        number("safety_offset")
-        number("rdp_outer", True)
-        number("rdp_inner", True)
-        number("min_obstacle_area")
-        number("min_region_area", True)
-        if self.decomposition not in DECOMPOSITIONS:
-            raise InvalidParameterError(
-                "unknown decomposition %r; valid values: %s"
-                % (self.decomposition, ", ".join(DECOMPOSITIONS))
-            )
-        if self.join_style not in JOIN_STYLES:
-            raise InvalidParameterError(
-                "unknown join_style %r; valid values: %s"
-                % (self.join_style, ", ".join(JOIN_STYLES))
-            )
-        if not isinstance(self.quad_segs, (int, np.integer)) or self.quad_segs < 1:
-            raise InvalidParameterError(
-                "quad_segs must be an integer >= 1, got %r" % (self.quad_segs,)
-            )
-        if self.robot is not None:
-            r = np.asarray(self.robot, dtype=float).ravel()
-            if r.shape != (2,) or not np.all(np.isfinite(r)):
-                raise InvalidParameterError("robot must be a finite (x, y), got %r" % (self.robot,))
-
-    def resolved(self, resolution: float) -> Dict:
-        """The parameters with defaults resolved for a grid resolution (metres)."""
-        d = asdict(self)
-        if d["rdp_outer"] is None:
-            d["rdp_outer"] = 0.5 * resolution
-        if d["rdp_inner"] is None:
-            d["rdp_inner"] = 0.5 * resolution
-        if d["min_region_area"] is None:
-            d["min_region_area"] = 4.0 * resolution * resolution
-        if d["robot"] is not None:
-            d["robot"] = [float(v) for v in np.asarray(d["robot"], dtype=float).ravel()]
-        for k in (
-            "safety_offset",
-            "rdp_outer",
-            "rdp_inner",
-            "min_obstacle_area",
-            "min_region_area",
-        ):
-            d[k] = float(d[k])
-        d["resolution"] = float(resolution)
-        d["quad_segs"] = int(d["quad_segs"])
-        return d
 
 
 # ---------------------------------------------------------------------- free space
@@ -589,9 +495,11 @@ def _regions(grid: GridMap, opts: MapBuildOptions, prm: Dict, timer: _Timer):
     return parts, n_free, n_dropped, n_in
 
 
-def eroded_free_space(grid: GridMap, options: MapBuildOptions = MapBuildOptions()) -> List:
+def eroded_free_space(grid: GridMap, options: Optional[MapBuildOptions] = None) -> List:
     """The eroded free space, in metres in the map frame: one shapely Polygon (with holes) per
     region, indexed by region id (the same ids as :func:`build_polytope_map`)."""
+    if options is None:
+        options = MapBuildOptions()
     prm = options.resolved(grid.resolution)
     parts, _, _, _ = _regions(grid, options, prm, _Timer())
     return [_to_world_geom(grid, p) for p in parts]
@@ -725,13 +633,15 @@ def _polytopes(flat: _Flat, world: np.ndarray, regions: np.ndarray) -> List[Poly
 
 
 # ---------------------------------------------------------------------- main entry
-def build_polytope_map(grid: GridMap, options: MapBuildOptions = MapBuildOptions()) -> PolytopeMap:
+def build_polytope_map(grid: GridMap, options: Optional[MapBuildOptions] = None) -> PolytopeMap:
     """Convex polytopes of the eroded free space of ``grid`` with their adjacency.
 
     Raises :class:`~polytope_planner.errors.NoFreeSpaceError` when the grid has no free cell
     and :class:`~polytope_planner.errors.OffsetTooLargeError` when the safety offset removes
     every free region.
     """
+    if options is None:
+        options = MapBuildOptions()
     if not isinstance(grid, GridMap):
         raise InvalidParameterError("grid must be a GridMap, got %r" % (type(grid).__name__,))
     t_start = time.perf_counter()

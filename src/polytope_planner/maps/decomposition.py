@@ -20,6 +20,7 @@ import numpy as np
 import shapely
 
 from ..errors import InvalidParameterError
+from ..options import DECOMPOSITIONS
 
 __all__ = [
     "DECOMPOSITIONS",
@@ -28,9 +29,6 @@ __all__ = [
     "hertel_mehlhorn",
     "convex_partition",
 ]
-
-#: valid values of ``MapBuildOptions.decomposition``
-DECOMPOSITIONS = ("hm", "triangles")
 
 
 def _rings(polys):

@@ -42,32 +42,24 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from ..errors import CertificateError, InvalidParameterError, InvalidPointError
+from ..options import INTERVALS, PathOptions
 from .bspline import (
     bernstein_matrix,
     bezier_arc_length,
     bezier_derivative_points,
     clamped_uniform_knots,
-    validate_degree,
 )
 from .certificate import Certificate, certify_path, sample_intervals
 from .corridor import Corridor, build_corridor
 from .problem import (
-    DEFAULT_MARGIN,
-    HEADING_MIN_LENGTH,
     METHODS,
     SOLVERS,
     PathProblem,
     build_problem,
     extra_points_by_length,
     plan_heading_legs,
-    require_solver,
     solve_problem,
 )
-
-#: values of :attr:`PathOptions.intervals`
-INTERVALS = ("paper", "length")
-#: default :attr:`PathOptions.smoothing` (m)
-SMOOTHING = 0.1
 
 __all__ = [
     "INTERVALS",
@@ -79,126 +71,6 @@ __all__ = [
     "METHODS",
     "SOLVERS",
 ]
-
-
-def _positive(name: str, value, allow_inf: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(
-            "%s must be a positive number, got %r" % (name, value)
-        ) from None
-    if not (v > 0 and (math.isfinite(v) or (allow_inf and v == math.inf))):
-        raise InvalidParameterError("%s must be a positive number, got %r" % (name, value))
-    return v
-
-
-@dataclass(frozen=True)
-class PathOptions:
-    """Options of :func:`plan_path` (validated on construction).
-
-    degree : B-spline degree, 1..5 (default 3).
-    method : ``"bezier_guarantee"`` (default) | ``"bezier_min"`` | ``"bspline_guarantee"``.
-    solver : ``"ipopt"`` (default, cyipopt) | ``"ipm"`` (banded interior point, fastest) |
-        ``"highs"`` | ``"pyomo_ipopt"`` | ``"pyomo_highs"`` (see
-        :mod:`polytope_planner.path.problem`).
-    sample_spacing : spacing of the returned path points along the curve, metres (0.05).
-    time_limit : seconds for the optimisation (IPOPT ``max_cpu_time``; default 1.0); when it
-        is exceeded the algebraic feasible point is returned.
-    tol : solver tolerance (IPOPT ``tol``; default 1e-9).
-    margin : the half-spaces are tightened by this much (metres, default 1e-7) so solver
-        round-off stays inside the 1e-9 containment certificate.
-    start_heading, goal_heading : optional yaw (rad) to leave the start / reach the goal along.
-        Linear constraints on three extra control points per end (see
-        :func:`polytope_planner.path.problem.plan_heading_legs`): ``P_2 - P_1 = alpha u``
-        with ``alpha >= alpha_min`` (the end tangent), ``P_3`` further along the heading (a
-        straight run: the curve leaves along the heading, with zero curvature at the start),
-        ``P_4`` not turning back, and for a heading pointing away from the route a sideways
-        turn so that the curve loops instead of reversing. The end tangent is then exactly
-        the heading (certified to 1e-6 rad) and the problem stays a convex QP with a known
-        feasible point. Best effort: the legs are shortened when the polytope boundary ahead
-        is close, and the heading is dropped (the path is planned without it) when there is
-        no room (for a heading pointing away: no room for a loop of about
-        ``heading_min_length / 4``) or the constrained solve fails; the path says so
-        (``start_heading_honoured`` / ``goal_heading_honoured``, ``start_heading_length`` /
-        ``goal_heading_length``, ``heading_reason``, ``fallback_reason``). A heading never
-        makes a plan fail or an invalid path.
-    intervals : ``"paper"`` (default): the guarantee methods use the paper's
-        ``n = d (q - 1) + 2`` (a fixed number of intervals per polytope); ``"length"``: extra
-        control points inside the polytopes where the shortest path is long, so intervals are
-        spent roughly in proportion to length (still guaranteed feasible: see
-        :func:`polytope_planner.path.problem.control_layout`). Shorter paths (length ratio
-        median 1.005 instead of 1.02, worst 1.04 instead of 1.2 in the benchmark) for about
-        40 % more solver time. ``bezier_min`` ignores it (its retry does not).
-    heading_min_length : ``alpha_min``, the requested length (m, default 0.25) of the
-        curve's first (last) Bézier leg along the heading; the straight run is as long again,
-        and the loop of a heading pointing away twice as wide. Choose it at the robot's scale
-        (about its turning radius): the curve then really leaves along the heading (random
-        headings on the shared maps, benchmark/bench_headings.md: over the first 10 cm the
-        path is within 0.4 degrees of the heading in the median, 3.4 at p90). Where the
-        polytope boundary ahead is closer than ``2 alpha_min / 0.8`` the legs take 80 % of
-        the room; below 1 mm (a quarter of this value for a heading
-        pointing away) the heading is dropped. Tiny values (1e-3) honour the heading only
-        infinitesimally: the curve turns right after the start.
-    smoothing : ``l`` (m, default 0.1; 0 for the paper's pure ``int |z'|^2``): adds
-        ``(l / L_0)^2 int_0^1 |z''|^2`` to the objective (``L_0`` the corridor's shortest
-        length), a convex regulariser that rounds corners with a radius of about ``l``
-        instead of bunching control points into near-cusps. Measured at degree 3
-        (benchmark/bench_path_planner.md, 0.1 against 0): median max-curvature -37 to -59 %
-        per map, paths above 100 1/m 20 -> 5 of 234, median length +0.0 to +0.4 %, same time.
-        It cannot remove the sharp turns the corridor's geometry forces (thin transition
-        zones, e.g. movingai 32room at 1 m per cell); ``cost`` stays ``int |z'|^2``.
-    """
-
-    degree: int = 3
-    method: str = "bezier_guarantee"
-    solver: str = "ipopt"
-    sample_spacing: float = 0.05
-    time_limit: float = 1.0
-    tol: float = 1e-9
-    margin: float = DEFAULT_MARGIN
-    start_heading: Optional[float] = None
-    goal_heading: Optional[float] = None
-    heading_min_length: float = HEADING_MIN_LENGTH
-    intervals: str = "paper"
-    smoothing: float = SMOOTHING
-
-    def __post_init__(self):
-        validate_degree(self.degree)
-        if self.method not in METHODS:
-            raise InvalidParameterError(
-                "unknown method %r; valid methods: %s" % (self.method, ", ".join(METHODS))
-            )
-        require_solver(self.solver)
-        _positive("sample_spacing", self.sample_spacing)
-        _positive("time_limit", self.time_limit, allow_inf=True)
-        _positive("tol", self.tol)
-        _positive("heading_min_length", self.heading_min_length)
-        try:
-            ok = math.isfinite(float(self.smoothing)) and float(self.smoothing) >= 0.0
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise InvalidParameterError(
-                "smoothing must be a length >= 0 (m), got %r" % (self.smoothing,)
-            )
-        if self.intervals not in INTERVALS:
-            raise InvalidParameterError(
-                "unknown intervals %r; valid values: %s" % (self.intervals, ", ".join(INTERVALS))
-            )
-        if not (math.isfinite(float(self.margin)) and 0.0 <= float(self.margin) < 1e-3):
-            raise InvalidParameterError("margin must be in [0, 1e-3) m, got %r" % (self.margin,))
-        for name in ("start_heading", "goal_heading"):
-            v = getattr(self, name)
-            if v is not None:
-                try:
-                    ok = math.isfinite(float(v))
-                except (TypeError, ValueError):
-                    ok = False
-                if not ok:
-                    raise InvalidParameterError(
-                        "%s must be a finite angle (rad) or None, got %r" % (name, v)
-                    )
 
 
 @dataclass(frozen=True)
@@ -374,7 +246,7 @@ def _safety_offset(pmap) -> Optional[float]:
         return None
 
 
-def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -> BSplinePath:
+def plan_path(pmap, sequence, grid=None, options: Optional[PathOptions] = None) -> BSplinePath:
     """Plan and certify the minimal-``int |z'|^2`` B-spline path through ``sequence``.
 
     ``grid`` (a :class:`~polytope_planner.maps.gridmap.GridMap`, optional) enables the clearance
@@ -382,6 +254,8 @@ def plan_path(pmap, sequence, grid=None, options: PathOptions = PathOptions()) -
     :class:`InvalidParameterError` / :class:`InvalidPointError` on bad input,
     :class:`CertificateError` if no path (not even the algebraic point) can be certified.
     """
+    if options is None:
+        options = PathOptions()
     t_all = time.perf_counter()
     if not isinstance(options, PathOptions):
         raise InvalidParameterError("options must be a PathOptions, got %r" % (options,))

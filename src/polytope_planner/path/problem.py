@@ -58,6 +58,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import InvalidParameterError, InvalidPointError, SolverUnavailableError
+from ..options import DEFAULT_MARGIN, HEADING_MIN_LENGTH, METHODS, SOLVERS
 from .bezier_matrix import conversion_blocks, to_bezier
 from .bspline import cost_matrix, smoothness_matrix, validate_degree
 from .corridor import ConvexSet, Corridor, portal_crossings
@@ -93,10 +94,6 @@ __all__ = [
     "extra_points_by_length",
 ]
 
-METHODS = ("bezier_guarantee", "bezier_min", "bspline_guarantee")
-#: default requested length (m) of the heading leg ``|P_2 - P_1|`` (``|P_n - P_{n-1}|``):
-#: robot scale, so the curve really leaves along the heading (see :func:`plan_heading_legs`)
-HEADING_MIN_LENGTH = 0.25
 #: shortest heading leg (m) ever used; with less room the heading is dropped
 HEADING_FLOOR = 1e-3
 #: a leg shortened for lack of room takes at most this fraction of the room ahead
@@ -107,7 +104,6 @@ HEADING_TURN_RATIO = 2.0
 #: a heading pointing away from the route needs a turn at least this fraction of the
 #: requested length wide (a narrower loop is a turn in place), else it is dropped
 HEADING_TURN_FRACTION = 0.25
-SOLVERS = ("ipopt", "ipm", "highs", "pyomo_ipopt", "pyomo_highs")
 
 #: what each solver needs beyond numpy and scipy: (distribution, import name, minimum version)
 SOLVER_REQUIREMENTS = {
@@ -177,7 +173,6 @@ def require_solver(solver: str) -> None:
         raise SolverUnavailableError(reason)
 
 
-DEFAULT_MARGIN = 1e-7
 _INF = 2e19  # IPOPT's infinity
 
 

@@ -65,6 +65,7 @@ from ..errors import (
     PointTooFarError,
 )
 from ..maps.polytope_map import PolytopeMap, Portal
+from ..options import SequenceOptions
 
 __all__ = [
     "PointMove",
@@ -88,8 +89,6 @@ MOVE_GOAL_OUTSIDE = "goal outside every polytope (outside the map, in an obstacl
 #: :attr:`PointMove.reason` of a goal in a region not connected to the start
 MOVE_GOAL_OTHER_REGION = "goal in a region not connected to the start"
 
-_GOAL_OTHER_REGION = ("move", "error")
-_RULES = ("shortest", "midpoint")
 
 # relative tolerance of the search's cost comparisons (root pruning)
 _REL_EPS = 1e-9
@@ -116,57 +115,6 @@ class PointMove:
     used: np.ndarray
     distance: float
     reason: str
-
-
-@dataclass(frozen=True)
-class SequenceOptions:
-    """Options of :func:`find_sequence` (metres).
-
-    Attributes
-    ----------
-    max_move : the furthest a start or goal may be moved onto the polytope map before it is a
-        :class:`~polytope_planner.errors.PointTooFarError` (``inf`` for no bound).
-    goal_other_region : ``"move"`` (default, Remark 3) moves a goal that lies in a region not
-        connected to the start to the nearest point of the start's region; ``"error"`` raises
-        :class:`~polytope_planner.errors.GoalUnreachableError` instead.
-    rule : ``"shortest"`` (default): the corridor that contains the shortest collision-free
-        polyline (exact); ``"midpoint"``: the seed's rule (shortest polyline through the portal
-        midpoints).
-    move_margin : how far inside its polytope a moved point is put (m, > 0).
-    zone_tol : a point within this distance (m) of a polytope's half-spaces is inside it.
-    """
-
-    max_move: float = 1.0
-    goal_other_region: str = "move"
-    rule: str = "shortest"
-    move_margin: float = 1e-6
-    zone_tol: float = 1e-9
-
-    def __post_init__(self):
-        for name in ("max_move", "move_margin", "zone_tol"):
-            v = getattr(self, name)
-            try:
-                fv = float(v)
-            except (TypeError, ValueError):
-                raise InvalidParameterError("%s must be a number, got %r" % (name, v)) from None
-            if math.isnan(fv) or fv < 0.0:
-                raise InvalidParameterError("%s must be >= 0, got %r" % (name, v))
-            object.__setattr__(self, name, fv)
-        if not math.isfinite(self.move_margin) or self.move_margin <= 0.0:
-            raise InvalidParameterError(
-                "move_margin must be a finite number > 0, got %r" % (self.move_margin,)
-            )
-        if not math.isfinite(self.zone_tol):
-            raise InvalidParameterError("zone_tol must be finite, got %r" % (self.zone_tol,))
-        if self.goal_other_region not in _GOAL_OTHER_REGION:
-            raise InvalidParameterError(
-                "goal_other_region must be one of %s, got %r"
-                % (", ".join(_GOAL_OTHER_REGION), self.goal_other_region)
-            )
-        if self.rule not in _RULES:
-            raise InvalidParameterError(
-                "rule must be one of %s, got %r" % (", ".join(_RULES), self.rule)
-            )
 
 
 @dataclass(frozen=True)
@@ -956,7 +904,7 @@ def _remove_loops(chain):
 
 # ----------------------------------------------------------------------------- main entry
 def find_sequence(
-    pmap: PolytopeMap, start, goal, options: SequenceOptions = SequenceOptions()
+    pmap: PolytopeMap, start, goal, options: Optional[SequenceOptions] = None
 ) -> PolytopeSequence:
     """The sequence of connected polytopes S_1..S_q from ``start`` to ``goal`` (metres).
 
@@ -968,6 +916,8 @@ def find_sequence(
     another region and ``goal_other_region="error"``),
     :class:`~polytope_planner.errors.InvalidParameterError` (bad options).
     """
+    if options is None:
+        options = SequenceOptions()
     t_start = time.perf_counter()
     if not isinstance(options, SequenceOptions):
         raise InvalidParameterError(
