@@ -10,6 +10,7 @@ PACKAGES = [
     "polytope_planner.path.solvers",
     "polytope_planner.ros",
     "polytope_planner.sequence",
+    "polytope_planner.testing",
 ]
 
 try:  # inside a catkin build

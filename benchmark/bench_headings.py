@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of start / goal headings (issue 10): how often random headings are honoured, what
+"""Benchmark of start / goal headings: how often random headings are honoured, what
 they cost in length, and whether the path really leaves along the heading.
 
 Per map: random start/goal pairs (drawn uniformly by area in the primary region, fixed seed, the
@@ -38,7 +38,7 @@ REPO = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(REPO, "src"))
 sys.path.insert(0, HERE)
 
-from bench_path_planner import SHARED, draw_queries, load_maps  # noqa: E402
+from bench_path_planner import SHARED, convex_sets, draw_queries, load_maps  # noqa: E402
 
 from polytope_planner.path.bspline import bernstein_matrix  # noqa: E402
 from polytope_planner.path.plan import PathOptions, plan_path  # noqa: E402
@@ -98,10 +98,10 @@ def run_map(name, grid, pm, pairs, seed, options):
         seq = find_sequence(pm, s, g)
         hs, hg = (float(v) for v in rng.uniform(-math.pi, math.pi, 2))
         t0 = time.perf_counter()
-        p0 = plan_path(pm, seq, grid, options)
+        p0 = plan_path(pm, seq, grid, options, sets=convex_sets(pm))
         t1 = time.perf_counter()
         opts = PathOptions(**dict(options.__dict__, start_heading=hs, goal_heading=hg))
-        p = plan_path(pm, seq, grid, opts)
+        p = plan_path(pm, seq, grid, opts, sets=convex_sets(pm))
         t2 = time.perf_counter()
         rs, rg = end_radii(p)
         honoured = (p.start_heading_honoured, p.goal_heading_honoured)
@@ -188,7 +188,10 @@ def main(argv=None):
     maps = load_maps([m for m in args.maps.split(",") if m])
     name0, grid0, pm0 = maps[0]  # warm-up (imports, the first IPOPT call)
     s0, g0 = draw_queries(pm0, 1, 0)[0]
-    plan_path(pm0, find_sequence(pm0, s0, g0), grid0, PathOptions(start_heading=0.0))
+    plan_path(
+        pm0, find_sequence(pm0, s0, g0), grid0, PathOptions(start_heading=0.0),
+        sets=convex_sets(pm0),
+    )  # fmt: skip
     results = []
     for mi, (name, grid, pm) in enumerate(maps):
         results.append((name, run_map(name, grid, pm, args.pairs, 1000 + mi + args.seed, options)))

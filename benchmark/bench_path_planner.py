@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the B-spline path stage (issue 5): speed and path quality.
+"""Benchmark of the B-spline path stage: speed and path quality.
 
 Prints Markdown tables (save them with ``> benchmark/bench_path_planner.md``):
 
@@ -33,17 +33,16 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(REPO, "src"))
-sys.path.insert(0, os.path.join(REPO, "test", "unit"))
-
-from shared_maps import MAPS_DIR, MOVINGAI_MAPS, SHARED_MAPS  # noqa: E402
 
 from polytope_planner.maps.builder import build_polytope_map  # noqa: E402
 from polytope_planner.maps.gridmap import load_map_yaml, load_movingai_map  # noqa: E402
 from polytope_planner.maps.mapgen import demo_map, random_map  # noqa: E402
 from polytope_planner.path import bezier_matrix as conversion  # noqa: E402
 from polytope_planner.path.bspline import bernstein_matrix  # noqa: E402
-from polytope_planner.path.plan import PathOptions, plan_path  # noqa: E402
+from polytope_planner.path.corridor import ConvexSetCache  # noqa: E402
+from polytope_planner.path.plan import STEPS, PathOptions, plan_path  # noqa: E402
 from polytope_planner.sequence import find_sequence  # noqa: E402
+from polytope_planner.testing.shared_maps import MAPS_DIR, MOVINGAI_MAPS, SHARED_MAPS  # noqa: E402
 
 SHARED = SHARED_MAPS
 #: MovingAI maps (only with --maps / --smoothing-maps), loaded at 1 m per cell
@@ -98,6 +97,16 @@ def load_maps(names):
             grid = load_map_yaml(path)
         out.append((name, grid, build_polytope_map(grid)))
     return out
+
+
+_SETS = {}
+
+
+def convex_sets(pmap):
+    """The map's :class:`ConvexSetCache`, one per map, as the planner holds it."""
+    if id(pmap) not in _SETS:
+        _SETS[id(pmap)] = (pmap, ConvexSetCache(pmap))
+    return _SETS[id(pmap)][1]
 
 
 def draw_queries(pmap, count, seed):
@@ -156,7 +165,7 @@ def plan_all(maps, nq, solver="ipopt", configs=CONFIGS, degrees=DEGREES):
                 for d in degrees:
                     opts = PathOptions(degree=d, solver=solver, **fields)
                     t1 = time.perf_counter()
-                    path = plan_path(pm, seq, grid, opts)
+                    path = plan_path(pm, seq, grid, opts, sets=convex_sets(pm))
                     ms = 1e3 * (time.perf_counter() - t1)
                     rows[(name, label, d)].append(
                         dict(
@@ -244,7 +253,10 @@ def table_solvers(maps, nq):
     for label, solver, fields in runs:
         # warm-up: imports and first calls of this backend are not timed
         with quiet_stdout():
-            plan_path(pm0, find_sequence(pm0, s0, g0), grid0, PathOptions(solver=solver, **fields))
+            plan_path(
+                pm0, find_sequence(pm0, s0, g0), grid0, PathOptions(solver=solver, **fields),
+                sets=convex_sets(pm0),
+            )  # fmt: skip
         rows = defaultdict(list)
         costs = []
         for mi, (_name, grid, pm) in enumerate(maps):
@@ -254,7 +266,7 @@ def table_solvers(maps, nq):
                 if seq.q < 2:
                     continue
                 opts = PathOptions(solver=solver, time_limit=5.0, **fields)
-                path = plan_path(pm, seq, grid, opts)
+                path = plan_path(pm, seq, grid, opts, sets=convex_sets(pm))
                 rows["all"].append((seq.q, 1e3 * (time.perf_counter() - t0), path.method))
                 costs.append(path.cost)
         costs = np.array(costs)
@@ -275,15 +287,15 @@ def table_breakdown(rows):
     print("## Where the time goes (bezier_guarantee, d = 3, IPOPT, queries with q <= 20)\n")
     r = [x for (m, mm, dd), v in rows.items() if mm == "bezier_guarantee" and dd == 3 for x in v]
     r = [x for x in r if x["q"] <= 20]
-    keys = ["corridor_ms", "build_ms", "solve_ms", "certificate_ms", "sampling_ms"]
-    print("| sequence | " + " | ".join(k[:-3] for k in keys) + " | plan_path total |")
+    keys = [k for k in STEPS if k != "total"]
+    print("| sequence | " + " | ".join(keys) + " | plan_path total |")
     print("|---:|" + "---:|" * (len(keys) + 1))
     print(
         "| %.2f | %s | %.2f |"
         % (
             med([x["seq_ms"] for x in r]),
             " | ".join("%.2f" % med([x["t"][k] for x in r]) for k in keys),
-            med([x["t"]["total_ms"] for x in r]),
+            med([x["t"]["total"] for x in r]),
         )
     )
     print()
@@ -341,7 +353,9 @@ def table_smoothing(maps, nq, values=(0.0, 0.1, 0.2), degrees=(2, 3)):
                 ks, rev, ratio, ms = [], 0, [], []
                 for seq in seqs:
                     t0 = time.perf_counter()
-                    path = plan_path(pm, seq, grid, PathOptions(degree=d, smoothing=sm))
+                    path = plan_path(
+                        pm, seq, grid, PathOptions(degree=d, smoothing=sm), sets=convex_sets(pm)
+                    )
                     ms.append(1e3 * (time.perf_counter() - t0))
                     ks.append(max_curvature(path))
                     rev += max_turn_deg(path.points) > 150.0
@@ -385,7 +399,7 @@ def main(argv=None):
     # warm-up: library loading, first IPOPT call
     name, grid, pm = maps[0]
     s, g = draw_queries(pm, 1, 0)[0]
-    plan_path(pm, find_sequence(pm, s, g), grid)
+    plan_path(pm, find_sequence(pm, s, g), grid, sets=convex_sets(pm))
     rows = plan_all(maps, args.queries)
     table_summary(rows)
     table_breakdown(rows)

@@ -1,4 +1,4 @@
-"""Benchmark of the polytope map construction (issue 3) on the shared maps.
+"""Benchmark of the polytope map construction on the shared maps.
 
 For each map (map_server maps, the MovingAI room map at 0.5 m/cell, the package's demo map):
 build the polytope map ``--runs`` times at the safety offset 0.2 m (defaults otherwise) and
@@ -34,11 +34,11 @@ sys.path.insert(0, os.path.join(REPO, "src"))
 sys.path.insert(0, os.path.join(REPO, "test", "unit"))
 
 from polytope_checks import min_clearance_cells, obstacle_mask, sample_points, to_cells  # noqa: E402
-from shared_maps import MAPS_DIR, MOVINGAI_MAPS, SHARED_MAPS  # noqa: E402
 
 from polytope_planner.maps.builder import MapBuildOptions, build_polytope_map  # noqa: E402
 from polytope_planner.maps.gridmap import load_map_yaml, load_movingai_map  # noqa: E402
 from polytope_planner.maps.mapgen import demo_map  # noqa: E402
+from polytope_planner.testing.shared_maps import MAPS_DIR, MOVINGAI_MAPS, SHARED_MAPS  # noqa: E402
 
 MAPS = (
     list(SHARED_MAPS.items())
@@ -222,8 +222,8 @@ def main():
         "it can exceed 1 through the discretisation; `pts grid` (fraction of the cell centres "
         "with clearance >= o_p that lie in a polytope) is the sharper figure. Its losses are "
         "the RDP tolerance, half a cell at diagonal contacts of obstacle cells and the mitre "
-        "corners. `min clr` is always >= -(rdp + 0.21) cell = -0.71 cell here (the issue "
-        "requires >= -1 cell). Figures for o_p = %.2f m (%s cells at 0.05 m, %s at 0.10 m)."
+        "corners. `min clr` is always >= -(rdp + 0.21) cell = -0.71 cell here (the "
+        "requirement is >= -1 cell). Figures for o_p = %.2f m (%s cells at 0.05 m, %s at 0.10 m)."
         % (args.offset, _fmt(args.offset / 0.05), _fmt(args.offset / 0.1)),
     ]
     text = "\n".join(lines) + "\n"

@@ -1,10 +1,11 @@
-"""Benchmark of the polytope sequence search (issue 4) on the shared maps.
+"""Benchmark of the polytope sequence search on the shared maps.
 
-For each map: build the polytope map (safety offset 0.2 m), then time ``find_sequence`` on
-random start/goal pairs sampled uniformly (by area) in the primary region's polytopes (seeded),
-for the exact rule and the seed's midpoint rule, and compare each corridor's shortest polyline
-with an independent exact shortest path (visibility graph on the union of the primary region's
-polytopes, test/unit/sequence_oracle.py). Prints a Markdown table; ``--out`` writes it too.
+For each map: build the polytope map (safety offset 0.2 m) and its ``SequenceIndex``, then time
+``find_sequence`` (given that index) on random start/goal pairs sampled uniformly (by area) in
+the primary region's polytopes (seeded), for the exact rule and the portal-midpoint rule, and
+compare each corridor's shortest polyline with an independent exact shortest path (visibility
+graph on the union of the primary region's polytopes, ``polytope_planner.testing.oracle``).
+Prints a Markdown table; ``--out`` writes it too.
 
     build/venv/bin/python benchmark/bench_sequence.py --out benchmark/bench_sequence.md
 """
@@ -20,26 +21,24 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(REPO, "src"))
-sys.path.insert(0, os.path.join(REPO, "test", "unit"))
-
-from sequence_oracle import VisibilityOracle, sample_points  # noqa: E402
-from shared_maps import MAPS_DIR, SHARED_MAPS  # noqa: E402
 
 from polytope_planner.maps.builder import MapBuildOptions, build_polytope_map  # noqa: E402
 from polytope_planner.maps.gridmap import load_map_yaml  # noqa: E402
-from polytope_planner.sequence import SequenceOptions, _index, find_sequence  # noqa: E402
+from polytope_planner.sequence import SequenceIndex, SequenceOptions, find_sequence  # noqa: E402
+from polytope_planner.testing.oracle import VisibilityOracle, sample_points  # noqa: E402
+from polytope_planner.testing.shared_maps import MAPS_DIR, SHARED_MAPS  # noqa: E402
 
 MAPS = SHARED_MAPS
 TARGET_MS = {"tb3_world": 2.0, "willow_2010": 10.0, "nav2_planner_bench_100by100_20": 10.0}
 
 
-def _time_queries(pmap, starts, goals, options):
+def _time_queries(pmap, index, starts, goals, options):
     for s, g in list(zip(starts, goals))[:10]:  # warm-up
-        find_sequence(pmap, s, g, options)
+        find_sequence(pmap, s, g, options, index)
     out, seqs = [], []
     for s, g in zip(starts, goals):
         t0 = time.perf_counter()
-        seq = find_sequence(pmap, s, g, options)
+        seq = find_sequence(pmap, s, g, options, index)
         out.append((time.perf_counter() - t0) * 1e3)
         seqs.append(seq)
     return np.array(out), seqs
@@ -57,13 +56,13 @@ def run(names, pairs, seed, maps_dir, oracle=True):
         pmap = build_polytope_map(grid, MapBuildOptions(safety_offset=0.2))
         build_ms = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
-        _index(pmap)
+        index = SequenceIndex(pmap)
         index_ms = (time.perf_counter() - t0) * 1e3
         rng = np.random.default_rng(seed)
         starts = sample_points(pmap, pairs, rng)
         goals = sample_points(pmap, pairs, rng)
-        t_exact, exact = _time_queries(pmap, starts, goals, SequenceOptions())
-        t_mid, mid = _time_queries(pmap, starts, goals, SequenceOptions(rule="midpoint"))
+        t_exact, exact = _time_queries(pmap, index, starts, goals, SequenceOptions())
+        t_mid, mid = _time_queries(pmap, index, starts, goals, SequenceOptions(rule="midpoint"))
         row = {
             "map": name,
             "polytopes": len(pmap),
@@ -122,9 +121,10 @@ def markdown(rows, details, pairs, seed, oracle):
         % (pairs, seed, platform.machine(), platform.python_version(), os.cpu_count() or 0),
         "",
         "Safety offset 0.2 m. Pairs uniform (by area) in the primary region's polytopes. Times are"
-        " wall times of one `find_sequence` call after the per-map index is cached (its one-off"
+        " wall times of one `find_sequence` call given the map's `SequenceIndex` (its one-off"
         " build time is `index ms`). `exact` = default rule (any-angle search + funnel);"
-        " `midpoint` = the seed's rule (shortest polyline through portal midpoints, then funnel).",
+        " `midpoint` = the portal-midpoint rule (shortest polyline through portal midpoints, then"
+        " funnel).",
         "",
         "| map | polytopes | portals | map ms | index ms | exact median ms | p90 | max |"
         " target | midpoint median ms | q median / max | expanded median |",

@@ -1,4 +1,4 @@
-"""Peer planners for benchmark/run_benchmark.py, run on the same maps and start/goal pairs.
+"""Peer planners for the benchmark (bench_run.py), run on the same maps and start/goal pairs.
 
 None of these is a dependency of the package: they are pinned in
 ``benchmark/requirements-bench.txt`` and installed on demand by :func:`ensure_peers`.
@@ -280,7 +280,7 @@ class GcsPeer:
 
     def plan(self, start, goal, regions=None) -> PeerResult:
         """Solve from ``start`` to ``goal``; ``regions``: optional polytope indices (into the
-        map) to restrict the graph to (see :func:`ellipse_regions`)."""
+        map) to restrict the graph to (see :func:`corridor_regions`)."""
         import logging
 
         from pydrake.geometry.optimization import GraphOfConvexSetsOptions, Point

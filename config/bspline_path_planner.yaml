@@ -1,36 +1,41 @@
-# bspline_path_planner_node: documented defaults (metres, seconds).
-# Loaded by launch/bspline_path_planner.launch.
-# --- polytope map, when the node builds its own (see config/poly_map_construct.yaml)
-safety_offset: 0.2
-min_obstacle_area: 0.0
-unknown_as_obstacle: true
-decomposition: hm
-join_style: mitre
-quad_segs: 4
-# --- polytope sequence (polytope_planner.sequence.SequenceOptions)
-max_move: 1.0               # furthest a start/goal is moved onto the free space, m
-goal_other_region: move     # move | error: a goal in a region the start cannot reach
-rule: shortest              # shortest (exact corridor) | midpoint (the seed's rule)
-move_margin: 1.0e-06        # a moved point ends this far inside its polytope, m
-zone_tol: 1.0e-09           # point-in-polytope tolerance, m
-# --- B-spline path (polytope_planner.path_planner.PathOptions)
-degree: 3                   # 1..5
-method: bezier_guarantee    # bezier_guarantee | bezier_min | bspline_guarantee
-solver: ipopt               # ipopt | ipm | highs | pyomo_ipopt | pyomo_highs
-sample_spacing: 0.05        # spacing of the path poses, m
-time_limit: 1.0             # s; beyond it the algebraic feasible path is returned
-tol: 1.0e-09                # solver tolerance
-margin: 1.0e-07             # half-spaces tightened by this, m (round-off stays inside)
-intervals: paper            # paper | length (extra intervals where the corridor is long)
-heading_min_length: 0.25    # leg along a start/goal heading, m (about the turning radius)
-smoothing: 0.1              # corner rounding scale of the int |z''|^2 regulariser, m (0: off)
+# bspline_path_planner_node: its parameters with their defaults (metres, seconds).
+# Generated from the option tables (polytope_planner/options.py and
+# polytope_planner/ros/params.py): edit those, then run
+#   python -m polytope_planner.ros.params config
+# --- polytope map, when the node builds its own (MapBuildOptions)
+safety_offset: 0.2          # clearance o_p kept from every obstacle, m
+# rdp_outer:                # RDP tolerance of the workspace boundary (None: half a cell), m
+# rdp_inner:                # RDP tolerance of the obstacle boundaries (None: half a cell), m
+min_obstacle_area: 0.0      # obstacle components smaller than this are ignored (0: none; unsafe near them), m^2
+# min_region_area:          # eroded free regions smaller than this are dropped (None: 4 cells), m^2
+unknown_as_obstacle: true   # unknown cells are obstacles
+decomposition: hm           # convex partition: CDT + Hertel-Mehlhorn, or its triangles (hm | triangles)
+join_style: mitre           # joins of the offset (mitre | round)
+quad_segs: 4                # segments per quarter circle of round joins
+# --- polytope sequence (SequenceOptions)
+max_move: 1.0               # furthest a start or goal may be moved onto the polytope map (inf: no bound), m
+goal_other_region: move     # a goal in another region: moved into the start's region, or an error (move | error)
+rule: shortest              # the corridor holding the shortest path, or the portal-midpoint rule (shortest | midpoint)
+move_margin: 1.0e-06        # how far inside its polytope a moved point is put, m
+zone_tol: 1.0e-09           # a point this close to a polytope's half-spaces is inside it, m
+# --- B-spline path (PathOptions)
+degree: 3                   # B-spline degree d
+method: bezier_guarantee    # how the control points are kept in the polytopes (bezier_guarantee | bezier_min | bspline_guarantee)
+solver: ipopt               # QP back-end (ipopt | ipm | highs | pyomo_ipopt | pyomo_highs)
+sample_spacing: 0.05        # spacing of the returned path points along the curve, m
+time_limit: 1.0             # solver time limit; beyond it the algebraic feasible point is returned, s
+tol: 1.0e-09                # solver tolerance (IPOPT tol)
+margin: 1.0e-07             # half-spaces tightened by this against solver round-off, m
+heading_min_length: 0.25    # length of the first / last leg along a heading (about the turning radius), m
+intervals: paper            # Bezier intervals: a fixed number per polytope, or in proportion to length (paper | length)
+smoothing: 0.1              # curvature regulariser length l (0: the paper's objective), m
 # --- node
-global_frame: map
-robot_base_frame: base_link
-tf_timeout: 0.2             # s
-use_polytope_map_topic: false   # true: take poly_map_construct's map instead of building
-polytope_map_topic: poly_map_construct/polytope_map
-polytope_map_timeout: 3.0       # s; without that polytope map by then, build our own
-replan_on_map_change: false     # re-plan the last goal when a new map arrives
-use_start_heading: false        # leave along the robot's yaw
-use_goal_heading: false         # arrive along the goal's yaw
+global_frame: map           # frame of the published maps and plans when the grid has none
+robot_base_frame: base_link # the robot's frame in tf
+tf_timeout: 0.2             # longest wait for a tf lookup, s
+use_polytope_map_topic: false # take poly_map_construct's polytope map instead of building one
+polytope_map_topic: poly_map_construct/polytope_map # topic of that polytope map
+polytope_map_timeout: 3.0   # without that polytope map of the current grid by then, build our own, s
+replan_on_map_change: false # plan the last goal again when a new map is ready
+use_start_heading: false    # goals and make_plan leave along the robot's yaw (plan_path: per request)
+use_goal_heading: false     # goals and make_plan arrive along the goal's yaw (plan_path: per request)

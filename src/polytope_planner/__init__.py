@@ -1,8 +1,10 @@
 """polytope_planner: B-spline paths certified inside convex polytopes of the free space.
 
 The core (every module of this package except :mod:`polytope_planner.ros`) never imports rospy.
-Pipeline stages, one module each: :mod:`gridmap` -> :mod:`map_builder` (a
-:class:`~polytope_planner.maps.polytope_map.PolytopeMap`) -> :mod:`sequence` -> :mod:`path_planner`.
+Pipeline stages, one folder each: :mod:`~polytope_planner.maps` (occupancy grid -> polytope map)
+-> :mod:`~polytope_planner.sequence` (polytope sequence) -> :mod:`~polytope_planner.path`
+(certified B-spline path); :mod:`~polytope_planner.planner` composes them, with the options of
+:mod:`~polytope_planner.options`.
 """
 
 __version__ = "0.1.0"

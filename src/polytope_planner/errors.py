@@ -19,7 +19,6 @@ __all__ = [
     "PointTooFarError",
     "NoSequenceError",
     "GoalUnreachableError",
-    "OptimisationError",
     "CertificateError",
 ]
 
@@ -101,12 +100,6 @@ class GoalUnreachableError(NoSequenceError):
     """The goal lies in a region not connected to the start's (and moving it was refused)."""
 
     code = 23
-
-
-class OptimisationError(PolytopePlannerError):
-    """The path optimisation failed and no fall-back could produce a path."""
-
-    code = 30
 
 
 class CertificateError(PolytopePlannerError):

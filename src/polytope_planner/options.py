@@ -219,7 +219,7 @@ def _num(**kw):
 
 def _solver(value, name):
     choice(value, name, SOLVERS)
-    from .path.problem import require_solver  # the optional packages, checked lazily
+    from .path.solvers import require_solver  # the optional packages, checked lazily
 
     require_solver(value)
     return value

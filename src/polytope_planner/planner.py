@@ -1,8 +1,9 @@
 """Facade: occupancy grid -> polytope map -> polytope sequence -> certified B-spline path.
 
-:class:`PolytopePlanner` holds one grid and its polytope map (immutable once built, so several
-threads may plan on it) and answers :meth:`PolytopePlanner.plan` queries. Every stage lives in
-its own module; this one only composes them and times them.
+:class:`PolytopePlanner` holds one grid, its polytope map and the map's :class:`MapIndex` (all
+immutable once built, so several threads may plan on them) and answers
+:meth:`PolytopePlanner.plan` queries. Every stage lives in its own folder; this module only
+composes them and times them.
 
 >>> from polytope_planner.maps.mapgen import demo_map
 >>> planner = PolytopePlanner(demo_map())
@@ -10,20 +11,22 @@ its own module; this one only composes them and times them.
 """
 
 import dataclasses
-import time
 from dataclasses import dataclass, field
 from typing import Dict, Optional
 
 import numpy as np
 
-from .errors import InvalidPointError, PolytopePlannerError
-from .maps.builder import MapBuildOptions, build_polytope_map
+from .errors import PolytopePlannerError
+from .maps.builder import build_polytope_map
 from .maps.gridmap import GridMap, load_map_yaml
 from .maps.polytope_map import PolytopeMap
-from .path.plan import BSplinePath, PathOptions, plan_path
-from .sequence import PolytopeSequence, SequenceOptions, find_sequence, prepare
+from .options import MapBuildOptions, PathOptions, SequenceOptions, from_flat_dict, point
+from .path.corridor import ConvexSetCache
+from .path.plan import BSplinePath, plan_path
+from .sequence import PolytopeSequence, SequenceIndex, find_sequence
+from .timing import Stopwatch
 
-__all__ = ["PlannerConfig", "PlanResult", "PolytopePlanner", "as_point"]
+__all__ = ["MapIndex", "PlannerConfig", "PlanResult", "PolytopePlanner"]
 
 
 @dataclass(frozen=True)
@@ -41,13 +44,11 @@ class PlannerConfig:
         Each key goes to the stage whose options have a field of that name; unknown keys are
         ignored by this function (the caller decides whether to warn).
         """
-        parts = {}
-        for name, klass in (("map", MapBuildOptions), ("sequence", SequenceOptions)):
-            names = {f.name for f in dataclasses.fields(klass)}
-            parts[name] = klass(**{k: v for k, v in params.items() if k in names})
-        names = {f.name for f in dataclasses.fields(PathOptions)}
-        parts["path"] = PathOptions(**{k: v for k, v in params.items() if k in names})
-        return cls(**parts)
+        return cls(
+            map=from_flat_dict(MapBuildOptions, params)[0],
+            sequence=from_flat_dict(SequenceOptions, params)[0],
+            path=from_flat_dict(PathOptions, params)[0],
+        )
 
 
 @dataclass(frozen=True)
@@ -68,17 +69,18 @@ class PlanResult:
         return self.sequence.goal
 
 
-def as_point(p, name="point") -> np.ndarray:
-    """A finite (2,) float array from any 2-sequence; raises InvalidPointError otherwise."""
-    try:
-        a = np.asarray(p, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise InvalidPointError("%s %r is not a 2D point" % (name, p)) from exc
-    if a.shape != (2,):
-        raise InvalidPointError("%s %r is not a 2D point" % (name, p))
-    if not np.all(np.isfinite(a)):
-        raise InvalidPointError("%s %s is not finite" % (name, a.tolist()))
-    return a
+class MapIndex:
+    """What the queries need from one polytope map, derived once; the map is never modified.
+
+    Holds the sequence search's index (:class:`~polytope_planner.sequence.SequenceIndex`) and
+    the corridor's convex sets (:class:`~polytope_planner.path.corridor.ConvexSetCache`). Like
+    the map, it may be shared by several threads.
+    """
+
+    def __init__(self, pmap: PolytopeMap):
+        self.pmap = pmap
+        self.sequence = SequenceIndex(pmap)
+        self.convex_sets = ConvexSetCache(pmap)
 
 
 class PolytopePlanner:
@@ -100,12 +102,11 @@ class PolytopePlanner:
     ):
         self.grid = grid
         self.config = config or PlannerConfig()
-        t0 = time.perf_counter()
+        watch = Stopwatch()
         self.pmap = pmap if pmap is not None else build_polytope_map(grid, self.config.map)
-        self.map_ms = (time.perf_counter() - t0) * 1e3 if pmap is None else 0.0
-        t1 = time.perf_counter()
-        prepare(self.pmap)  # the per-map query index, so that no query pays for it
-        self.index_ms = (time.perf_counter() - t1) * 1e3
+        self.map_ms = watch.lap("map") if pmap is None else 0.0
+        self.index = MapIndex(self.pmap)  # so that no query pays for it
+        self.index_ms = watch.lap("index")
 
     @classmethod
     def from_yaml(cls, path: str, config: Optional[PlannerConfig] = None) -> "PolytopePlanner":
@@ -119,7 +120,7 @@ class PolytopePlanner:
         Uses two neighbouring polytopes of the primary region; does nothing on a map without
         one. Never raises a PolytopePlannerError.
         """
-        t0 = time.perf_counter()
+        watch = Stopwatch()
         for portal in self.pmap.portals:
             a, b = self.pmap.polytopes[portal.i], self.pmap.polytopes[portal.j]
             if a.region == b.region == self.pmap.primary_region:
@@ -128,7 +129,7 @@ class PolytopePlanner:
                 except PolytopePlannerError:
                     continue
                 break
-        return (time.perf_counter() - t0) * 1e3
+        return watch.elapsed()
 
     def plan(
         self,
@@ -145,20 +146,22 @@ class PolytopePlanner:
         Returns a :class:`PlanResult`; raises a
         :class:`~polytope_planner.errors.PolytopePlannerError` subclass on failure.
         """
-        t0 = time.perf_counter()
-        start = as_point(start, "start")
-        goal = as_point(goal, "goal")
+        watch = Stopwatch()
+        start = point(start, "start")
+        goal = point(goal, "goal")
         options = path_options or self.config.path
         if overrides:
             options = dataclasses.replace(options, **overrides)
-        seq = find_sequence(self.pmap, start, goal, sequence_options or self.config.sequence)
-        t1 = time.perf_counter()
-        path = plan_path(self.pmap, seq, self.grid, options)
-        t2 = time.perf_counter()
-        timings = {
-            "map": self.map_ms,
-            "sequence": (t1 - t0) * 1e3,
-            "optimisation": (t2 - t1) * 1e3,
-            "total": (t2 - t0) * 1e3,
-        }
+        seq = find_sequence(
+            self.pmap,
+            start,
+            goal,
+            sequence_options or self.config.sequence,
+            index=self.index.sequence,
+        )
+        watch.lap("sequence")
+        path = plan_path(self.pmap, seq, self.grid, options, sets=self.index.convex_sets)
+        watch.lap("optimisation")
+        timings = {"map": self.map_ms}
+        timings.update(watch.timings())
         return PlanResult(sequence=seq, path=path, timings_ms=timings, path_options=options)

@@ -123,7 +123,7 @@ class TestPlannerNodes(unittest.TestCase):
         self.assertEqual(path_msg.header.frame_id, "map")
         xy = np.array([[p.pose.position.x, p.pose.position.y] for p in path_msg.poses])
         # clearance against the grid, checked here and independently of the planner
-        o_p = self.pmap.params["safety_offset"]
+        o_p = self.pmap.safety_offset
         clearance = self.grid.clearance(xy)
         self.assertGreaterEqual(float(clearance.min()), o_p - self.grid.resolution)
         if start is not None:
@@ -142,6 +142,8 @@ class TestPlannerNodes(unittest.TestCase):
         robot = None if got.params.get("robot") is None else tuple(got.params["robot"])
         ref = build_polytope_map(self.grid, dataclasses.replace(self.config.map, robot=robot))
         self.assertEqual(got.primary_region, ref.primary_region)
+        self.assertEqual(got.safety_offset, ref.safety_offset)
+        self.assertEqual(got.safety_offset, self.config.map.safety_offset)
         self.assertEqual(len(got), len(ref))
         self.assertEqual(len(got.portals), len(ref.portals))
         for a, b in zip(got.polytopes, ref.polytopes):
@@ -152,10 +154,10 @@ class TestPlannerNodes(unittest.TestCase):
             self.assertEqual((a.i, a.j, a.edge_i, a.edge_j), (b.i, b.j, b.edge_i, b.edge_j))
         arr = self.polygons.wait()
         self.assertIsNotNone(arr, "no PolygonArray on ~polytopes")
-        self.assertEqual(len(arr.polygons), len(ref))
-        self.assertEqual(list(arr.labels), [int(p.region) for p in ref.polytopes])
-        for poly, p in zip(arr.polygons, ref.polytopes):
-            xy = np.array([[q.x, q.y] for q in poly.polygon.points])
+        polygons, labels = conv.polygon_array_to_polygons(arr)
+        self.assertEqual(len(polygons), len(ref))
+        self.assertEqual(labels, [int(p.region) for p in ref.polytopes])
+        for xy, p in zip(polygons, ref.polytopes):
             np.testing.assert_allclose(xy, p.vertices, atol=1e-5)  # Point32 is float32
         markers = self.markers.wait()
         self.assertIsNotNone(markers)
@@ -208,7 +210,7 @@ class TestPlannerNodes(unittest.TestCase):
             self.assertGreater(len(resp.control_points), degree)
             self.assertIn(resp.method, ("bezier_min", "bezier_guarantee", "bspline_guarantee"))
             self.assertGreaterEqual(
-                resp.min_clearance, self.pmap.params["safety_offset"] - self.grid.resolution
+                resp.min_clearance, self.pmap.safety_offset - self.grid.resolution
             )
             self.assertGreater(resp.total_ms, 0.0)
 

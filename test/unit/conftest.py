@@ -20,12 +20,15 @@ settings.register_profile(
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
-from shared_maps import MAPS_DIR, SHARED_MAPS  # noqa: E402  (one table with the benchmarks)
+# one table with the benchmarks; tests import these names from conftest
+from polytope_planner.testing.shared_maps import MAPS_DIR, SHARED_MAPS, map_path  # noqa: E402
+
+__all__ = ["MAPS_DIR", "REPO", "SHARED_MAPS", "shared_map_path"]
 
 
 def shared_map_path(name):
     """Absolute yaml path of a shared map; skips the test when ../shared/maps is absent."""
-    path = os.path.join(MAPS_DIR, SHARED_MAPS[name])
+    path = map_path(name)
     if not os.path.exists(path):
         pytest.skip("shared map %s not found at %s (set POLYTOPE_PLANNER_MAPS)" % (name, path))
     return path

@@ -1,8 +1,9 @@
 """Independent checks of a PolytopeMap against its grid (used by the map builder tests).
 
-Nothing here uses the builder's geometry code: clearance is recomputed from the grid with a
-distance transform (cheap lower bound) and, where that bound is not conclusive, by brute force
-over the obstacle cell squares around each sample point.
+The checks use none of the builder's geometry code: clearance is recomputed from the grid
+with a distance transform (cheap lower bound) and, where that bound is not conclusive, by
+brute force over the obstacle cell squares around each sample point. Only :func:`check_all`
+also compares the polytopes with the builder's own eroded free space (which they must tile).
 """
 
 import math
@@ -10,6 +11,11 @@ import math
 import cv2
 import numpy as np
 import shapely
+
+from polytope_planner.maps.free_space import eroded_free_space
+
+#: worst clearance loss (cells) the builder documents: RDP tolerance + sqrt(2)/2 - 1/2
+STAIRCASE_LOSS = math.sqrt(0.5) - 0.5
 
 
 def obstacle_mask(grid, unknown_as_obstacle=True):
@@ -213,3 +219,32 @@ def grid_eroded_coverage(pmap, grid, safety_offset, margin_cells, unknown_as_obs
     covered = np.zeros(len(pts), dtype=bool)
     covered[hit_pt] = True
     return float(covered.mean()), len(pts)
+
+
+def allowed_loss(opts, res):
+    """Clearance loss (cells) the builder allows with the options ``opts`` at ``res``."""
+    rdp = max(opts.resolved(res)["rdp_outer"], opts.resolved(res)["rdp_inner"]) / res
+    return rdp + STAIRCASE_LOSS + 2e-4  # + collinear-vertex removal and snapping
+
+
+def check_all(pmap, grid, opts):
+    """Every property of a polytope map built from ``grid`` with ``opts``; returns the worst
+    clearance (cells)."""
+    check_polytopes(pmap)
+    check_disjoint(pmap)
+    check_portals(pmap, edge_to_edge=True)
+    check_regions(pmap)
+    worst = check_clearance(
+        pmap,
+        grid,
+        opts.safety_offset,
+        allowed_loss(opts, grid.resolution),
+        opts.unknown_as_obstacle,
+    )
+    # the polytopes tile the eroded free space exactly
+    union = shapely.union_all(polytope_geoms(pmap))
+    free = shapely.union_all(eroded_free_space(grid, opts))
+    assert shapely.symmetric_difference(union, free).area <= 1e-7 * max(free.area, 1e-12)
+    assert pmap.stats["n_unmatched_interior_edges"] == 0
+    assert pmap.safety_offset == opts.safety_offset
+    return worst

@@ -27,14 +27,13 @@ EXTRA_CLEARANCE = 0.15
 
 def reference_maps():
     """(name, grid) of the demo map and of every shared map present on this machine."""
-    from shared_maps import MAPS_DIR, SHARED_MAPS
-
     from polytope_planner.maps.gridmap import load_map_yaml
     from polytope_planner.maps.mapgen import demo_map
+    from polytope_planner.testing.shared_maps import SHARED_MAPS, map_path
 
     out = [("demo_map", demo_map())]
     for name in sorted(SHARED_MAPS):
-        path = os.path.join(MAPS_DIR, SHARED_MAPS[name])
+        path = map_path(name)
         if os.path.exists(path):
             out.append((name, load_map_yaml(path)))
     return out
@@ -73,7 +72,6 @@ def compute():
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, HERE)
     sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(HERE)), "src"))
     results = compute()
     lines = []

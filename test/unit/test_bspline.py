@@ -1,4 +1,4 @@
-"""Clamped uniform B-splines, their Bezier form and the cost Gram matrix (notes §2, §3, §5)."""
+"""Clamped uniform B-splines, their Bezier form and the cost Gram matrix (paper (9)-(17))."""
 
 import numpy as np
 import pytest
@@ -30,7 +30,7 @@ def test_knots_are_clamped_uniform(d):
 @pytest.mark.parametrize("bad", [0, 6, 9, -1, 2.5, True, "3", None])
 def test_bad_degree_is_rejected(bad):
     with pytest.raises(InvalidParameterError, match="degree"):
-        bs.validate_degree(bad)
+        bs.clamped_uniform_knots(8, bad)
 
 
 def test_too_few_control_points_is_rejected():

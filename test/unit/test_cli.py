@@ -8,7 +8,6 @@ from conftest import SHARED_MAPS, shared_map_path
 
 from polytope_planner.app.cli import main
 from polytope_planner.planner import PlannerConfig, PolytopePlanner
-from polytope_planner.sequence import find_suitable_zone
 
 JSON_KEYS = {
     "polytopes",
@@ -37,6 +36,7 @@ def test_demo_plan_json_and_plot(tmp_path, capsys):
     res = json.loads(out.read_text())
     assert JSON_KEYS <= set(res)
     assert set(res["timings_ms"]) >= {"map", "sequence", "optimisation", "total"}
+    assert res["path_timings_ms"] and all(v >= 0 for v in res["path_timings_ms"].values())
     assert res["status"] == 0 and res["method"] == "bezier_guarantee"
     path = np.array(res["path"])
     np.testing.assert_allclose(path[0], res["start_used"], atol=1e-9)
@@ -82,7 +82,7 @@ def test_every_shared_map(name, tmp_path, capsys):
     planner = PolytopePlanner.from_yaml(yaml_path, PlannerConfig())
     prim = [p for p in planner.pmap.polytopes if p.region == planner.pmap.primary_region]
     a, b = sorted(prim, key=lambda p: -p.area)[:2]
-    assert find_suitable_zone(planner.pmap, a.centroid) is not None
+    assert a.contains(a.centroid) and b.contains(b.centroid)
     args = [
         yaml_path,
         "--load-polytopes",
@@ -111,3 +111,24 @@ def test_errors_are_one_line_and_non_zero(tmp_path, capsys):
     code = main(["--demo", "--degree", "9", "--start", "0.6", "3.6", "--goal", "9.3", "6.8"])
     err = capsys.readouterr().err
     assert code != 0 and "degree" in err
+
+
+def test_every_cli_option_reaches_the_plan(tmp_path):
+    """Flags generated from the option tables (here ones added with them: --max-move,
+    --time-limit) set the options the plan uses."""
+    out = tmp_path / "r.json"
+    args = ["--demo", "--json", str(out), "--time-limit", "2.5", "--max-move", "0.5"]
+    args += ["--decomposition", "triangles", "--degree", "2"]
+    assert main(args) == 0
+    res = json.loads(out.read_text())
+    assert res["map_params"]["decomposition"] == "triangles" and res["degree"] == 2
+    code = main(["--demo", "--time-limit", "-1"])
+    assert code != 0
+
+
+def test_summary_prints_the_timings_the_core_reports(capsys):
+    assert main(["--demo"]) == 0
+    text = capsys.readouterr().out
+    line = [t for t in text.splitlines() if t.startswith("timings (ms)")][0]
+    for key in ("sequence", "optimisation", "total", "map"):
+        assert key in line

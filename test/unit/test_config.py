@@ -1,67 +1,50 @@
-"""config/*.yaml documents the real defaults: every key is a parameter a node reads, with the
-core's default value (so the documentation cannot drift from the code)."""
+"""config/*.yaml documents the real defaults: each file is rendered from the node's option
+tables (polytope_planner.options and polytope_planner.ros.params), so every key is a
+parameter the node reads, with the default the code uses."""
 
-import dataclasses
 import os
 
 import pytest
 import yaml
 from conftest import REPO
 
-from polytope_planner.planner import PlannerConfig
+from polytope_planner.ros import params as rp
 
-NODE_KEYS = {
-    "poly_map_construct.yaml": {
-        "robot_pose_source": "tf",
-        "global_frame": "map",
-        "robot_base_frame": "base_link",
-        "tf_timeout": 0.2,
-    },
-    "bspline_path_planner.yaml": {
-        "global_frame": "map",
-        "robot_base_frame": "base_link",
-        "tf_timeout": 0.2,
-        "use_polytope_map_topic": False,
-        "polytope_map_topic": "poly_map_construct/polytope_map",
-        "polytope_map_timeout": 3.0,
-        "replan_on_map_change": False,
-        "use_start_heading": False,
-        "use_goal_heading": False,
-    },
-}
+CONFIGURED = [node for node in rp.NODES if node.config]
 
 
-def core_defaults():
-    cfg = PlannerConfig()
-    return {
-        f.name: getattr(opts, f.name)
-        for opts in (cfg.map, cfg.sequence, cfg.path)
-        for f in dataclasses.fields(opts)
-    }
+def read(node):
+    with open(os.path.join(REPO, "config", node.config)) as f:
+        return f.read()
 
 
-@pytest.mark.parametrize("name", sorted(NODE_KEYS))
-def test_config_yaml_matches_defaults(name):
-    with open(os.path.join(REPO, "config", name)) as f:
-        params = yaml.safe_load(f)
-    core = core_defaults()
-    for key, value in params.items():
-        if key in NODE_KEYS[name]:
-            assert value == NODE_KEYS[name][key], key
-        else:
-            assert key in core, "%s: %r is not a parameter" % (name, key)
-            assert value == core[key], "%s: %s = %r, the core's default is %r" % (
-                name,
-                key,
-                value,
-                core[key],
-            )
+@pytest.mark.parametrize("node", CONFIGURED, ids=lambda n: n.config)
+def test_config_yaml_is_rendered_from_the_tables(node):
+    assert read(node) == rp.render_yaml(node), (
+        "config/%s is stale: run `PYTHONPATH=src python -m polytope_planner.ros.params config`"
+        % node.config
+    )
 
 
-def test_node_defaults_match_this_test():
-    pytest.importorskip("rospy")
-    pytest.importorskip("polytope_planner.msg", reason="generated messages need the devel space")
-    from polytope_planner.ros import bspline_path_planner, poly_map_construct
+@pytest.mark.parametrize("node", CONFIGURED, ids=lambda n: n.config)
+def test_config_yaml_values_are_the_defaults(node):
+    """What rosparam loads: the table's defaults (an unset default is a commented line)."""
+    loaded = yaml.safe_load(read(node))
+    table = rp.parameter_table(node)
+    assert loaded == {s.name: s.default for s in table if s.default is not None}
+    unset = [s.name for s in table if s.default is None]
+    for name in unset:
+        assert "\n# %s:" % name in read(node)
 
-    assert poly_map_construct.NODE_DEFAULTS == NODE_KEYS["poly_map_construct.yaml"]
-    assert bspline_path_planner.NODE_DEFAULTS == NODE_KEYS["bspline_path_planner.yaml"]
+
+@pytest.mark.parametrize("node", CONFIGURED, ids=lambda n: n.config)
+def test_launch_file_loads_the_config(node):
+    launch = os.path.join(REPO, "launch", node.config.replace(".yaml", ".launch"))
+    with open(launch) as f:
+        assert "config/%s" % node.config in f.read()
+
+
+def test_params_command_writes_the_configs(tmp_path):
+    assert rp.main([str(tmp_path)]) == 0
+    for node in CONFIGURED:
+        assert (tmp_path / node.config).read_text() == read(node)

@@ -165,3 +165,10 @@ def test_random_polygons_with_holes(seed):
         assert g.is_valid and g.convex_hull.area == pytest.approx(g.area, rel=1e-9, abs=1e-12)
         areas.append(g.area)
     assert sum(areas) == pytest.approx(poly.area, rel=1e-9)
+
+
+def test_unknown_method_lists_the_valid_ones():
+    from polytope_planner.errors import InvalidParameterError
+
+    with pytest.raises(InvalidParameterError, match="bayazit.*hm, triangles"):
+        convex_partition(np.array([shapely.box(0, 0, 1, 1)], dtype=object), "bayazit")

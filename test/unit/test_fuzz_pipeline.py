@@ -18,7 +18,7 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from polytope_planner.errors import CertificateError, OptimisationError, PolytopePlannerError
+from polytope_planner.errors import CertificateError, PolytopePlannerError
 from polytope_planner.maps.gridmap import GridMap
 from polytope_planner.maps.mapgen import random_map
 from polytope_planner.planner import PlannerConfig, PolytopePlanner
@@ -173,7 +173,7 @@ def test_fuzz_pipeline(grid, offset, start, goal, degree, method):
     g = concrete(goal, grid, planner.pmap)
     try:
         result = planner.plan(s, g)
-    except (CertificateError, OptimisationError):
+    except CertificateError:
         raise  # the guarantee says a certified path always exists: this is a bug
     except PolytopePlannerError as exc:
         event("plan: %s" % type(exc).__name__)

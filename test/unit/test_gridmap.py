@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import MAPS_DIR, shared_map_path
 
-from polytope_planner.errors import InvalidMapError, MapFileError
+from polytope_planner.errors import InvalidMapError, InvalidParameterError, MapFileError
 from polytope_planner.maps.gridmap import (
     GridMap,
     grid_from_image,
@@ -305,6 +305,19 @@ def test_grid_from_occupancy_order_and_thresholds():
 def test_grid_from_occupancy_bad_input(args, match):
     with pytest.raises(InvalidMapError, match=match):
         grid_from_occupancy(*args)
+
+
+def test_validation_messages_name_the_value():
+    with pytest.raises(InvalidMapError, match=r"resolution must be a number > 0 \(m/cell\)"):
+        grid_from_occupancy([0] * 4, 2, 2, "abc")
+    with pytest.raises(InvalidMapError, match="origin yaw"):
+        grid_from_occupancy([0] * 4, 2, 2, 0.05, (0.0, 0.0, "x"))
+    with pytest.raises(InvalidMapError, match="origin"):
+        grid_from_occupancy([0] * 4, 2, 2, 0.05, 3.0)
+    g = grid_from_occupancy([0] * 4, 2, 2, "0.5", ("1", 2))  # numbers as strings, no yaw
+    assert g.resolution == 0.5 and g.origin == (1.0, 2.0, 0.0)
+    with pytest.raises(InvalidParameterError, match="occupied_thresh.*<= 100, got 101"):
+        grid_from_occupancy([0] * 4, 2, 2, 0.05, occupied_thresh=101)
 
 
 def test_gridmap_validation():

@@ -1,4 +1,4 @@
-"""Start and goal headings (issue 10): the path leaves along the robot's heading and arrives
+"""Start and goal headings: the path leaves along the robot's heading and arrives
 along the goal's, the heading constraints keep the problem a feasible convex QP, and a
 heading that cannot be honoured is dropped (and said so), never a failed or invalid plan."""
 
@@ -9,7 +9,7 @@ import pytest
 from conftest import SHARED_MAPS
 from hypothesis import given
 from hypothesis import strategies as st
-from test_path_planner import (
+from path_cases import (
     GUARANTEED,
     check_path,
     failing_solver,
@@ -22,12 +22,16 @@ from test_path_planner import (
 
 from polytope_planner.errors import CertificateError, InvalidParameterError
 from polytope_planner.maps.polytope_map import Polytope, PolytopeMap
+from polytope_planner.options import METHODS
 from polytope_planner.path import plan as pp
-from polytope_planner.path import problem as op
 from polytope_planner.path.certificate import certify_path
 from polytope_planner.path.corridor import build_corridor
+from polytope_planner.path.headings import HEADING_FLOOR, plan_heading_legs
+from polytope_planner.path.layout import extra_points_by_length
 from polytope_planner.path.plan import PathOptions, plan_path
-from polytope_planner.path.problem import build_problem, plan_heading_legs, solve_problem
+from polytope_planner.path.problem import ProblemSpec, build_problem
+from polytope_planner.path.solvers import solve_problem, solver_unavailable
+from polytope_planner.path.solvers.pyomo_model import build_pyomo_model, qp_from_pyomo
 
 
 def angle_diff(a, b):
@@ -129,11 +133,9 @@ def test_kept_headings_keep_a_feasible_point(q, seed, d, method, hs, hg, length,
     cor = build_corridor(pm, range(q))
     extra = None
     if intervals and q > 1:
-        extra = op.extra_points_by_length(cor, d, s, g, min_intervals=4 * d)
-    problem = build_problem(
-        cor, s, g, d, method, start_heading=hs, goal_heading=hg, heading_min_length=length,
-        extra=extra,
-    )  # fmt: skip
+        extra = extra_points_by_length(cor, d, s, g, min_intervals=4 * d)
+    legs = plan_heading_legs(cor, method, s, g, hs, hg, length)
+    problem = build_problem(cor, s, g, ProblemSpec(d, method, extra=extra, heading_legs=legs))
     x = problem.x_feasible
     assert x is not None
     assert problem.max_violation(x) <= 1e-12
@@ -146,10 +148,10 @@ def test_kept_headings_keep_a_feasible_point(q, seed, d, method, hs, hg, length,
         assert "headings" in cert.checks and cert.heading_error <= 1e-6
     for leg in problem.heading_legs:
         assert leg is not None
-        assert leg.length is None or leg.length >= op.HEADING_FLOOR
+        assert leg.length is None or leg.length >= HEADING_FLOOR
 
 
-@pytest.mark.parametrize("method", op.METHODS)
+@pytest.mark.parametrize("method", METHODS)
 def test_headings_are_honoured_when_there_is_room(method):
     pm, s, g = rung_map(6, 9)
     seq = sequence(pm, range(6), s, g)
@@ -159,7 +161,7 @@ def test_headings_are_honoured_when_there_is_room(method):
         check_path(path, seq, opts)
         legs = plan_heading_legs(
             build_corridor(pm, seq.indices), path.method, s, g, hs, hg,
-            opts.heading_min_length, polyline=None, degree=3,
+            opts.heading_min_length, polyline=None,
         )  # fmt: skip
         for end, want, got, leg in (
             (0, hs, path.start_heading_honoured, legs[0]),
@@ -258,7 +260,7 @@ def test_shortened_leg_is_reported_but_not_a_fallback():
     assert path.start_heading_length >= 0.4 * (1 - 1e-6)
 
 
-@pytest.mark.parametrize("method", op.METHODS)
+@pytest.mark.parametrize("method", METHODS)
 def test_solver_failure_with_headings_drops_them(monkeypatch, method):
     calls = []
 
@@ -304,12 +306,12 @@ def test_certificate_checks_the_end_tangents():
 def test_pyomo_model_with_heading_rows_equals_the_direct_matrices():
     pyo = pytest.importorskip("pyomo.environ")
     pm, s, g = rung_map(5, 2)
-    problem = build_problem(
-        build_corridor(pm, range(5)), s, g, 3, "bezier_guarantee", start_heading=2.5,
-        goal_heading=0.4, smoothing=0.1,
-    )  # fmt: skip
+    cor = build_corridor(pm, range(5))
+    legs = plan_heading_legs(cor, "bezier_guarantee", s, g, 2.5, 0.4)
+    spec = ProblemSpec(3, "bezier_guarantee", smoothing=0.1, heading_legs=legs)
+    problem = build_problem(cor, s, g, spec)
     assert sum(~problem.ineq_tight) >= 4  # leg, run, no turning back, turn
-    qp = op.qp_from_pyomo(op.build_pyomo_model(problem), problem)
+    qp = qp_from_pyomo(build_pyomo_model(problem), problem)
     np.testing.assert_allclose(qp["Q"].toarray(), problem.Q.toarray(), rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(qp["f"], problem.f, rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(qp["A_in"].toarray(), problem.A_in.toarray(), atol=1e-12)
@@ -319,9 +321,9 @@ def test_pyomo_model_with_heading_rows_equals_the_direct_matrices():
     ref = solve_problem(problem, "ipopt")
     assert ref.ok
     for solver in ("ipm", "highs", "pyomo_ipopt"):
-        if op.solver_unavailable(solver):
+        if solver_unavailable(solver):
             continue
-        r = solve_problem(problem, solver)
+        r = solve_problem(problem, solver, time_limit=30.0)  # the first use imports Pyomo
         assert r.ok, (solver, r.status)
         assert problem.cost(r.x) == pytest.approx(problem.cost(ref.x), rel=1e-6), solver
     assert pyo is not None
@@ -340,10 +342,10 @@ def test_headings_on_the_shared_maps(name):
         opts = PathOptions(start_heading=hs, goal_heading=hg, time_limit=10.0)
         path = plan_path(pm, seq, grid, opts)
         check_path(path, seq, opts)
-        assert path.min_clearance >= pm.params["safety_offset"] - grid.resolution - 1e-9
+        assert path.min_clearance >= pm.safety_offset - grid.resolution - 1e-9
         legs = plan_heading_legs(
             build_corridor(pm, seq.indices, seq.portals), "bezier_guarantee", seq.start,
-            seq.goal, hs, hg, opts.heading_min_length, opts.margin, seq.polyline, 3,
+            seq.goal, hs, hg, opts.heading_min_length, opts.margin, seq.polyline,
         )  # fmt: skip
         assert path.start_heading_honoured == (legs[0].length is not None)
         assert path.goal_heading_honoured == (legs[1].length is not None)
@@ -368,7 +370,7 @@ def test_headings_on_the_shared_maps(name):
     q=st.integers(1, 8),
     seed=st.integers(0, 2**31),
     d=st.integers(1, 5),
-    method=st.sampled_from(op.METHODS),
+    method=st.sampled_from(METHODS),
     hs=st.one_of(st.none(), st.floats(-4.0, 4.0)),
     hg=st.one_of(st.none(), st.floats(-4.0, 4.0)),
     length=st.sampled_from((1e-3, 0.1, 0.25, 2.0)),

@@ -30,7 +30,7 @@ def plan_and_check(occ, resolution, origin, start_cells, goal_cells, offset_cell
     scale = max(1.0, float(np.abs(path.points).max()))
     np.testing.assert_allclose(path.points[0], start, atol=1e-9 * scale)
     np.testing.assert_allclose(path.points[-1], goal, atol=1e-9 * scale)
-    o_p = planner.pmap.params["safety_offset"]
+    o_p = planner.pmap.safety_offset
     assert grid.clearance(path.points).min() >= o_p - resolution * (1 + 1e-9)
     assert path.certificate is not None
     return planner, result

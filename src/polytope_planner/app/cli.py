@@ -3,6 +3,11 @@
 Without ``--start``/``--goal`` it builds and reports the polytope map only. Errors are one
 line on stderr and a non-zero exit code (the error's status code).
 
+Every stage option declared with ``cli=True`` in :mod:`polytope_planner.options` is a flag
+(``safety_offset`` -> ``--safety-offset``; :func:`option_flags`), checked by the options
+class itself; ``--unknown-free`` sets ``unknown_as_obstacle`` to false. ``--json`` writes
+:func:`polytope_planner.results.plan_result_to_dict`.
+
 Examples::
 
     polytope-plan --demo --plot demo.png
@@ -13,7 +18,8 @@ import argparse
 import json
 import math
 import sys
-import time
+import typing
+from dataclasses import fields
 
 import numpy as np
 
@@ -21,13 +27,65 @@ from .. import __version__
 from ..errors import PolytopePlannerError
 from ..maps.gridmap import load_map_yaml
 from ..maps.polytope_map import PolytopeMap
+from ..options import MapBuildOptions, OptionSpec, PathOptions, SequenceOptions, option_table
 from ..planner import PlannerConfig, PolytopePlanner
+from ..results import plan_result_to_dict
+from ..timing import Stopwatch
 
-__all__ = ["main", "build_parser", "result_to_dict"]
+__all__ = ["main", "build_parser", "option_flags", "result_to_dict"]
 
 #: start and goal of ``--demo`` (x, y, yaw in mapgen.demo_map(): bottom-left -> top-right room)
 DEMO_START = (0.6, 3.6, 0.0)
 DEMO_GOAL = (9.3, 6.8, 0.8)
+
+#: the stages whose options with ``cli=True`` become flags
+STAGES = (MapBuildOptions, SequenceOptions, PathOptions)
+
+#: switches of the command line itself that set an option: ``flag -> (option, value, help)``
+SWITCHES = {"--unknown-free": ("unknown_as_obstacle", False, "unknown cells are free")}
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def _value_type(annotation):
+    """``int``, ``float``, ``str`` or ``bool`` of a field annotation (``Optional[X]``: X)."""
+    args = [a for a in typing.get_args(annotation) if a is not type(None)]
+    return (
+        args[0] if typing.get_origin(annotation) is typing.Union and len(args) == 1 else annotation
+    )
+
+
+def _bool_arg(text: str) -> bool:
+    if text.lower() not in ("true", "false"):
+        raise argparse.ArgumentTypeError("expected true or false, got %r" % text)
+    return text.lower() == "true"
+
+
+def option_flags():
+    """``[(flag, OptionSpec, argparse type)]`` of every stage option declared with ``cli=True``."""
+    out = []
+    for klass in STAGES:
+        types = {f.name: _value_type(f.type) for f in fields(klass)}
+        for spec in option_table(klass):
+            if spec.cli:
+                kind = types[spec.name]
+                if kind not in (int, float, str, bool):
+                    raise TypeError(
+                        "option %s: no flag for %r (declare it cli=False)" % (spec.name, kind)
+                    )
+                out.append((_flag(spec.name), spec, _bool_arg if kind is bool else kind))
+    return out
+
+
+def _help(spec: OptionSpec) -> str:
+    text = spec.doc
+    if spec.choices:
+        text += ": " + " | ".join(spec.choices)
+    if spec.unit:
+        text += " (%s)" % spec.unit
+    return text if spec.default is None else text + "; default %s" % (spec.default,)
 
 
 def build_parser():
@@ -39,35 +97,30 @@ def build_parser():
     p.add_argument("--demo", action="store_true", help="use the package's generated demo map")
     p.add_argument("--start", nargs="+", type=float, metavar="X Y [YAW]", help="start, metres")
     p.add_argument("--goal", nargs="+", type=float, metavar="X Y [YAW]", help="goal, metres")
-    p.add_argument("--degree", type=int, help="B-spline degree (1..5)")
-    p.add_argument("--method", help="bezier_min | bezier_guarantee | bspline_guarantee")
-    p.add_argument("--solver", help="optimisation backend (see PathOptions)")
-    p.add_argument("--safety-offset", type=float, help="safety offset o_p, metres")
-    p.add_argument("--rdp-outer", type=float, help="RDP tolerance of the outer boundary, m")
-    p.add_argument("--rdp-inner", type=float, help="RDP tolerance of the obstacles, m")
-    p.add_argument("--decomposition", help="convex partition algorithm")
-    p.add_argument("--unknown-free", action="store_true", help="unknown cells count as free")
     p.add_argument("--plot", metavar="FILE.png", help="draw the map, sequence and path")
     p.add_argument("--hulls", action="store_true", help="with --plot: draw the Bezier hulls")
     p.add_argument("--json", metavar="FILE", help="write the full result as JSON")
     p.add_argument("--save-polytopes", metavar="FILE.npz", help="save the polytope map")
     p.add_argument("--load-polytopes", metavar="FILE.npz", help="reuse a saved polytope map")
     p.add_argument("--version", action="version", version="%(prog)s " + __version__)
+    options = p.add_argument_group("options (polytope_planner.options; unset: the default)")
+    for flag, spec, kind in option_flags():
+        options.add_argument(flag, type=kind, dest=spec.name, help=_help(spec))
+    for flag, (name, value, text) in SWITCHES.items():
+        options.add_argument(flag, action="store_true", help="%s (%s %s)" % (text, name, value))
     return p
 
 
 def _config(args):
-    m = {}
-    for key in ("safety_offset", "rdp_outer", "rdp_inner", "decomposition"):
-        if getattr(args, key) is not None:
-            m[key] = getattr(args, key)
-    if args.unknown_free:
-        m["unknown_as_obstacle"] = False
-    path = {}
-    for key in ("degree", "method", "solver"):
-        if getattr(args, key) is not None:
-            path[key] = getattr(args, key)
-    return PlannerConfig.from_dict(dict(m, **path))
+    """PlannerConfig of the option flags given (the others keep their defaults)."""
+    flat = {}
+    for _, spec, _ in option_flags():
+        if getattr(args, spec.name) is not None:
+            flat[spec.name] = getattr(args, spec.name)
+    for flag, (name, value, _) in SWITCHES.items():
+        if getattr(args, flag[2:].replace("-", "_")):
+            flat[name] = value
+    return PlannerConfig.from_dict(flat)
 
 
 def _pose(values, name):
@@ -78,60 +131,13 @@ def _pose(values, name):
     return values[:2], (values[2] if len(values) == 3 else None)
 
 
-def _list(a):
-    return None if a is None else np.asarray(a, dtype=float).tolist()
-
-
 def result_to_dict(planner, result=None, status=0, message="ok"):
-    """The JSON object of the command line (keys that do not apply are None)."""
-    pmap = planner.pmap
-    path = result.path if result is not None else None
-    seq = result.sequence if result is not None else None
-    timings = {"map": planner.map_ms, "sequence": None, "optimisation": None, "total": None}
-    if result is not None:
-        timings.update(result.timings_ms)
-    return {
-        "polytopes": [p.vertices.tolist() for p in pmap.polytopes],
-        "regions": [int(p.region) for p in pmap.polytopes],
-        "primary_region": int(pmap.primary_region),
-        "sequence": None if seq is None else [int(k) for k in seq.indices],
-        "start_used": None if seq is None else _list(seq.start),
-        "goal_used": None if seq is None else _list(seq.goal),
-        "start_move": None if seq is None else _move(seq.start_move),
-        "goal_move": None if seq is None else _move(seq.goal_move),
-        "corridor_length": None if seq is None else float(seq.length),
-        "degree": None if path is None else int(path.degree),
-        "method": None if path is None else path.method,
-        "requested_method": None if path is None else path.requested_method,
-        "fallback_reason": None if path is None else path.fallback_reason,
-        "control_points": None if path is None else _list(path.control_points),
-        "bezier_points": None if path is None else _list(path.bezier_points),
-        "path": None if path is None else _list(path.points),
-        "length": None if path is None else float(path.length),
-        "cost": None if path is None else float(path.cost),
-        "min_clearance": None if path is None else float(path.min_clearance),
-        "solver_status": None if path is None else path.solver_status,
-        "start_heading_honoured": None if path is None else bool(path.start_heading_honoured),
-        "goal_heading_honoured": None if path is None else bool(path.goal_heading_honoured),
-        "heading_reason": None if path is None else path.heading_reason,
-        "status": int(status),
-        "message": message,
-        "timings_ms": timings,
-        "map_params": pmap.params,
-        "map_timings_ms": pmap.timings_ms,
-        "map_stats": pmap.stats,
-    }
+    """The JSON object of ``--json``: :func:`polytope_planner.results.plan_result_to_dict`."""
+    return plan_result_to_dict(planner.pmap, result, planner.map_ms, status, message)
 
 
-def _move(move):
-    if move is None:
-        return None
-    return {
-        "original": _list(move.original),
-        "used": _list(move.used),
-        "distance": float(move.distance),
-        "reason": move.reason,
-    }
+def _steps(timings):
+    return ", ".join("%s %.1f" % (k, v) for k, v in timings.items() if k != "total")
 
 
 def _summary(planner, result):
@@ -142,11 +148,10 @@ def _summary(planner, result):
         % (len(pmap), len(pmap.portals), len(regions), pmap.primary_region, planner.map_ms),
     ]
     if pmap.timings_ms:
-        steps = ", ".join("%s %.1f" % (k, v) for k, v in pmap.timings_ms.items() if k != "total")
-        lines.append("  steps (ms) : " + steps)
+        lines.append("  steps (ms) : " + _steps(pmap.timings_ms))
     if result is None:
         return "\n".join(lines)
-    seq, path, t = result.sequence, result.path, result.timings_ms
+    seq, path = result.sequence, result.path
     for name, move in (("start", seq.start_move), ("goal", seq.goal_move)):
         if move is not None:
             lines.append(
@@ -159,40 +164,28 @@ def _summary(planner, result):
         "path         : %s degree %d, %d control points, length %.3f m, min clearance %.3f m"
         % (path.method, path.degree, len(path.control_points), path.length, path.min_clearance),
     ]
+    if path.timings_ms:
+        lines.append("  steps (ms) : " + _steps(path.timings_ms))
+    requested = result.path_options
     wanted = [
         "%s %s" % (name, "honoured" if ok else "NOT honoured")
         for name, want, ok in (
-            (
-                "start heading",
-                path_options_value(result, "start_heading"),
-                path.start_heading_honoured,
-            ),
-            (
-                "goal heading",
-                path_options_value(result, "goal_heading"),
-                path.goal_heading_honoured,
-            ),
+            ("start heading", requested.start_heading, path.start_heading_honoured),
+            ("goal heading", requested.goal_heading, path.goal_heading_honoured),
         )
         if want is not None
     ]
     if wanted:
         lines.append("  headings   : " + ", ".join(wanted))
         if path.heading_reason:
-            lines.append("  heading    : " + path.heading_reason)
+            lines.append("  heading    : %s" % (path.heading_reason,))
     if path.fallback_reason:
         lines.append(
             "  fallback   : %s (requested %s)" % (path.fallback_reason, path.requested_method)
         )
-    lines.append(
-        "timings (ms) : sequence %.2f, optimisation %.2f, total %.2f (+ map %.1f)"
-        % (t["sequence"], t["optimisation"], t["total"], planner.map_ms)
-    )
+    query = ", ".join("%s %.2f" % (k, v) for k, v in result.timings_ms.items() if k != "map")
+    lines.append("timings (ms) : %s (+ map %.1f)" % (query, planner.map_ms))
     return "\n".join(lines)
-
-
-def path_options_value(result, name):
-    """The requested value of a PathOptions field for ``result`` (None when not requested)."""
-    return getattr(result.path_options, name, None)
 
 
 def main(argv=None):
@@ -201,7 +194,7 @@ def main(argv=None):
         return _run(args)
     except PolytopePlannerError as exc:
         sys.stderr.write("polytope-plan: %s: %s\n" % (type(exc).__name__, exc))
-        return int(getattr(exc, "code", 1)) or 1
+        return int(exc.code) or 1
 
 
 def _run(args):
@@ -217,10 +210,10 @@ def _run(args):
     else:
         grid = load_map_yaml(args.map, unknown_as_obstacle=config.map.unknown_as_obstacle)
     pmap = PolytopeMap.load(args.load_polytopes) if args.load_polytopes else None
-    t0 = time.perf_counter()
+    watch = Stopwatch()
     planner = PolytopePlanner(grid, config, pmap=pmap)
-    if pmap is not None:
-        planner.map_ms = (time.perf_counter() - t0) * 1e3
+    if pmap is not None:  # a loaded map: its time is the planner's set-up
+        planner.map_ms = watch.elapsed()
     if args.save_polytopes:
         planner.pmap.save(args.save_polytopes)
     start, start_yaw = _pose(args.start, "start")

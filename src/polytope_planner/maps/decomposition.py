@@ -19,8 +19,7 @@ import mapbox_earcut
 import numpy as np
 import shapely
 
-from ..errors import InvalidParameterError
-from ..options import DECOMPOSITIONS
+from ..options import DECOMPOSITIONS, choice
 
 __all__ = [
     "DECOMPOSITIONS",
@@ -508,10 +507,7 @@ def convex_partition(polygons, method: str = "hm", sin_tol: float = 1e-9):
     Returns ``(coords (n, 2), pieces: list of ccw vertex-id lists, part: (len(pieces),) index of
     the input polygon of each piece)``.
     """
-    if method not in DECOMPOSITIONS:
-        raise InvalidParameterError(
-            "unknown decomposition %r; valid values: %s" % (method, ", ".join(DECOMPOSITIONS))
-        )
+    choice(method, "decomposition", DECOMPOSITIONS)
     coords, tris, owner = triangulate(polygons)
     if method == "triangles":
         pieces = [list(tr) for tr in tris.tolist()]

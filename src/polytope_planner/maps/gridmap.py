@@ -28,7 +28,8 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..errors import InvalidMapError, InvalidParameterError, MapFileError
+from ..errors import InvalidMapError, InvalidParameterError, InvalidPointError, MapFileError
+from ..options import choice, number, point
 
 __all__ = [
     "GridMap",
@@ -48,30 +49,41 @@ MAP_MODES = ("trinary", "scale", "raw")
 MOVINGAI_PASSABLE = frozenset(".GS")
 
 
-def _validate_resolution(resolution) -> float:
+def _map_value(check, value, name: str, **kw):
+    """``check(value, name, **kw)`` (a validator of :mod:`polytope_planner.options`), its
+    error raised as :class:`InvalidMapError`."""
     try:
-        res = float(resolution)
-    except (TypeError, ValueError) as exc:
-        raise InvalidMapError("resolution must be a number, got %r" % (resolution,)) from exc
-    if not math.isfinite(res) or res <= 0.0:
-        raise InvalidMapError("resolution must be finite and > 0 m/cell, got %r" % (resolution,))
-    return res
+        return check(value, name, **kw)
+    except (InvalidParameterError, InvalidPointError) as exc:
+        raise InvalidMapError(str(exc)) from None
+
+
+def _validate_resolution(resolution) -> float:
+    """A finite resolution > 0 (m/cell), or :class:`InvalidMapError`."""
+    return _map_value(number, resolution, "resolution", lo=0.0, lo_open=True, unit="m/cell")
 
 
 def _validate_origin(origin) -> Tuple[float, float, float]:
+    """``(x, y, yaw)`` of ``(x, y)`` or ``(x, y, yaw)`` finite numbers (yaw 0 when omitted),
+    or :class:`InvalidMapError`."""
     try:
-        vals = [float(v) for v in origin]
-    except (TypeError, ValueError) as exc:
-        raise InvalidMapError(
-            "origin must be (x, y) or (x, y, yaw) numbers, got %r" % (origin,)
-        ) from exc
-    if len(vals) == 2:
-        vals.append(0.0)
-    if len(vals) != 3:
+        vals = list(origin)
+    except TypeError:
+        vals = []
+    if len(vals) not in (2, 3):
         raise InvalidMapError("origin must be (x, y) or (x, y, yaw), got %r" % (origin,))
-    if not all(math.isfinite(v) for v in vals):
-        raise InvalidMapError("origin must be finite, got %r" % (origin,))
-    return (vals[0], vals[1], vals[2])
+    x, y = _map_value(point, vals[:2], "origin (x, y)")
+    yaw = _map_value(number, vals[2], "origin yaw", unit="rad") if len(vals) == 3 else 0.0
+    return (float(x), float(y), yaw)
+
+
+def _map_mode(mode, where: str = "") -> str:
+    """``mode`` if it is one of :data:`MAP_MODES`, else :class:`MapFileError` (``where``
+    prefixes the message)."""
+    try:
+        return choice(mode, "map mode", MAP_MODES)
+    except InvalidParameterError as exc:
+        raise MapFileError(where + str(exc)) from None
 
 
 def _validate_values(values, shape) -> np.ndarray:
@@ -312,10 +324,7 @@ def grid_from_occupancy(
         raise InvalidMapError(
             "data has %d values but width x height = %d x %d = %d" % (arr.size, w, h, w * h)
         )
-    if not (0 <= occupied_thresh <= 100):
-        raise InvalidParameterError(
-            "occupied_thresh must be in 0..100, got %r" % (occupied_thresh,)
-        )
+    number(occupied_thresh, "occupied_thresh", lo=0, hi=100)
     vals = arr.reshape(h, w).astype(np.int16)
     unknown = (vals < 0) | (vals > 100)
     occupied = (vals >= occupied_thresh) & ~unknown
@@ -359,8 +368,7 @@ def grid_from_image(
     A cell is occupied from the value 65 (costmap's usual threshold for scale maps; trinary
     maps hold only -1/0/100); values outside -1..100 (raw mode) are unknown.
     """
-    if mode not in MAP_MODES:
-        raise MapFileError("unknown map mode %r; valid modes: %s" % (mode, ", ".join(MAP_MODES)))
+    _map_mode(mode)
     img = np.asarray(image)
     if img.ndim not in (2, 3) or img.size == 0:
         raise InvalidMapError("map image must be a non-empty 2D image, got shape %r" % (img.shape,))
@@ -462,11 +470,7 @@ def load_map_yaml(path: str, unknown_as_obstacle: bool = True, frame_id: str = "
             img_path = beside
         else:
             raise MapFileError("map image %r of %r not found" % (image, path))
-    mode = meta.get("mode", "trinary")
-    if mode not in MAP_MODES:
-        raise MapFileError(
-            "map yaml %r: unknown mode %r; valid modes: %s" % (path, mode, ", ".join(MAP_MODES))
-        )
+    mode = _map_mode(meta.get("mode", "trinary"), "map yaml %r: " % (path,))
     try:
         res = float(meta["resolution"])
         origin = [float(v) for v in meta["origin"]]

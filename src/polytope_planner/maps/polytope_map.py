@@ -14,9 +14,13 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..errors import MapFileError
+from ..errors import InvalidMapError, InvalidParameterError, MapFileError
+from ..options import number
 
-__all__ = ["Polytope", "Portal", "PolytopeMap", "halfspaces_from_vertices"]
+__all__ = ["FILE_VERSION", "Polytope", "Portal", "PolytopeMap", "halfspaces_from_vertices"]
+
+#: version of the ``.npz`` format written by :meth:`PolytopeMap.save` (2: ``safety_offset``)
+FILE_VERSION = 2
 
 
 def halfspaces_from_vertices(vertices: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
@@ -55,17 +59,21 @@ class Polytope:
 
     @classmethod
     def from_vertices(cls, vertices, region: int = 0) -> "Polytope":
+        """The polytope of convex counter-clockwise ``vertices`` ((m, 2), metres), its
+        half-spaces computed by :func:`halfspaces_from_vertices`."""
         v = np.asarray(vertices, dtype=float).reshape(-1, 2)
         A, b = halfspaces_from_vertices(v)
         return cls(vertices=v, A=A, b=b, region=int(region))
 
     @property
     def area(self) -> float:
+        """Area (m^2, shoelace formula; positive for counter-clockwise vertices)."""
         x, y = self.vertices[:, 0], self.vertices[:, 1]
         return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
     @property
     def centroid(self) -> np.ndarray:
+        """Mean of the vertices, (2,): a point inside the convex polygon."""
         return self.vertices.mean(axis=0)
 
     def contains(self, point, tol: float = 1e-9) -> bool:
@@ -91,10 +99,12 @@ class Portal:
 
     @property
     def length(self) -> float:
+        """Length of the segment (m)."""
         return float(np.linalg.norm(self.b - self.a))
 
     @property
     def midpoint(self) -> np.ndarray:
+        """Middle of the segment, (2,)."""
         return 0.5 * (self.a + self.b)
 
     def edge_of(self, k: int) -> int:
@@ -112,20 +122,33 @@ class PolytopeMap:
     portals : list of :class:`Portal` (each neighbouring pair once, ``i < j``).
     primary_region : region id that holds the robot (or the largest region).
     frame_id : frame of the coordinates.
-    params : the construction parameters used (metres), JSON-serialisable.
+    safety_offset : clearance ``o_p`` (metres, >= 0) the polytopes were built to keep from
+        every obstacle; 0.0 when the map promises none (e.g. made by hand).
+    params : the resolved construction options (metres), JSON-serialisable; a record for
+        display, read the offset from ``safety_offset``.
     timings_ms : wall time of each construction step, milliseconds.
     stats : extra figures (free area, covered area, counts), JSON-serialisable.
+
+    Raises
+    ------
+    InvalidMapError
+        ``safety_offset`` is negative or not a finite number.
     """
 
     polytopes: List[Polytope]
     portals: List[Portal]
     primary_region: int = 0
     frame_id: str = "map"
+    safety_offset: float = 0.0
     params: Dict = field(default_factory=dict)
     timings_ms: Dict[str, float] = field(default_factory=dict)
     stats: Dict = field(default_factory=dict)
 
     def __post_init__(self):
+        try:
+            self.safety_offset = number(self.safety_offset, "safety_offset", lo=0.0, unit="m")
+        except InvalidParameterError as exc:
+            raise InvalidMapError(str(exc)) from None
         self._neighbours: Dict[int, List[Tuple[int, int]]] = {}
         for k, p in enumerate(self.portals):
             self._neighbours.setdefault(p.i, []).append((p.j, k))
@@ -136,6 +159,7 @@ class PolytopeMap:
 
     @property
     def regions(self) -> np.ndarray:
+        """Region id of each polytope, (n,) int."""
         return np.array([p.region for p in self.polytopes], dtype=int)
 
     def neighbours(self, k: int) -> List[Tuple[int, int]]:
@@ -143,6 +167,7 @@ class PolytopeMap:
         return self._neighbours.get(k, [])
 
     def portal_between(self, i: int, j: int) -> Optional[Portal]:
+        """The portal of polytopes ``i`` and ``j`` (in either order), or None."""
         for n, k in self.neighbours(i):
             if n == j:
                 return self.portals[k]
@@ -165,9 +190,10 @@ class PolytopeMap:
         )
         meta = {
             "format": "polytope_planner.PolytopeMap",
-            "version": 1,
+            "version": FILE_VERSION,
             "primary_region": int(self.primary_region),
             "frame_id": self.frame_id,
+            "safety_offset": self.safety_offset,
             "params": self.params,
             "timings_ms": self.timings_ms,
             "stats": self.stats,
@@ -185,7 +211,11 @@ class PolytopeMap:
 
     @classmethod
     def load(cls, path: str) -> "PolytopeMap":
-        """Read a map written by :meth:`save`; raises :class:`MapFileError` when malformed."""
+        """Read a map written by :meth:`save`; raises :class:`MapFileError` when malformed.
+
+        Files of version 1 have no ``safety_offset`` entry; it is read from their ``params``
+        (0.0 when absent there too).
+        """
         try:
             with np.load(path, allow_pickle=False) as z:
                 counts = z["counts"]
@@ -207,12 +237,17 @@ class PolytopeMap:
             Portal(int(r[0]), int(r[1]), s[:2].copy(), s[2:].copy(), int(r[2]), int(r[3]))
             for r, s in zip(portals, segs)
         ]
-        return cls(
-            polytopes=polys,
-            portals=ports,
-            primary_region=int(meta["primary_region"]),
-            frame_id=meta.get("frame_id", "map"),
-            params=meta.get("params", {}),
-            timings_ms=meta.get("timings_ms", {}),
-            stats=meta.get("stats", {}),
-        )
+        params = meta.get("params", {})
+        try:
+            return cls(
+                polytopes=polys,
+                portals=ports,
+                primary_region=int(meta["primary_region"]),
+                frame_id=meta.get("frame_id", "map"),
+                safety_offset=meta.get("safety_offset", params.get("safety_offset", 0.0)),
+                params=params,
+                timings_ms=meta.get("timings_ms", {}),
+                stats=meta.get("stats", {}),
+            )
+        except InvalidMapError as exc:
+            raise MapFileError("polytope map %r: %s" % (path, exc)) from exc

@@ -1,1 +1,3 @@
-"""B-spline path: corridor, layout and QP of the control points, solvers, certificate."""
+"""The B-spline path stage: corridor geometry (corridor), control point layout (layout),
+headings (headings), the QP (problem) and its back-ends (solvers), the certificate
+(certificate), sampling (sampling) and the planning policy with its record (plan, fallback)."""

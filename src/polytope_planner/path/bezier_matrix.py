@@ -10,11 +10,10 @@ Computation (exact closed form, vectorised): the Bézier points of interval ``[u
 the blossom values ``f(u_a^(d-k), u_b^k)``, ``k = 0..d``, evaluated by de Boor's scheme with
 ``d`` different arguments. With uniform clamped knots only the ``d - 1`` intervals at each
 end see the clamped knots; all the others share one block, so at most ``2 d - 1`` blocks are
-computed and the rest is a broadcast. Median cost: 0.05-0.16 ms for d <= 5, any ``n``
-(measured up to 500).
+computed and the rest is a broadcast, so the cost hardly depends on ``n``.
 
 Bank (Remark 1, Section V-C): ``A(d, n)`` for ``d = 2..5`` and ``n = d + 1..66`` (250
-matrices) ship in ``polytope_planner/conversion_data/A_d<d>.npz`` (written by
+matrices) ship in ``polytope_planner/path/conversion_data/A_d<d>.npz`` (written by
 ``scripts/save_conversion_matrix.py``). A ``(d, n)`` outside the bank is computed on demand
 and saved to the user cache directory (never to the installed package): ``$POLYTOPE_PLANNER_CACHE``
 if set, else ``$XDG_CACHE_HOME/polytope_planner``, else ``~/.cache/polytope_planner``. Cache
@@ -35,7 +34,8 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from .bspline import validate_count, validate_degree
+from .. import options
+from .bspline import validate_count
 
 __all__ = [
     "BANK_DEGREES",
@@ -98,7 +98,7 @@ def compute_conversion_blocks(d: int, n: int) -> np.ndarray:
     >>> compute_conversion_blocks(3, 4)[0].tolist() == np.eye(4).tolist()
     True
     """
-    d = validate_degree(d)
+    d = options.degree(d)
     n = validate_count(n, d)
     m = n - d
     # intervals touching the clamped knots, plus one interior representative
@@ -189,7 +189,7 @@ def _cache_file(d: int, n: int) -> str:
 
 def save_bank(d: int, n_values, directory: Optional[str] = None) -> str:
     """Write the bank file of degree ``d`` for the given ``n`` values (atomically)."""
-    d = validate_degree(d)
+    d = options.degree(d)
     n_values = np.array(sorted({validate_count(int(v), d) for v in n_values}), dtype=np.int64)
     blocks = [compute_conversion_blocks(d, int(n)) for n in n_values]
     offsets = np.concatenate([[0], np.cumsum([b.shape[0] for b in blocks])]).astype(np.int64)
@@ -322,7 +322,7 @@ def _lookup(d: int, n: int) -> Tuple[np.ndarray, str]:
 def conversion_blocks(d: int, n: int) -> np.ndarray:
     """``A(d, n)`` blocks (read-only): LRU, then the shipped bank, then the user cache, then
     computed and added to the user cache."""
-    d = validate_degree(d)
+    d = options.degree(d)
     n = validate_count(n, d)
     return _lookup(d, n)[0]
 
@@ -330,6 +330,6 @@ def conversion_blocks(d: int, n: int) -> np.ndarray:
 def conversion_source(d: int, n: int) -> str:
     """Where :func:`conversion_blocks` found ``A(d, n)`` the first time this process asked:
     ``"bank"``, ``"cache"`` or ``"computed"``."""
-    d = validate_degree(d)
+    d = options.degree(d)
     n = validate_count(n, d)
     return _lookup(d, n)[1]

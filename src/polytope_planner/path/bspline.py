@@ -1,4 +1,4 @@
-"""Clamped uniform B-splines and their piecewise Bézier form (notes §2, §3 and §5).
+"""Clamped uniform B-splines and their piecewise Bézier form (paper (9)-(17)).
 
 A clamped uniform B-spline of degree ``d`` with ``n >= d + 1`` control points ``P_1..P_n`` on
 ``[t_s, t_f]`` has the knot vector ``d + 1`` copies of ``t_s``, ``n - d - 1`` uniform interior
@@ -9,7 +9,8 @@ points of all intervals, stacked with the shared end points once, are ``nbar = m
 
 Arrays of points are ``(k, 2)`` (one row per point; the paper writes ``P`` as ``2 x n``).
 Everything here is vectorised with numpy; degrees ``1..5`` are supported
-(:data:`MAX_DEGREE`).
+(:data:`polytope_planner.options.MAX_DEGREE`; checked by
+:func:`polytope_planner.options.degree`).
 
 >>> P = np.array([[0., 0.], [1., 2.], [3., 2.], [4., 0.]])
 >>> evaluate(P, 3, [0.0, 1.0]).tolist()
@@ -21,12 +22,10 @@ from typing import Tuple
 
 import numpy as np
 
+from .. import options
 from ..errors import InvalidParameterError
 
 __all__ = [
-    "MIN_DEGREE",
-    "MAX_DEGREE",
-    "validate_degree",
     "validate_count",
     "clamped_uniform_knots",
     "find_spans",
@@ -36,7 +35,6 @@ __all__ = [
     "derivative_control_points",
     "bernstein_matrix",
     "bezier_evaluate",
-    "bezier_samples",
     "bezier_derivative_points",
     "bezier_derivative_evaluate",
     "derivative_gram_matrix",
@@ -44,22 +42,6 @@ __all__ = [
     "smoothness_matrix",
     "bezier_arc_length",
 ]
-
-MIN_DEGREE = 1
-MAX_DEGREE = 5
-
-
-def validate_degree(d) -> int:
-    """Return ``d`` as an int or raise :class:`InvalidParameterError` (valid: 1..5)."""
-    if isinstance(d, bool) or not isinstance(d, (int, np.integer)):
-        raise InvalidParameterError(
-            "degree must be an integer in %d..%d, got %r" % (MIN_DEGREE, MAX_DEGREE, d)
-        )
-    if not MIN_DEGREE <= int(d) <= MAX_DEGREE:
-        raise InvalidParameterError(
-            "degree must be in %d..%d, got %r" % (MIN_DEGREE, MAX_DEGREE, d)
-        )
-    return int(d)
 
 
 def validate_count(n, d: int) -> int:
@@ -77,7 +59,7 @@ def clamped_uniform_knots(n: int, d: int, t_s: float = 0.0, t_f: float = 1.0) ->
     >>> clamped_uniform_knots(5, 2).tolist()
     [0.0, 0.0, 0.0, 0.3333333333333333, 0.6666666666666666, 1.0, 1.0, 1.0]
     """
-    d = validate_degree(d)
+    d = options.degree(d)
     n = validate_count(n, d)
     return t_s + (t_f - t_s) * _knots(n, d)
 
@@ -154,7 +136,7 @@ def evaluate(control_points, d: int, t, der: int = 0) -> np.ndarray:
 
     ``control_points`` is ``(n, k)``; ``t`` on ``[0, 1]``; returns ``(len(t), k)``.
     """
-    d = validate_degree(d)
+    d = options.degree(d)
     P = np.asarray(control_points, dtype=float)
     if P.ndim == 1:
         P = P[:, None]
@@ -206,20 +188,13 @@ def bezier_evaluate(bezier_points, d: int, t) -> np.ndarray:
     Interval ``j`` covers ``t`` in ``[j / m, (j + 1) / m]``; it is the same curve as the
     B-spline whose Bézier points these are.
     """
-    d = validate_degree(d)
+    d = options.degree(d)
     segs = _as_intervals(bezier_points, d)
     m = segs.shape[0]
     t = np.atleast_1d(np.asarray(t, dtype=float))
     j = np.clip(np.floor(t * m).astype(np.int64), 0, m - 1)
     u = t * m - j
     return np.einsum("kr,krc->kc", bernstein_matrix(d, u), segs[j])
-
-
-def bezier_samples(bezier_points, d: int, per_interval: int) -> np.ndarray:
-    """``(m, per_interval, k)`` points at ``u = linspace(0, 1, per_interval)`` of each interval."""
-    segs = _as_intervals(bezier_points, d)
-    Bm = bernstein_matrix(d, np.linspace(0.0, 1.0, per_interval))
-    return np.einsum("sr,mrc->msc", Bm, segs)
 
 
 def bezier_derivative_points(bezier_points, d: int) -> np.ndarray:
@@ -234,7 +209,7 @@ def bezier_derivative_points(bezier_points, d: int) -> np.ndarray:
 
 def bezier_derivative_evaluate(bezier_points, d: int, t) -> np.ndarray:
     """First derivative ``z'(t)`` of the stacked piecewise-Bézier curve at global ``t``."""
-    d = validate_degree(d)
+    d = options.degree(d)
     dq = bezier_derivative_points(bezier_points, d)
     m = dq.shape[0]
     t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -253,10 +228,11 @@ def _gauss_legendre(k: int) -> Tuple[np.ndarray, np.ndarray]:
 def derivative_gram_matrix(n: int, d: int) -> np.ndarray:
     """Gram matrix ``G_ij = int_0^1 B_{i,d-1} B_{j,d-1} dt`` of the derivative basis.
 
-    ``(n - 1) x (n - 1)``, exact: Gauss-Legendre with ``d`` points per interval integrates the
-    degree ``2d - 2`` products exactly (notes §5). Cached, read-only.
+    ``(n - 1) x (n - 1)``, exact: Gauss-Legendre with ``d`` points per interval is exact up to
+    degree ``2 d - 1``, so it integrates the degree ``2 d - 2`` products exactly. Cached,
+    read-only.
     """
-    d = validate_degree(d)
+    d = options.degree(d)
     n = validate_count(n, d)
     m = n - d
     x, w = _gauss_legendre(d)
@@ -276,9 +252,9 @@ def cost_matrix(n: int, d: int) -> np.ndarray:
     """``H`` (``n x n``, symmetric PSD) with ``int_0^1 |z'(t)|^2 dt = sum_c P_c^T H P_c``.
 
     ``H = D^T G D`` where ``D`` maps the control points to the derivative control points
-    ([1] (35)-(37); notes §5). Cached, read-only.
+    (reference [1] of the paper, (35)-(37)). Cached, read-only.
     """
-    d = validate_degree(d)
+    d = options.degree(d)
     n = validate_count(n, d)
     knots = clamped_uniform_knots(n, d)
     den = knots[d + 1 : n + d] - knots[1:n]
@@ -312,7 +288,7 @@ def smoothness_matrix(n: int, d: int) -> np.ndarray:
     ``G`` the exact Gram matrix of the degree ``d - 2`` basis (same intervals; Gauss-Legendre
     with ``d`` points per interval). Cached, read-only.
     """
-    d = validate_degree(d)
+    d = options.degree(d)
     n = validate_count(n, d)
     if d == 1:
         H2 = np.zeros((n, n))

@@ -1,11 +1,12 @@
 """Certificates of planned paths: nothing uncertified is ever returned.
 
 A path (its stacked Bézier points, degree ``d`` and the set each interval is assigned to) is
-certified by three independent checks, all vectorised:
+certified by these checks, all vectorised, after its end points are found equal to the start
+and the goal (within 1e-9 m):
 
 1. **containment**: the ``d + 1`` Bézier points of every interval lie in the interval's
    extended polytope ``X_k = S_{k,k+1}`` within ``tol`` (1e-9 m). By the convex hull
-   property (19) the interval then lies in ``X_k``; end points equal the start and the goal.
+   property (paper (19)) the interval then lies in ``X_k``.
 2. **union**: dense samples of every interval (evaluated from the Bézier form) lie in
    ``S_k ∪ S_{k+1}`` within ``union_tol``. This follows from 1. because ``X_k ⊂ S_k ∪ S_{k+1}``;
    it is checked anyway, as an independent guard on the geometry.
@@ -31,10 +32,21 @@ from ..errors import CertificateError
 from .bspline import bernstein_matrix
 from .corridor import ConvexSet, Corridor
 
-__all__ = ["Certificate", "certify_path", "sample_intervals", "padded_halfspaces"]
+__all__ = [
+    "CONTAINMENT_TOL",
+    "HEADING_TOL",
+    "UNION_TOL",
+    "Certificate",
+    "certify_path",
+    "padded_halfspaces",
+    "sample_intervals",
+]
 
+#: (m) check 1: a Bézier point may be this far outside its extended polytope
 CONTAINMENT_TOL = 1e-9
+#: (m) check 2: a curve sample may be this far outside ``S_k ∪ S_{k+1}``
 UNION_TOL = 1e-7
+#: (rad) check 4: an end tangent may be this far from its heading
 HEADING_TOL = 1e-6
 
 
@@ -108,9 +120,22 @@ def certify_path(
 ) -> Tuple[Certificate, np.ndarray]:
     """Certify a path or raise :class:`CertificateError`.
 
-    Returns the :class:`Certificate` and the clearance of each sample (empty without grid).
-    ``slots[j]`` is the sequence position whose extended polytope holds interval ``j``.
-    ``start_heading`` / ``goal_heading`` (rad): headings the path claims to honour.
+    Parameters
+    ----------
+    bezier_points : ``(m d + 1, 2)`` stacked Bézier points of the path.
+    degree : ``d``.
+    corridor : the sequence's geometry.
+    slots : ``(m,)``: the sequence position whose extended polytope holds each interval.
+    start, goal : the path's required end points.
+    grid : the occupancy grid (its ``clearance`` and ``resolution``); None skips check 3.
+    safety_offset : ``o_p`` (m) the clearance must reach, less one cell; None or inf: the
+        clearance is measured only.
+    tol, union_tol, heading_tol : tolerances of checks 1, 2 and 4.
+    start_heading, goal_heading : (rad) headings the path claims to honour; None skips them.
+
+    Returns
+    -------
+    ``(Certificate, clearance of each sample)`` (the clearances are empty without grid).
     """
     t0 = time.perf_counter()
     d = int(degree)
@@ -125,12 +150,47 @@ def certify_path(
     checks = ["endpoints", "containment", "union"]
     idx = np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]
     segs = Pb[idx]  # (m, d + 1, 2)
+    end_err = _check_endpoints(Pb, start, goal)
+    heading_err = _check_headings(Pb, start_heading, goal_heading, heading_tol)
+    if not math.isnan(heading_err):
+        checks.append("headings")
+    cont = _check_containment(segs, corridor, slots, tol)
+    res = float(getattr(grid, "resolution", 0.0) or 0.0) if grid is not None else 0.0
+    spacing = 0.5 * res if res > 0 else max(1e-3, 0.01 * float(np.ptp(Pb, axis=0).max() + 1e-9))
+    pts, interval, _ = sample_intervals(segs, spacing)
+    union = _check_union(pts, interval, corridor, slots, union_tol)
+    min_clear = required = math.nan
+    clear = np.zeros(0)
+    if grid is not None:
+        checks.append("clearance")
+        clear, min_clear, required = _check_clearance(pts, grid, res, safety_offset)
+    cert = Certificate(
+        containment_violation=cont,
+        union_violation=union,
+        endpoint_error=end_err,
+        min_clearance=min_clear,
+        required_clearance=required,
+        samples=int(pts.shape[0]),
+        checks=tuple(checks),
+        time_ms=1e3 * (time.perf_counter() - t0),
+        heading_error=heading_err,
+    )
+    return cert, clear
+
+
+def _check_endpoints(Pb: np.ndarray, start, goal) -> float:
+    """The end points' distance (m) to the start and the goal, at most 1e-9 m."""
     end_err = max(
         float(np.linalg.norm(Pb[0] - np.asarray(start, dtype=float))),
         float(np.linalg.norm(Pb[-1] - np.asarray(goal, dtype=float))),
     )
     if end_err > 1e-9:
         raise CertificateError("path end points are %.3g m from the start/goal" % end_err)
+    return end_err
+
+
+def _check_headings(Pb: np.ndarray, start_heading, goal_heading, heading_tol: float) -> float:
+    """4. The largest end-tangent angle (rad) from the given headings (nan without any)."""
     heading_err = math.nan
     for name, h, v in (
         ("start", start_heading, Pb[1] - Pb[0]),
@@ -138,8 +198,7 @@ def certify_path(
     ):
         if h is None:
             continue
-        if "headings" not in checks:
-            checks.append("headings")
+        if math.isnan(heading_err):
             heading_err = 0.0
         leg = float(np.hypot(v[0], v[1]))
         err = abs(math.remainder(math.atan2(v[1], v[0]) - float(h), 2.0 * math.pi))
@@ -149,8 +208,11 @@ def certify_path(
                 "%.1g rad" % (name, err, name, float(h), leg, heading_tol)
             )
         heading_err = max(heading_err, err)
+    return heading_err
 
-    # 1. containment of the Bezier points in the assigned extended polytopes
+
+def _check_containment(segs: np.ndarray, corridor: Corridor, slots: np.ndarray, tol) -> float:
+    """1. The largest violation (m) of a Bézier point of its assigned extended polytope."""
     XA, Xb = padded_halfspaces(corridor.extended)
     viol = np.einsum("jpc,jrc->jpr", segs, XA[slots]) - Xb[slots][:, None, :]
     per_interval = viol.max(axis=(1, 2))
@@ -162,11 +224,11 @@ def certify_path(
             "polytope %d); tolerance %.1g m"
             % (j, cont, slots[j], corridor.polytope_ids[slots[j]], tol)
         )
+    return cont
 
-    # 2. dense samples inside S_k ∪ S_{k+1}
-    res = float(getattr(grid, "resolution", 0.0) or 0.0) if grid is not None else 0.0
-    spacing = 0.5 * res if res > 0 else max(1e-3, 0.01 * float(np.ptp(Pb, axis=0).max() + 1e-9))
-    pts, interval, _ = sample_intervals(segs, spacing)
+
+def _check_union(pts, interval, corridor: Corridor, slots: np.ndarray, union_tol) -> float:
+    """2. The largest distance (m, half-space measure) of a sample outside ``S_k ∪ S_{k+1}``."""
     SA, Sb = padded_halfspaces(corridor.polytopes)
     q = corridor.q
     k1 = slots[interval]
@@ -187,32 +249,20 @@ def certify_path(
                 corridor.polytope_ids[k2[i]],
             )
         )
+    return union
 
-    # 3. clearance against the grid's obstacles
-    min_clear = math.nan
+
+def _check_clearance(pts, grid, res: float, safety_offset):
+    """3. ``(clearance of each sample, its minimum, the required clearance or nan)``."""
+    clear = np.asarray(grid.clearance(pts), dtype=float)
+    min_clear = float(clear.min())
     required = math.nan
-    clear = np.zeros(0)
-    if grid is not None:
-        checks.append("clearance")
-        clear = np.asarray(grid.clearance(pts), dtype=float)
-        min_clear = float(clear.min())
-        if safety_offset is not None and math.isfinite(float(safety_offset)):
-            required = float(safety_offset) - res
-            if min_clear < required - 1e-9:
-                i = int(np.argmin(clear))
-                raise CertificateError(
-                    "curve sample %s has clearance %.4f m < safety offset %.4f m - one cell "
-                    "%.4f m" % (pts[i], min_clear, float(safety_offset), res)
-                )
-    cert = Certificate(
-        containment_violation=cont,
-        union_violation=union,
-        endpoint_error=end_err,
-        min_clearance=min_clear,
-        required_clearance=required,
-        samples=int(pts.shape[0]),
-        checks=tuple(checks),
-        time_ms=1e3 * (time.perf_counter() - t0),
-        heading_error=heading_err,
-    )
-    return cert, clear
+    if safety_offset is not None and math.isfinite(float(safety_offset)):
+        required = float(safety_offset) - res
+        if min_clear < required - 1e-9:
+            i = int(np.argmin(clear))
+            raise CertificateError(
+                "curve sample %s has clearance %.4f m < safety offset %.4f m - one cell "
+                "%.4f m" % (pts[i], min_clear, float(safety_offset), res)
+            )
+    return clear, min_clear, required

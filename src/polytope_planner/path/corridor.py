@@ -16,18 +16,21 @@ portal) this module uses the conservative valid choice ``X_k = S_k`` and a degen
 ``T_k ⊂ X_k ∩ X_{k+1}``, ``X_k`` convex and inside the safe region, which holds. The
 optimisation then makes the Bézier point joining the two polytopes lie on the portal (an
 equality), see :mod:`polytope_planner.path.problem`. The map builder avoids T-junctions, so
-this case is rare (4 of 3636 directed portals on the willow_2010 map, none on the others).
+this case is rare.
 
 The portal's line in ``S_k`` is its declared edge (``Portal.edge_of``) plus any collinear row;
 geometric tolerances are relative to the polygon's size, with a floor for the round-off of
 its absolute coordinates (maps may sit 1e5 m from their origin with 1 mm cells).
 
-Every set is stored both as half-spaces ``A x <= b`` (unit rows) and as ccw vertices.
+Every set is stored both as half-spaces ``A x <= b`` (unit rows) and as ccw vertices. The sets
+of a map are built once per map by a :class:`ConvexSetCache` that the caller owns and passes
+to :func:`build_corridor`; the map itself is never modified.
 """
 
 import math
+import threading
 from dataclasses import dataclass
-from typing import List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -36,6 +39,7 @@ from ..maps.polytope_map import halfspaces_from_vertices
 
 __all__ = [
     "ConvexSet",
+    "ConvexSetCache",
     "Corridor",
     "build_corridor",
     "clip_polygon",
@@ -218,32 +222,6 @@ def _portal_rows(S: ConvexSet, a: np.ndarray, b: np.ndarray, edge: Optional[int]
     return (np.abs(S.A @ a - S.b) <= tol) & (np.abs(S.A @ b - S.b) <= tol)
 
 
-_CACHE_ATTR = "_polytope_planner_corridor_cache"
-
-
-def _map_cache(pmap) -> dict:
-    """Per-map cache of the polytope sets and of each directed transition; entries hold the
-    polytope objects they were built from and are used only while those are still in place."""
-    cache = getattr(pmap, _CACHE_ATTR, None)
-    if cache is None:
-        cache = {}
-        try:
-            setattr(pmap, _CACHE_ATTR, cache)
-        except AttributeError:  # a map class with __slots__: no caching
-            pass
-    return cache
-
-
-def _cached_polytope_set(pmap, cache: dict, i: int) -> ConvexSet:
-    poly = pmap.polytopes[i]
-    hit = cache.get(("S", i))
-    if hit is not None and hit[0] is poly:
-        return hit[1]
-    S = _polytope_set(poly)
-    cache[("S", i)] = (poly, S)
-    return S
-
-
 def _transition(Sk: ConvexSet, Sn: ConvexSet, pa: np.ndarray, pb: np.ndarray, ik: int, edge=None):
     """``(X_k, T_k, tjunction)`` for the portal ``[pa, pb]`` from ``S_k`` to ``S_{k+1}``;
     ``edge`` is the portal's declared edge (row) of ``S_k``."""
@@ -272,13 +250,109 @@ def _transition(Sk: ConvexSet, Sn: ConvexSet, pa: np.ndarray, pb: np.ndarray, ik
     return X, T, not inside
 
 
-def build_corridor(pmap, indices: Sequence[int], portals: Optional[Sequence] = None) -> Corridor:
+class ConvexSetCache:
+    """The convex sets of one polytope map, each built once: the set ``S_i`` of every polytope
+    and ``(X_k, T_k, tjunction)`` of every directed portal, on first use.
+
+    Owned by whoever plans on the map (one per map, shared by every query on it) and passed
+    to :func:`build_corridor` / :func:`polytope_planner.path.plan.plan_path`; the map itself
+    is never modified. Thread-safe: entries are added under a lock, and a set is built from
+    the map's immutable polytopes only, so two threads building the same entry get equal
+    sets.
+
+    >>> from polytope_planner.maps.polytope_map import Polytope, PolytopeMap
+    >>> pm = PolytopeMap([Polytope.from_vertices([[0, 0], [1, 0], [1, 1], [0, 1]])], [])
+    >>> sets = ConvexSetCache(pm)
+    >>> sets.polytope(0) is sets.polytope(0)
+    True
+    """
+
+    def __init__(self, pmap):
+        self.pmap = pmap
+        self._lock = threading.Lock()
+        self._polytopes: Dict[int, ConvexSet] = {}
+        self._transitions: Dict[tuple, Tuple[ConvexSet, ConvexSet, bool]] = {}
+
+    def __len__(self) -> int:
+        """Number of sets built so far (polytopes and transitions)."""
+        with self._lock:
+            return len(self._polytopes) + len(self._transitions)
+
+    def polytope(self, i: int) -> ConvexSet:
+        """``S_i``: the half-spaces (finite rows) and vertices of ``pmap.polytopes[i]``."""
+        hit = self._polytopes.get(i)
+        if hit is None:
+            hit = _polytope_set(self.pmap.polytopes[i])
+            with self._lock:
+                hit = self._polytopes.setdefault(i, hit)
+        return hit
+
+    def transition(self, i: int, j: int, portal) -> Tuple[ConvexSet, ConvexSet, bool]:
+        """``(X_k, T_k, tjunction)`` from polytope ``i`` (``S_k``) to its neighbour ``j``
+        (``S_{k+1}``) through ``portal``: the extended polytope (7), the transition zone (6),
+        and whether the T-junction fall-back ``X_k = S_k``, ``T_k = E_k`` was used."""
+        pa = np.asarray(portal.a, dtype=float)
+        pb = np.asarray(portal.b, dtype=float)
+        key = (i, j, pa.tobytes(), pb.tobytes())
+        hit = self._transitions.get(key)
+        if hit is None:
+            Si, Sj = self.polytope(i), self.polytope(j)
+            try:
+                edge = int(portal.edge_of(i))
+            except (AttributeError, TypeError, ValueError):
+                edge = None
+            if Si.b.size != len(self.pmap.polytopes[i].b):
+                edge = None  # rows were dropped: the declared index no longer applies
+            hit = _transition(Si, Sj, pa, pb, i, edge)
+            with self._lock:
+                hit = self._transitions.setdefault(key, hit)
+        return hit
+
+
+def _sequence_portal(pmap, portals, idx: Tuple[int, ...], k: int):
+    """The portal from ``idx[k]`` to ``idx[k + 1]``: ``portals[k]``, else the map's."""
+    portal = portals[k] if portals is not None else None
+    if portal is None:
+        portal = pmap.portal_between(idx[k], idx[k + 1])
+    if portal is None:
+        raise InvalidParameterError(
+            "polytopes %d and %d of the sequence are not neighbours" % (idx[k], idx[k + 1])
+        )
+    if {int(portal.i), int(portal.j)} != {idx[k], idx[k + 1]}:
+        raise InvalidParameterError(
+            "portal %d-%d does not join polytopes %d and %d"
+            % (portal.i, portal.j, idx[k], idx[k + 1])
+        )
+    return portal
+
+
+def build_corridor(
+    pmap,
+    indices: Sequence[int],
+    portals: Optional[Sequence] = None,
+    sets: Optional[ConvexSetCache] = None,
+) -> Corridor:
     """Transition zones and extended polytopes of the sequence ``indices`` of ``pmap``.
 
-    ``portals`` (optional) are the :class:`~polytope_planner.maps.polytope_map.Portal` between
-    consecutive polytopes (looked up in ``pmap`` when omitted). Each directed transition is
-    computed once per map and cached on the map object.
+    Parameters
+    ----------
+    pmap : the :class:`~polytope_planner.maps.polytope_map.PolytopeMap`.
+    indices : the polytope sequence ``S_1..S_q`` (indices into ``pmap.polytopes``).
+    portals : the :class:`~polytope_planner.maps.polytope_map.Portal` between consecutive
+        polytopes (looked up in ``pmap`` when omitted or None).
+    sets : the map's :class:`ConvexSetCache`, so that each set is built once per map; without
+        it the sets of this corridor are built for this call only.
+
+    Raises
+    ------
+    InvalidParameterError
+        An empty sequence, an index out of range, consecutive polytopes that are not
+        neighbours, a portal not on an edge, or ``sets`` of another map.
     """
+    if sets is None:
+        sets = ConvexSetCache(pmap)
+    elif sets.pmap is not pmap:
+        raise InvalidParameterError("sets belong to another polytope map")
     idx = tuple(int(i) for i in indices)
     if len(idx) == 0:
         raise InvalidParameterError("empty polytope sequence")
@@ -287,42 +361,15 @@ def build_corridor(pmap, indices: Sequence[int], portals: Optional[Sequence] = N
             raise InvalidParameterError(
                 "polytope index %d out of range 0..%d" % (i, len(pmap.polytopes) - 1)
             )
-    cache = _map_cache(pmap)
-    S = tuple(_cached_polytope_set(pmap, cache, i) for i in idx)
-    q = len(idx)
+    S = tuple(sets.polytope(i) for i in idx)
     ext: List[ConvexSet] = []
     trans: List[ConvexSet] = []
     tj: List[bool] = []
     segs: List[np.ndarray] = []
-    for k in range(q - 1):
-        portal = portals[k] if portals is not None else None
-        if portal is None:
-            portal = pmap.portal_between(idx[k], idx[k + 1])
-        if portal is None:
-            raise InvalidParameterError(
-                "polytopes %d and %d of the sequence are not neighbours" % (idx[k], idx[k + 1])
-            )
-        if {int(portal.i), int(portal.j)} != {idx[k], idx[k + 1]}:
-            raise InvalidParameterError(
-                "portal %d-%d does not join polytopes %d and %d"
-                % (portal.i, portal.j, idx[k], idx[k + 1])
-            )
-        pa = np.asarray(portal.a, dtype=float)
-        pb = np.asarray(portal.b, dtype=float)
-        segs.append(np.array([pa, pb]))
-        key = ("T", idx[k], idx[k + 1], pa.tobytes(), pb.tobytes())
-        hit = cache.get(key)
-        if hit is not None and hit[0] is S[k] and hit[1] is S[k + 1]:
-            X, T, junction = hit[2]
-        else:
-            try:
-                edge = int(portal.edge_of(idx[k]))
-            except (AttributeError, TypeError, ValueError):
-                edge = None
-            if S[k].b.size != len(pmap.polytopes[idx[k]].b):
-                edge = None  # rows were dropped: the declared index no longer applies
-            X, T, junction = _transition(S[k], S[k + 1], pa, pb, idx[k], edge)
-            cache[key] = (S[k], S[k + 1], (X, T, junction))
+    for k in range(len(idx) - 1):
+        portal = _sequence_portal(pmap, portals, idx, k)
+        X, T, junction = sets.transition(idx[k], idx[k + 1], portal)
+        segs.append(np.array([portal.a, portal.b], dtype=float))
         ext.append(X)
         trans.append(T)
         tj.append(junction)

@@ -1,47 +1,11 @@
-"""ROS node ``bspline_path_planner_node``: certified B-spline paths on the current map.
-
-Subscribed topics
-    ``map`` (nav_msgs/OccupancyGrid, latched) - the grid; the polytope map is built from it in a
-    worker thread unless ``~use_polytope_map_topic`` is set.
-    ``poly_map_construct/polytope_map`` (polytope_planner/PolytopeMap; parameter
-    ``~polytope_map_topic``) - used instead of building, when ``~use_polytope_map_topic``.
-    ``/move_base_simple/goal`` (geometry_msgs/PoseStamped, rviz "2D Nav Goal") - plan from the
-    robot pose to it and publish the result.
-    ``/initialpose`` (geometry_msgs/PoseWithCovarianceStamped, rviz "2D Pose Estimate") - the
-    start when tf has no ``global_frame`` -> ``robot_base_frame`` transform.
-
-Published topics
-    ``~plan`` (nav_msgs/Path) - poses along the curve, oriented along its tangent, the goal's
-    orientation at the end. ``~control_points`` (visualization_msgs/Marker) - B-spline control
-    points. ``~polytope_sequence`` (jsk_recognition_msgs/PolygonArray) - S_1..S_q, and the
-    same as ``~sequence_markers`` (visualization_msgs/MarkerArray) for stock rviz.
-
-Services
-    ``~make_plan`` (nav_msgs/GetPlan) - move_base's contract: start, goal, tolerance -> plan;
-    an empty plan on failure (the reason is logged). An empty start frame uses the robot pose.
-    ``~plan_path`` (polytope_planner/PlanPath) - degree, method, solver, time limit, headings ->
-    path, control points, sequence, status code, message, timings.
-
-Parameters (private, read once; defaults in config/bspline_path_planner.yaml)
-    Every core option (``~safety_offset``, ``~rdp_outer``, ``~rdp_inner``,
-    ``~min_obstacle_area``, ``~unknown_as_obstacle``, ``~decomposition``, ``~degree``,
-    ``~method``, ``~solver``, ``~sample_spacing``, ``~time_limit``, ``~max_move``, ...), and
-    ``~global_frame`` ("map"), ``~robot_base_frame`` ("base_link"), ``~tf_timeout`` (s),
-    ``~use_polytope_map_topic`` (false), ``~polytope_map_topic``, ``~polytope_map_timeout`` (s:
-    without a polytope map for the current grid by then, the node builds its own),
-    ``~replan_on_map_change``
-    (false), ``~use_start_heading`` / ``~use_goal_heading`` (false).
-"""
+"""ROS node ``bspline_path_planner_node``: certified B-spline paths on the current map."""
 
 import collections
 import dataclasses
-import math
 import threading
-import time
 
 import numpy as np
 import rospy
-import tf2_ros
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Path
 from nav_msgs.srv import GetPlan, GetPlanResponse
@@ -49,33 +13,32 @@ from rospy.numpy_msg import numpy_msg
 from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..errors import InvalidParameterError, InvalidPointError, PolytopePlannerError
+from ..errors import InvalidPointError, PolytopePlannerError
 from ..planner import PolytopePlanner
-from ..srv import PlanPath, PlanPathResponse
+from ..results import query_to_dict
+from ..srv import PlanPath
+from ..timing import Stopwatch
 from . import conversions as conv
-from .params import config_defaults, planner_config_from_params, read_params, run_node
-from .poly_map_construct import LatestWorker
+from .frames import TF_ERRORS, Frames
+from .params import (
+    BSPLINE_PATH_PLANNER,
+    PlannerNodeParams,
+    documents,
+    planner_config,
+    read_params,
+    run_node,
+)
+from .worker import LatestWorker
 
-__all__ = ["BSplinePathPlannerNode", "main", "STATUS_NO_MAP", "STATUS_FRAME"]
+__all__ = ["BSplinePathPlannerNode", "main", "STATUS_NO_MAP", "STATUS_FRAME", "STATUS_INTERNAL"]
 
 #: status codes of the node itself (the core's errors carry their own ``code``)
 STATUS_NO_MAP = 40
 STATUS_FRAME = 41
 STATUS_INTERNAL = 99
 
-NODE_DEFAULTS = {
-    "global_frame": "map",
-    "robot_base_frame": "base_link",
-    "tf_timeout": 0.2,
-    "use_polytope_map_topic": False,
-    "polytope_map_topic": "poly_map_construct/polytope_map",
-    "polytope_map_timeout": 3.0,
-    "replan_on_map_change": False,
-    "use_start_heading": False,
-    "use_goal_heading": False,
-}
-
-
+#: a planned request: the path's header, the core's PlanResult, the planner (map) it was
+#: planned on, that map's stamp and the published nav_msgs/Path
 Planned = collections.namedtuple("Planned", "header result planner map_stamp path_msg")
 #: what a request plans on, replaced as a whole when a new map is ready
 MapState = collections.namedtuple("MapState", "planner stamp")
@@ -89,22 +52,54 @@ class NodeError(PolytopePlannerError):
         self.code = code
 
 
+@documents(BSPLINE_PATH_PLANNER)
 class BSplinePathPlannerNode:
-    """Plans on the latest map; see the module docstring for the ROS interface."""
+    """Plans certified B-spline paths on the latest map.
+
+    A request plans on one consistent snapshot (grid, polytope map, planner) and never kills
+    the node: a failure is an error log plus an empty plan (``make_plan``, goals) or a
+    non-zero ``status`` with a ``message`` (``plan_path``). Status codes are the core's error
+    codes (:mod:`polytope_planner.errors`), :data:`STATUS_NO_MAP` (no valid map yet),
+    :data:`STATUS_FRAME` (unknown frame, no start pose) and :data:`STATUS_INTERNAL`.
+
+    Subscribed topics
+        ``map`` (nav_msgs/OccupancyGrid, latched) - the grid; the polytope map is built from
+        it in a worker thread unless ``~use_polytope_map_topic`` is set.
+        ``poly_map_construct/polytope_map`` (polytope_planner/PolytopeMap; parameter
+        ``~polytope_map_topic``) - used instead of building, with ``~use_polytope_map_topic``.
+        ``/move_base_simple/goal`` (geometry_msgs/PoseStamped, rviz "2D Nav Goal") - plan
+        from the robot pose to it and publish the result.
+        ``/initialpose`` (geometry_msgs/PoseWithCovarianceStamped, rviz "2D Pose Estimate") -
+        the start when tf has no ``~global_frame`` -> ``~robot_base_frame`` transform.
+
+    Published topics (all latched)
+        ``~plan`` (nav_msgs/Path) - poses along the curve, oriented along its tangent, the
+        goal's orientation at the end (also the plans of ``make_plan`` and ``plan_path``).
+        ``~control_points`` (visualization_msgs/Marker) - B-spline control points.
+        ``~polytope_sequence`` (jsk_recognition_msgs/PolygonArray) - S_1..S_q.
+        ``~sequence_markers`` (visualization_msgs/MarkerArray) - S_1..S_q for stock rviz.
+
+    Services
+        ``~make_plan`` (nav_msgs/GetPlan) - move_base's contract: start, goal, tolerance
+        (> 0: replaces ``~max_move``) -> plan; an empty plan on failure (the reason is
+        logged). An empty start frame uses the robot pose.
+        ``~plan_path`` (polytope_planner/PlanPath) - start (empty frame: the robot pose),
+        goal, PathOptions overrides (``degree``, ``method``, ``solver``, ``time_limit``; empty
+        or zero: the parameter), ``use_start_heading`` / ``use_goal_heading`` -> path,
+        control points, sequence, status, message, timings (the fields of
+        :func:`polytope_planner.results.query_to_dict`).
+    """
 
     def __init__(self):
-        defaults = config_defaults()
-        defaults.update(NODE_DEFAULTS)
-        self.params = read_params(defaults)
-        self.config = planner_config_from_params(self.params)
-        self.global_frame = self.params["global_frame"]
+        params = read_params(BSPLINE_PATH_PLANNER)
+        self.config = planner_config(params)
+        self.params = params[PlannerNodeParams]
         self._state = None  # MapState: a request plans on one consistent snapshot
         self._grids = {}  # stamp -> grid, waiting for their polytope map (topic mode)
         self._plan_lock = threading.Lock()  # IPOPT (MUMPS) solves one problem at a time
         self._initial_pose = None
         self._current_goal = None
-        self.tf_buffer = tf2_ros.Buffer()
-        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        self.frames = Frames(self.params.tf_timeout)
 
         self.pub_plan = rospy.Publisher("~plan", Path, queue_size=1, latch=True)
         self.pub_cp = rospy.Publisher("~control_points", Marker, queue_size=1, latch=True)
@@ -116,9 +111,9 @@ class BSplinePathPlannerNode:
         )
         self.worker = LatestWorker(self._build_from_grid, name="planner_map_build")
         self.sub_map = rospy.Subscriber("map", numpy_msg(OccupancyGrid), self._on_map, queue_size=1)
-        if self.params["use_polytope_map_topic"]:
+        if self.params.use_polytope_map_topic:
             self.sub_pmap = rospy.Subscriber(
-                self.params["polytope_map_topic"],
+                self.params.polytope_map_topic,
                 conv.PolytopeMapMsg,
                 self._on_polytope_map,
                 queue_size=1,
@@ -135,16 +130,18 @@ class BSplinePathPlannerNode:
     # ------------------------------------------------------------------ maps
     def _on_map(self, msg):
         try:
-            grid = conv.occupancy_grid_to_gridmap(msg, self.config.map.unknown_as_obstacle)
+            grid = conv.occupancy_grid_to_gridmap(
+                msg, self.config.map.unknown_as_obstacle, frame_id=self.params.global_frame
+            )
         except PolytopePlannerError as exc:
             rospy.logerr("%s: ignoring a malformed map: %s", rospy.get_name(), exc)
             self._state = None
             return
-        if self.params["use_polytope_map_topic"]:
+        if self.params.use_polytope_map_topic:
             self._grids = {msg.header.stamp: grid}
             # poly_map_construct may not be running: build our own if its map does not come
             rospy.Timer(
-                rospy.Duration(self.params["polytope_map_timeout"]),
+                rospy.Duration(self.params.polytope_map_timeout),
                 lambda _event: self._own_map_if_missing(grid, msg.header.stamp),
                 oneshot=True,
             )
@@ -157,9 +154,9 @@ class BSplinePathPlannerNode:
             rospy.logwarn(
                 "%s: no polytope map on %s for the map of %s within %.1f s: building my own",
                 rospy.get_name(),
-                self.params["polytope_map_topic"],
+                self.params.polytope_map_topic,
                 stamp,
-                self.params["polytope_map_timeout"],
+                self.params.polytope_map_timeout,
             )
             self.worker.submit((grid, stamp))
 
@@ -210,126 +207,89 @@ class BSplinePathPlannerNode:
 
     def _set_state(self, state):
         self._state = state
-        if self.params["replan_on_map_change"] and self._current_goal is not None:
+        if self.params.replan_on_map_change and self._current_goal is not None:
             self._on_goal(self._current_goal)
 
     # ------------------------------------------------------------------ poses
     def _to_map_frame(self, pose_stamped, frame):
-        """(xy, yaw) of a PoseStamped in ``frame`` (tf when the frames differ)."""
+        """(xy, yaw) of a PoseStamped in ``frame``; NodeError for an empty or unknown frame."""
         src = pose_stamped.header.frame_id
         if not src:
             raise NodeError("pose has an empty frame_id", STATUS_FRAME)
         xy, yaw = conv.pose_to_xy_yaw(pose_stamped.pose)
-        if src.lstrip("/") == frame.lstrip("/"):
-            return xy, yaw
         try:
-            t = self.tf_buffer.lookup_transform(
-                frame, src, rospy.Time(0), rospy.Duration(self.params["tf_timeout"])
-            )
-        except (
-            tf2_ros.LookupException,
-            tf2_ros.ExtrapolationException,
-            tf2_ros.ConnectivityException,
-            tf2_ros.TimeoutException,
-        ) as exc:
+            return self.frames.xy_yaw(xy, yaw, src, frame)
+        except TF_ERRORS as exc:
             raise NodeError(
                 "unknown frame %r (no transform to %r: %s)" % (src, frame, exc), STATUS_FRAME
             ) from exc
-        return _apply_transform(t.transform, xy, yaw)
 
     def robot_pose(self, frame):
         """(xy, yaw) of the robot in ``frame``: tf first, then the last /initialpose."""
-        try:
-            t = self.tf_buffer.lookup_transform(
-                frame,
-                self.params["robot_base_frame"],
-                rospy.Time(0),
-                rospy.Duration(self.params["tf_timeout"]),
-            )
-            tr = t.transform
-            return _apply_transform(tr, np.zeros(2), 0.0)
-        except (
-            tf2_ros.LookupException,
-            tf2_ros.ExtrapolationException,
-            tf2_ros.ConnectivityException,
-            tf2_ros.TimeoutException,
-        ):
-            pass
+        pose = self.frames.origin(self.params.robot_base_frame, frame)
+        if pose is not None:
+            return pose
         if self._initial_pose is not None:
             return self._to_map_frame(self._initial_pose, frame)
         raise NodeError(
             "no start pose: no tf %s -> %s and no /initialpose yet"
-            % (frame, self.params["robot_base_frame"]),
+            % (frame, self.params.robot_base_frame),
             STATUS_FRAME,
         )
 
     def _on_initial_pose(self, msg):
-        ps = PoseStamped(header=msg.header, pose=msg.pose.pose)
         try:
-            conv.pose_to_xy_yaw(ps.pose)
+            conv.pose_to_xy_yaw(msg.pose.pose)
         except InvalidPointError as exc:
             rospy.logerr("%s: ignoring /initialpose: %s", rospy.get_name(), exc)
             return
-        self._initial_pose = ps
+        self._initial_pose = PoseStamped(header=msg.header, pose=msg.pose.pose)
 
     # ------------------------------------------------------------------ planning
     def plan(
         self,
         start_ps,
         goal_ps,
+        options=None,
         tolerance=0.0,
-        degree=0,
-        method="",
-        solver="",
-        time_limit=0.0,
         use_start_heading=None,
         use_goal_heading=None,
     ):
-        """Plan; returns a :class:`Planned` or raises PolytopePlannerError."""
+        """Plan from ``start_ps`` to ``goal_ps`` (PoseStamped) on the current map.
+
+        ``start_ps`` None or with an empty frame: the robot's pose. ``options``: PathOptions
+        overrides (``{name: value}``); ``tolerance`` > 0 replaces ``max_move``; the heading
+        flags default to the parameters and take the start's / goal's yaw. Returns a
+        :data:`Planned`; raises a PolytopePlannerError (:class:`NodeError` for the node's own
+        failures).
+        """
         state = self._state
         if state is None:
             raise NodeError("no map yet (or the last map was invalid)", STATUS_NO_MAP)
         planner = state.planner
-        frame = planner.grid.frame_id or self.global_frame
+        frame = planner.grid.frame_id
         if start_ps is None or not start_ps.header.frame_id:
             start, start_yaw = self.robot_pose(frame)
         else:
             start, start_yaw = self._to_map_frame(start_ps, frame)
         goal, goal_yaw = self._to_map_frame(goal_ps, frame)
-        overrides = {}
-        if degree:
-            overrides["degree"] = int(degree)
-        if method:
-            overrides["method"] = method
-        if solver:
-            overrides["solver"] = solver
-        if time_limit > 0:
-            overrides["time_limit"] = float(time_limit)
-        if use_start_heading is None:
-            use_start_heading = self.params["use_start_heading"]
-        if use_goal_heading is None:
-            use_goal_heading = self.params["use_goal_heading"]
-        path_fields = {f.name for f in dataclasses.fields(planner.config.path)}
-        if use_start_heading and "start_heading" in path_fields:
+        overrides = dict(options or {})
+        if self.params.use_start_heading if use_start_heading is None else use_start_heading:
             overrides["start_heading"] = start_yaw
-        if use_goal_heading and "goal_heading" in path_fields:
+        if self.params.use_goal_heading if use_goal_heading is None else use_goal_heading:
             overrides["goal_heading"] = goal_yaw
         seq_options = None
-        if tolerance and tolerance > 0:
+        if tolerance > 0:
             seq_options = dataclasses.replace(planner.config.sequence, max_move=float(tolerance))
-        try:
-            with self._plan_lock:
-                result = planner.plan(start, goal, sequence_options=seq_options, **overrides)
-        except TypeError as exc:  # an override the options refuse
-            raise InvalidParameterError(str(exc)) from exc
+        with self._plan_lock:
+            result = planner.plan(start, goal, sequence_options=seq_options, **overrides)
         header = Header(stamp=rospy.Time.now(), frame_id=frame)
-        yaws = _tangent_yaws(result.path)
-        if len(yaws):
-            yaws[-1] = goal_yaw
-        path_msg = conv.points_to_path_msg(result.path.points, yaws, header)
-        return Planned(header, result, planner, state.stamp, path_msg)
+        poses = np.column_stack([result.path.points, result.path.headings])
+        poses[-1, 2] = goal_yaw  # the tangent along the path, the goal's orientation at its end
+        return Planned(header, result, planner, state.stamp, conv.poses_to_path_msg(poses, header))
 
     def publish(self, planned):
+        """Publish a plan on ``~plan`` and its control points and sequence for rviz."""
         header, result = planned.header, planned.result
         self.pub_plan.publish(planned.path_msg)
         self.pub_cp.publish(conv.points_to_marker(result.path.control_points, header))
@@ -341,16 +301,17 @@ class BSplinePathPlannerNode:
             )
         )
 
+    def _empty_path(self):
+        return Path(header=Header(stamp=rospy.Time.now(), frame_id=self.params.global_frame))
+
     def _on_goal(self, msg):
-        t0 = time.perf_counter()
+        watch = Stopwatch()
         self._current_goal = msg
         try:
             planned = self.plan(None, msg)
         except PolytopePlannerError as exc:
             rospy.logerr("%s: no plan to the goal: %s", rospy.get_name(), exc)
-            self.pub_plan.publish(
-                Path(header=Header(stamp=rospy.Time.now(), frame_id=self.global_frame))
-            )
+            self.pub_plan.publish(self._empty_path())
             return
         except Exception:  # noqa: BLE001 - never a dead node
             rospy.logerr("%s: unexpected error while planning", rospy.get_name(), exc_info=True)
@@ -363,7 +324,7 @@ class BSplinePathPlannerNode:
             result.path.length,
             len(result.sequence.indices),
             result.path.method,
-            (time.perf_counter() - t0) * 1e3,
+            watch.elapsed(),
         )
 
     def _on_make_plan(self, req):
@@ -371,9 +332,7 @@ class BSplinePathPlannerNode:
             planned = self.plan(req.start, req.goal, tolerance=req.tolerance)
         except PolytopePlannerError as exc:
             rospy.logerr("%s: make_plan failed: %s", rospy.get_name(), exc)
-            return GetPlanResponse(
-                plan=Path(header=Header(stamp=rospy.Time.now(), frame_id=self.global_frame))
-            )
+            return GetPlanResponse(plan=self._empty_path())
         except Exception:  # noqa: BLE001
             rospy.logerr("%s: unexpected error in make_plan", rospy.get_name(), exc_info=True)
             return GetPlanResponse(plan=Path())
@@ -381,64 +340,30 @@ class BSplinePathPlannerNode:
         return GetPlanResponse(plan=planned.path_msg)
 
     def _on_plan_path(self, req):
-        resp = PlanPathResponse()
-        t0 = time.perf_counter()
         try:
-            start = req.start if req.start.header.frame_id else None
             planned = self.plan(
-                start,
+                req.start,
                 req.goal,
-                degree=req.degree,
-                method=req.method,
-                solver=req.solver,
-                time_limit=req.time_limit,
+                conv.plan_path_request_to_options(req),
                 use_start_heading=req.use_start_heading,
                 use_goal_heading=req.use_goal_heading,
             )
         except PolytopePlannerError as exc:
-            resp.status = int(getattr(exc, "code", 1)) or 1
-            resp.message = "%s: %s" % (type(exc).__name__, exc)
-            resp.path.header.frame_id = self.global_frame
-            rospy.logerr("%s: plan_path failed: %s", rospy.get_name(), resp.message)
-            return resp
+            message = "%s: %s" % (type(exc).__name__, exc)
+            rospy.logerr("%s: plan_path failed: %s", rospy.get_name(), message)
+            empty = Path(header=Header(frame_id=self.params.global_frame))
+            fields = query_to_dict(status=int(exc.code) or 1, message=message)
+            return conv.dict_to_plan_path_response(fields, empty)
         except Exception as exc:  # noqa: BLE001
             rospy.logerr("%s: unexpected error in plan_path", rospy.get_name(), exc_info=True)
-            resp.status = STATUS_INTERNAL
-            resp.message = "internal error: %r" % (exc,)
-            return resp
+            fields = query_to_dict(status=STATUS_INTERNAL, message="internal error: %r" % (exc,))
+            return conv.dict_to_plan_path_response(fields)
         result = planned.result
-        path = result.path
-        resp.status = 0
-        resp.message = path.fallback_reason or "ok"
-        resp.path = planned.path_msg
-        resp.control_points = [conv.Point(float(x), float(y), 0.0) for x, y in path.control_points]
-        resp.sequence = [int(k) for k in result.sequence.indices]
-        resp.map_stamp = planned.map_stamp
-        resp.method = path.method
-        resp.length = float(path.length)
-        resp.min_clearance = float(path.min_clearance)
-        resp.start_heading_honoured = bool(getattr(path, "start_heading_honoured", False))
-        resp.goal_heading_honoured = bool(getattr(path, "goal_heading_honoured", False))
-        resp.map_ms = float(planned.planner.map_ms)
-        resp.sequence_ms = float(result.timings_ms["sequence"])
-        resp.optimisation_ms = float(result.timings_ms["optimisation"])
-        resp.total_ms = (time.perf_counter() - t0) * 1e3
+        fields = query_to_dict(
+            result, planned.planner.map_ms, message=result.path.fallback_reason or "ok"
+        )
         self.publish(planned)
-        return resp
-
-
-def _apply_transform(tr, xy, yaw):
-    """Apply a geometry_msgs/Transform (its yaw part) to a 2D pose."""
-    t_yaw = conv.quaternion_to_yaw(tr.rotation)
-    c, s = math.cos(t_yaw), math.sin(t_yaw)
-    x = tr.translation.x + c * xy[0] - s * xy[1]
-    y = tr.translation.y + s * xy[0] + c * xy[1]
-    return np.array([x, y]), yaw + t_yaw
-
-
-def _tangent_yaws(path):
-    """Yaw of the curve's tangent at each path point (a copy: the caller may change it)."""
-    return np.array(path.headings, dtype=float)
+        return conv.dict_to_plan_path_response(fields, planned.path_msg, planned.map_stamp)
 
 
 def main(argv=None):

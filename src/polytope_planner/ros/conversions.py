@@ -1,7 +1,24 @@
-"""Conversions between ROS messages and the core's types (the only place that knows both).
+"""Conversions between ROS messages and the core's types (the only module that knows both).
 
-Names are symmetric: ``occupancy_grid_to_gridmap`` / ``gridmap_to_occupancy_grid``,
-``polytope_map_to_msg`` / ``msg_to_polytope_map``, and ``..._to_path_msg`` etc.
+Names are symmetric, ``<core>_to_<msg>`` and ``<msg>_to_<core>``:
+
+=========================================  ===============================================
+core -> message                            message -> core
+=========================================  ===============================================
+``yaw_to_quaternion``                      ``quaternion_to_yaw``
+``xy_yaw_to_pose``                         ``pose_to_xy_yaw`` (validated)
+``gridmap_to_occupancy_grid``              ``occupancy_grid_to_gridmap`` (validated)
+``polytope_map_to_msg``                    ``msg_to_polytope_map`` (validated)
+``polytope_map_to_polygon_array``          ``polygon_array_to_polygons``
+``poses_to_path_msg``                      ``path_msg_to_poses``
+``points_to_point_msgs``                   ``point_msgs_to_points``
+``points_to_marker``                       ``marker_to_points``
+``dict_to_plan_path_response``             ``plan_path_request_to_options``
+=========================================  ===============================================
+
+plus ``polytope_map_to_markers`` (rviz only) and ``transform_xy_yaw`` (a tf transform applied
+to a 2D pose). The ``msg_to_...`` functions that validate raise the core's
+:class:`~polytope_planner.errors.InvalidPointError` / ``InvalidMapError``.
 """
 
 import json
@@ -16,6 +33,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from ..errors import InvalidMapError, InvalidPointError
 from ..maps.gridmap import grid_from_occupancy
 from ..maps.polytope_map import Polytope, PolytopeMap, Portal
+from ..options import PathOptions, option_table, point
+from ..results import timing_fields
 
 try:  # upstream or the wire-compatible copy the set-up provides
     from jsk_recognition_msgs.msg import PolygonArray
@@ -25,22 +44,35 @@ except ImportError:  # pragma: no cover - the set-up always provides one
 from ..msg import Polytope as PolytopeMsg
 from ..msg import PolytopeMap as PolytopeMapMsg
 from ..msg import Portal as PortalMsg
+from ..srv import PlanPathResponse
 
 __all__ = [
-    "yaw_to_quaternion",
-    "quaternion_to_yaw",
-    "pose_to_xy_yaw",
-    "occupancy_grid_to_gridmap",
+    "PolygonArray",
+    "PolytopeMapMsg",
+    "dict_to_plan_path_response",
     "gridmap_to_occupancy_grid",
-    "polytope_map_to_msg",
+    "marker_to_points",
     "msg_to_polytope_map",
-    "polytope_map_to_polygon_array",
-    "polytope_map_to_markers",
-    "points_to_path_msg",
+    "occupancy_grid_to_gridmap",
+    "path_msg_to_poses",
+    "plan_path_request_to_options",
+    "point_msgs_to_points",
     "points_to_marker",
+    "points_to_point_msgs",
+    "polygon_array_to_polygons",
+    "polytope_map_to_markers",
+    "polytope_map_to_msg",
+    "polytope_map_to_polygon_array",
+    "pose_to_xy_yaw",
+    "poses_to_path_msg",
+    "quaternion_to_yaw",
+    "transform_xy_yaw",
+    "xy_yaw_to_pose",
+    "yaw_to_quaternion",
 ]
 
 
+# ------------------------------------------------------------------------- poses
 def yaw_to_quaternion(yaw):
     """Quaternion of a rotation by ``yaw`` about z."""
     return Quaternion(0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
@@ -58,16 +90,34 @@ def quaternion_to_yaw(q):
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+def xy_yaw_to_pose(xy, yaw=0.0):
+    """geometry_msgs/Pose at ``xy`` (z = 0) rotated by ``yaw`` about z."""
+    pose = Pose()
+    pose.position.x, pose.position.y = float(xy[0]), float(xy[1])
+    pose.orientation = yaw_to_quaternion(float(yaw))
+    return pose
+
+
 def pose_to_xy_yaw(pose):
-    """``(np.array([x, y]), yaw)`` of a geometry_msgs/Pose, validated (finite, unit quaternion)."""
-    xy = np.array([pose.position.x, pose.position.y], dtype=float)
-    if not np.all(np.isfinite(xy)):
-        raise InvalidPointError("position is not finite: %s" % (xy.tolist(),))
+    """``(np.array([x, y]), yaw)`` of a geometry_msgs/Pose; raises InvalidPointError for a
+    non-finite position or a zero / non-finite quaternion."""
+    xy = point([pose.position.x, pose.position.y], "position")
     return xy, quaternion_to_yaw(pose.orientation)
 
 
-def occupancy_grid_to_gridmap(msg, unknown_as_obstacle=True, occupied_thresh=65):
-    """GridMap of a nav_msgs/OccupancyGrid (validated: size, resolution, origin)."""
+def transform_xy_yaw(transform, xy, yaw):
+    """``(xy, yaw)`` of a 2D pose moved by a geometry_msgs/Transform (its yaw part only)."""
+    t_yaw = quaternion_to_yaw(transform.rotation)
+    c, s = math.cos(t_yaw), math.sin(t_yaw)
+    x = transform.translation.x + c * xy[0] - s * xy[1]
+    y = transform.translation.y + s * xy[0] + c * xy[1]
+    return np.array([x, y]), yaw + t_yaw
+
+
+# ------------------------------------------------------------------------- grids and maps
+def occupancy_grid_to_gridmap(msg, unknown_as_obstacle=True, occupied_thresh=65, frame_id="map"):
+    """GridMap of a nav_msgs/OccupancyGrid (validated: size, resolution, origin); in
+    ``frame_id`` when the message's header has no frame."""
     info = msg.info
     o = info.origin
     origin = np.array([o.position.x, o.position.y], dtype=float)
@@ -85,7 +135,7 @@ def occupancy_grid_to_gridmap(msg, unknown_as_obstacle=True, occupied_thresh=65)
         int(info.height),
         float(info.resolution),
         origin=(float(origin[0]), float(origin[1]), yaw),
-        frame_id=msg.header.frame_id or "map",
+        frame_id=msg.header.frame_id or frame_id,
         unknown_as_obstacle=unknown_as_obstacle,
         occupied_thresh=occupied_thresh,
     )
@@ -117,7 +167,8 @@ def gridmap_to_occupancy_grid(grid, values=None, stamp=None):
 
 
 def polytope_map_to_msg(pmap, header):
-    """polytope_planner/PolytopeMap of a core PolytopeMap."""
+    """polytope_planner/PolytopeMap of a core PolytopeMap (construction parameters, figures
+    as JSON)."""
     msg = PolytopeMapMsg()
     msg.header = header
     for p in pmap.polytopes:
@@ -136,13 +187,19 @@ def polytope_map_to_msg(pmap, header):
         m.b = Point(float(q.b[0]), float(q.b[1]), 0.0)
         msg.portals.append(m)
     msg.primary_region = int(pmap.primary_region)
+    msg.safety_offset = float(pmap.safety_offset)
     msg.params_json = json.dumps(pmap.params)
     msg.stats_json = json.dumps(pmap.stats)
     return msg
 
 
 def msg_to_polytope_map(msg):
-    """Core PolytopeMap of a polytope_planner/PolytopeMap message (validated)."""
+    """Core PolytopeMap of a polytope_planner/PolytopeMap message (validated).
+
+    Half-spaces missing or inconsistent with the vertices are derived from them. A message
+    of the definition without ``safety_offset`` (e.g. from an old bag) has the offset in
+    ``params_json`` (0.0 when absent there too, as in :meth:`PolytopeMap.load`).
+    """
     polys = []
     n = len(msg.polytopes)
     for k, m in enumerate(msg.polytopes):
@@ -169,12 +226,15 @@ def msg_to_polytope_map(msg):
                 int(m.edge_j),
             )
         )
+    params = json.loads(msg.params_json or "{}")
+    offset = getattr(msg, "safety_offset", params.get("safety_offset", 0.0))
     return PolytopeMap(
         polytopes=polys,
         portals=portals,
         primary_region=int(msg.primary_region),
         frame_id=msg.header.frame_id or "map",
-        params=json.loads(msg.params_json or "{}"),
+        safety_offset=offset,
+        params=params,
         stats=json.loads(msg.stats_json or "{}"),
     )
 
@@ -193,6 +253,13 @@ def polytope_map_to_polygon_array(pmap, header, indices=None):
         msg.labels.append(int(p.region))
         msg.likelihood.append(1.0)
     return msg
+
+
+def polygon_array_to_polygons(msg):
+    """``(vertices, labels)`` of a jsk_recognition_msgs/PolygonArray: a list of (m, 2) arrays
+    and the list of labels."""
+    polygons = [np.array([[q.x, q.y] for q in ps.polygon.points]) for ps in msg.polygons]
+    return polygons, [int(label) for label in msg.labels]
 
 
 _PALETTE = [
@@ -250,22 +317,38 @@ def polytope_map_to_markers(pmap, header, ns="polytopes", indices=None, color=No
     return out
 
 
-def points_to_path_msg(points, yaws, header):
-    """nav_msgs/Path of (k, 2) points and (k,) yaws (the curve's tangent, goal yaw at the end)."""
+# ------------------------------------------------------------------------- paths
+def poses_to_path_msg(poses, header):
+    """nav_msgs/Path of (k, 3) ``[x, y, yaw]`` poses, each stamped with ``header``."""
     msg = Path()
     msg.header = header
-    for (x, y), yaw in zip(np.asarray(points, dtype=float), np.asarray(yaws, dtype=float)):
-        ps = PoseStamped()
-        ps.header = header
-        ps.pose.position.x = float(x)
-        ps.pose.position.y = float(y)
-        ps.pose.orientation = yaw_to_quaternion(float(yaw))
-        msg.poses.append(ps)
+    for x, y, yaw in np.asarray(poses, dtype=float).reshape(-1, 3):
+        msg.poses.append(PoseStamped(header=header, pose=xy_yaw_to_pose((x, y), yaw)))
     return msg
 
 
+def path_msg_to_poses(msg):
+    """(k, 3) ``[x, y, yaw]`` of a nav_msgs/Path (validated like :func:`pose_to_xy_yaw`)."""
+    out = np.zeros((len(msg.poses), 3))
+    for k, ps in enumerate(msg.poses):
+        xy, yaw = pose_to_xy_yaw(ps.pose)
+        out[k] = xy[0], xy[1], yaw
+    return out
+
+
+def points_to_point_msgs(points):
+    """geometry_msgs/Point list (z = 0) of (k, 2) points."""
+    return [Point(float(x), float(y), 0.0) for x, y in np.asarray(points, float).reshape(-1, 2)]
+
+
+def point_msgs_to_points(msgs):
+    """(k, 2) points of a geometry_msgs/Point list (z dropped)."""
+    return np.array([[p.x, p.y] for p in msgs], dtype=float).reshape(-1, 2)
+
+
 def points_to_marker(points, header, ns="control_points", color=(0.9, 0.1, 0.1), scale=0.08):
-    """A SPHERE_LIST marker of (k, 2) points (e.g. the B-spline control points)."""
+    """A SPHERE_LIST marker of (k, 2) points (e.g. the B-spline control points); DELETE when
+    there are none."""
     m = Marker()
     m.header = header
     m.ns = ns
@@ -275,5 +358,64 @@ def points_to_marker(points, header, ns="control_points", color=(0.9, 0.1, 0.1),
     m.pose.orientation.w = 1.0
     m.scale.x = m.scale.y = m.scale.z = scale
     m.color = ColorRGBA(color[0], color[1], color[2], 1.0)
-    m.points = [Point(float(x), float(y), 0.0) for x, y in np.asarray(points).reshape(-1, 2)]
+    m.points = points_to_point_msgs(points)
     return m
+
+
+def marker_to_points(msg):
+    """(k, 2) points of a marker made by :func:`points_to_marker`."""
+    return point_msgs_to_points(msg.points)
+
+
+# ------------------------------------------------------------------------- PlanPath
+_PATH_OPTIONS = {spec.name for spec in option_table(PathOptions)}
+
+
+def plan_path_request_to_options(req):
+    """``{name: value}`` PathOptions overrides of a PlanPath request.
+
+    Every request field named like a PathOptions field is an override, unless it is empty,
+    zero or negative: then the node's configured default applies.
+    """
+    out = {}
+    for name in req.__slots__:
+        if name in _PATH_OPTIONS:
+            value = getattr(req, name)
+            if value if isinstance(value, str) else value > 0:
+                out[name] = value
+    return out
+
+
+def _uints(values):
+    return [int(v) for v in values]
+
+
+#: the conversion of a response value by the field's message type (others: as they are)
+_BY_TYPE = {
+    "bool": bool,
+    "float64": float,
+    "string": str,
+    "uint8": int,
+    "uint32": int,
+    "uint32[]": _uints,
+    "geometry_msgs/Point[]": points_to_point_msgs,
+}
+
+
+def dict_to_plan_path_response(fields, path_msg=None, map_stamp=None):
+    """PlanPath response of :func:`polytope_planner.results.query_to_dict`'s dict.
+
+    Each response field takes the value of the key of the same name, a field ``<step>_ms``
+    the timing ``fields["timings_ms"][<step>]``; ``path`` is ``path_msg`` (the published
+    nav_msgs/Path) and ``map_stamp`` the stamp of the map planned on. A None value (no query,
+    or no map) leaves the field at its default. A response field without a source is a
+    KeyError (``test_results.py`` checks that there is none).
+    """
+    values = dict(fields, **timing_fields(fields["timings_ms"]), path=path_msg)
+    values["map_stamp"] = map_stamp
+    resp = PlanPathResponse()
+    for name, kind in zip(resp.__slots__, resp._slot_types):
+        value = values[name]
+        if value is not None:
+            setattr(resp, name, _BY_TYPE.get(kind, lambda v: v)(value))
+    return resp

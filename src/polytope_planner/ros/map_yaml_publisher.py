@@ -1,10 +1,11 @@
 """ROS node ``map_yaml_publisher``: map_server's job where map_server is not installed.
 
 Where map_server is installed (ROS Noetic) and a ``~map_file`` is given without this node's
-test options, the node replaces itself by map_server (same name, arguments and remappings), so
-launch files use map_server when it exists. Otherwise it reads the map_server yaml (image,
-resolution, origin, negate, occupied_thresh, free_thresh, mode) with the core's loader and
-publishes it as a latched nav_msgs/OccupancyGrid with map_server's cell values.
+test options (``~republish_period``, ``~alternate``), the node replaces itself by map_server
+(same name, arguments and remappings), so launch files use map_server when it exists.
+Otherwise it reads the map_server yaml (image, resolution, origin, negate, occupied_thresh,
+free_thresh, mode) with the core's loader and publishes it as a latched
+nav_msgs/OccupancyGrid with map_server's cell values.
 
 Published topics
     ``map`` (nav_msgs/OccupancyGrid, latched) and ``map_metadata`` (nav_msgs/MapMetaData,
@@ -13,14 +14,6 @@ Published topics
 Services
     ``static_map`` (nav_msgs/GetMap) - the same grid, as map_server offers it.
 
-Parameters (private)
-    ``~map_file`` (str) - the yaml; empty: the package's generated demo map.
-    ``~frame_id`` (str, default "map").
-    ``~republish_period`` (s, default 0: never) - publish the map again, with a new stamp, every
-    period (for tests of map replacement).
-    ``~alternate`` (bool, default false) - with a period: alternate between the map and a
-    variant of it with a square obstacle added (the map really changes).
-    ``~builtin`` (bool, default false) - never hand over to map_server.
 """
 
 import os
@@ -34,8 +27,11 @@ from ..errors import PolytopePlannerError
 from ..maps.gridmap import GridMap, load_map_yaml
 from ..maps.mapgen import demo_map
 from . import conversions as conv
+from .params import MAP_YAML_PUBLISHER, MapYamlPublisherParams, parameter_doc, read_params
 
 __all__ = ["main"]
+
+__doc__ += parameter_doc(MAP_YAML_PUBLISHER)
 
 
 def load_grid(map_file, frame_id):
@@ -74,11 +70,14 @@ def find_map_server():
 def main(argv=None):
     argv = sys.argv if argv is None else argv
     rospy.init_node("map_server", argv=argv)
-    map_file = rospy.get_param("~map_file", "")
-    frame_id = rospy.get_param("~frame_id", "map")
-    period = float(rospy.get_param("~republish_period", 0.0))
-    alternate = bool(rospy.get_param("~alternate", False))
-    exe = None if rospy.get_param("~builtin", False) else find_map_server()
+    try:
+        params = read_params(MAP_YAML_PUBLISHER)[MapYamlPublisherParams]
+    except PolytopePlannerError as exc:
+        rospy.logfatal("map_yaml_publisher: %s", exc)
+        return 1
+    map_file, frame_id = params.map_file, params.frame_id
+    period, alternate = params.republish_period, params.alternate
+    exe = None if params.builtin else find_map_server()
     if map_file and exe and period <= 0 and not alternate:
         rospy.loginfo("map_yaml_publisher: handing %s over to %s", map_file, exe)
         rospy.signal_shutdown("replaced by map_server")

@@ -1,4 +1,4 @@
-"""Polytope map construction (map_builder, decomposition) on shared and generated maps."""
+"""build_polytope_map on the demo map, the shared maps and small hand-made grids."""
 
 import math
 
@@ -6,58 +6,16 @@ import numpy as np
 import pytest
 import shapely
 from conftest import shared_map_path
-from polytope_checks import (
-    check_clearance,
-    check_disjoint,
-    check_polytopes,
-    check_portals,
-    check_regions,
-    grid_eroded_coverage,
-    polytope_geoms,
-)
+from polytope_checks import allowed_loss, check_all, grid_eroded_coverage, polytope_geoms
 
 from polytope_planner.errors import (
     InvalidParameterError,
     NoFreeSpaceError,
     OffsetTooLargeError,
 )
-from polytope_planner.maps.builder import (
-    MapBuildOptions,
-    _make_valid_evenodd,
-    build_polytope_map,
-    eroded_free_space,
-)
+from polytope_planner.maps.builder import MapBuildOptions, build_polytope_map
 from polytope_planner.maps.gridmap import GridMap, grid_from_occupancy, load_map_yaml
 from polytope_planner.maps.mapgen import demo_map, draw_rect
-from polytope_planner.maps.polytope_map import PolytopeMap
-
-#: worst clearance loss (cells) the builder documents: RDP tolerance + sqrt(2)/2 - 1/2
-STAIRCASE_LOSS = math.sqrt(0.5) - 0.5
-
-
-def allowed_loss(opts, res):
-    rdp = max(opts.resolved(res)["rdp_outer"], opts.resolved(res)["rdp_inner"]) / res
-    return rdp + STAIRCASE_LOSS + 2e-4  # + collinear-vertex removal and snapping
-
-
-def check_all(pmap, grid, opts):
-    check_polytopes(pmap)
-    check_disjoint(pmap)
-    check_portals(pmap, edge_to_edge=True)
-    check_regions(pmap)
-    worst = check_clearance(
-        pmap,
-        grid,
-        opts.safety_offset,
-        allowed_loss(opts, grid.resolution),
-        opts.unknown_as_obstacle,
-    )
-    # the polytopes tile the eroded free space exactly
-    union = shapely.union_all(polytope_geoms(pmap))
-    free = shapely.union_all(eroded_free_space(grid, opts))
-    assert shapely.symmetric_difference(union, free).area <= 1e-7 * max(free.area, 1e-12)
-    assert pmap.stats["n_unmatched_interior_edges"] == 0
-    return worst
 
 
 @pytest.fixture(scope="module")
@@ -114,21 +72,26 @@ def test_demo_thin_wall_respected(demo, demo_pmap):
 
 
 def test_params_timings_stats(demo, demo_pmap):
+    assert demo_pmap.safety_offset == 0.2 and isinstance(demo_pmap.safety_offset, float)
     prm = demo_pmap.params
-    assert prm["safety_offset"] == 0.2
+    assert prm["safety_offset"] == demo_pmap.safety_offset
     assert prm["rdp_outer"] == pytest.approx(0.025) and prm["rdp_inner"] == pytest.approx(0.025)
     assert prm["resolution"] == 0.05 and prm["decomposition"] == "hm"
-    for key in (
+    # the step names of the benchmark table, in pipeline order, then the total
+    assert list(demo_pmap.timings_ms) == [
         "threshold",
         "contours",
         "rdp",
+        "polygons",
         "offset",
         "difference",
+        "clean",
         "partition",
         "adjacency",
+        "output",
         "total",
-    ):
-        assert key in demo_pmap.timings_ms and demo_pmap.timings_ms[key] >= 0
+    ]
+    assert all(v >= 0 for v in demo_pmap.timings_ms.values())
     st = demo_pmap.stats
     assert st["n_polytopes"] == len(demo_pmap.polytopes)
     assert st["n_portals"] == len(demo_pmap.portals)
@@ -137,28 +100,6 @@ def test_params_timings_stats(demo, demo_pmap):
     assert st["covered_area"] == pytest.approx(sum(p.area for p in demo_pmap.polytopes), rel=1e-9)
     assert st["coverage_ratio"] == pytest.approx(1.0, abs=1e-6)
     assert st["free_area"] == pytest.approx(np.count_nonzero(~demo.occupied) * 0.05**2)
-
-
-def test_save_load_round_trip(tmp_path, demo_pmap):
-    path = str(tmp_path / "pmap.npz")
-    demo_pmap.save(path)
-    back = PolytopeMap.load(path)
-    assert len(back) == len(demo_pmap)
-    for p, q in zip(demo_pmap.polytopes, back.polytopes):
-        assert np.array_equal(p.vertices, q.vertices) and p.region == q.region
-        assert np.allclose(p.A, q.A) and np.allclose(p.b, q.b)
-    assert [(p.i, p.j, p.edge_i, p.edge_j) for p in back.portals] == [
-        (p.i, p.j, p.edge_i, p.edge_j) for p in demo_pmap.portals
-    ]
-    assert back.params == demo_pmap.params
-    assert back.stats["n_polytopes"] == demo_pmap.stats["n_polytopes"]
-    assert back.primary_region == demo_pmap.primary_region
-
-
-def test_neighbours_api(demo_pmap):
-    pt = demo_pmap.portals[0]
-    assert demo_pmap.portal_between(pt.i, pt.j) is pt
-    assert (pt.j, 0) in demo_pmap.neighbours(pt.i)
 
 
 def test_triangles_decomposition_also_valid(demo):
@@ -266,76 +207,8 @@ def test_shared_maps(name):
     opts = MapBuildOptions(safety_offset=0.2)
     pm = build_polytope_map(grid, opts)
     worst = check_all(pm, grid, opts)
-    assert worst * grid.resolution >= 0.2 - grid.resolution  # the issue's requirement
+    assert worst * grid.resolution >= 0.2 - grid.resolution  # within one cell of o_p
     assert pm.stats["n_regions"] >= 1 and len(pm) > 10
-
-
-# ---------------------------------------------------------------------- ring repair
-def _areas_and_lines(geom):
-    parts = shapely.get_parts(geom)
-    tid = shapely.get_type_id(parts)
-    area = shapely.union_all(parts[(tid == 3) | (tid == 6)])
-    lines = shapely.union_all(parts[(tid == 1) | (tid == 2) | (tid == 5)])
-    return area, lines
-
-
-def _crossing_parity(ring, x, y):
-    """Even-odd rule by ray casting, written out point by point."""
-    inside = False
-    n = len(ring)
-    for k in range(n):
-        (x0, y0), (x1, y1) = ring[k], ring[(k + 1) % n]
-        if (y0 > y) != (y1 > y) and x < x0 + (y - y0) * (x1 - x0) / (y1 - y0):
-            inside = not inside
-    return inside
-
-
-def test_ring_repair_matches_geos_linework_on_generic_rings():
-    rng = np.random.default_rng(7)
-    rings = [rng.random((int(rng.integers(4, 30)), 2)) * 10 for _ in range(300)]
-    polys = np.array([shapely.Polygon(r) for r in rings], dtype=object)
-    polys = polys[~shapely.is_valid(polys)]
-    assert len(polys) > 200
-    for poly, mine in zip(polys, _make_valid_evenodd(polys)):
-        # shapely.make_valid uses the "linework" method (the only one before shapely 2.1)
-        ref_area, ref_lines = _areas_and_lines(shapely.make_valid(poly))
-        area, lines = _areas_and_lines(mine)
-        # GEOS < 3.12 (shapely 2.0 wheels) nodes some nearly touching edges a few 1e-6 apart
-        tol = 1e-9 if shapely.geos_version >= (3, 12, 0) else 1e-5
-        assert shapely.symmetric_difference(area, ref_area).area <= tol * max(ref_area.area, 1)
-        assert shapely.symmetric_difference(lines, ref_lines).length <= tol
-        assert shapely.is_valid(area)
-
-
-def test_ring_repair_is_the_crossing_parity_and_keeps_zero_width_parts():
-    # a square with a one-cell wall traced forth and back (a spike), a pinch (the ring touches
-    # itself at (2, 4)), a bow tie and a part running back along itself (overlapping edges)
-    rings = [
-        [(0, 0), (4, 0), (4, 2), (6, 2), (4, 2), (4, 4), (0, 4)],
-        [(0, 0), (4, 0), (2, 4), (1, 6), (3, 6), (2, 4), (0, 4)],
-        [(0, 0), (4, 4), (4, 0), (0, 4)],
-        [(0, 0), (6, 0), (6, 3), (2, 3), (2, 1), (4, 1), (4, 3), (0, 3)],
-    ]
-    polys = np.array([shapely.Polygon(r) for r in rings], dtype=object)
-    assert not shapely.is_valid(polys).any()
-    out = _make_valid_evenodd(polys)
-    xs, ys = np.meshgrid(np.arange(-0.63, 7, 0.5), np.arange(-0.71, 7, 0.5))
-    for ring, geom in zip(rings, out):
-        area, _ = _areas_and_lines(geom)
-        assert shapely.is_valid(area)
-        for x, y in zip(xs.ravel().tolist(), ys.ravel().tolist()):
-            assert shapely.contains_xy(area, x, y) == _crossing_parity(ring, x, y), (ring, x, y)
-    area, lines = _areas_and_lines(out[0])
-    assert area.area == pytest.approx(16.0)
-    assert lines.equals(shapely.LineString([(4, 2), (6, 2)]))  # the spike, dilated later
-    area, lines = _areas_and_lines(out[1])
-    assert area.area == pytest.approx(12.0 + 2.0) and lines.is_empty
-    # the notch [2, 4] x [1, 3] has winding number 0 (GEOS's linework method, which dissolves
-    # the doubled edge (2, 3)-(4, 3) first, keeps it); that edge has the outside on both
-    # sides: a line
-    area, lines = _areas_and_lines(out[3])
-    assert area.area == pytest.approx(18.0 - 4.0)
-    assert lines.equals(shapely.LineString([(2, 3), (4, 3)]))
 
 
 # ---------------------------------------------------------------------- bad input

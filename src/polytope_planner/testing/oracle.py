@@ -1,4 +1,4 @@
-"""Independent oracles for the polytope sequence tests and benchmark (not a test module).
+"""Independent oracles for the polytope sequence: tests and benchmarks compare against them.
 
 - :class:`VisibilityOracle`: exact Euclidean shortest path inside a polygon with holes (the
   union of the polytopes of one region, ``shapely.union_all``) by a reduced visibility graph:
@@ -9,7 +9,10 @@
 - :func:`brute_force_best`: every simple route of the adjacency graph between two polytopes,
   each corridor's shortest polyline (funnel), the best one.
 - :func:`make_map`: a :class:`PolytopeMap` from plain convex polygons, portals found by
-  testing every pair of edges for a shared collinear segment.
+  testing every pair of edges for a shared collinear segment; :func:`grid_map`,
+  :func:`guillotine_map` and :func:`triangle_map` build small synthetic maps with it.
+- :func:`sample_points`: points uniform by area in one region's polytopes, from a given
+  random generator.
 """
 
 import math
@@ -21,7 +24,7 @@ from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.polygon import orient
 
-from polytope_planner.maps.polytope_map import Polytope, PolytopeMap, Portal
+from ..maps.polytope_map import Polytope, PolytopeMap, Portal
 
 __all__ = [
     "VisibilityOracle",
@@ -263,7 +266,7 @@ def brute_force_best(pmap, start, goal, s_poly, g_poly, limit=200000):
 
     Returns (best length, best route, number of routes).
     """
-    from polytope_planner.sequence import corridor_shortest_path
+    from ..sequence import corridor_shortest_path
 
     best = (math.inf, None)
     count = 0

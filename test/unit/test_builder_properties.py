@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from test_map_builder import check_all
+from polytope_checks import check_all
 
 from polytope_planner.errors import NoFreeSpaceError, OffsetTooLargeError
 from polytope_planner.maps.builder import MapBuildOptions, build_polytope_map

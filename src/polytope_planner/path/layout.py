@@ -1,0 +1,148 @@
+"""How many control points a path has, and which convex set holds each interval.
+
+A clamped uniform B-spline of degree ``d`` with ``n`` control points has ``m = n - d``
+intervals; interval ``j`` is a Bézier curve whose ``d + 1`` Bézier points depend on
+``P_{j+1}..P_{j+d+1}`` only. For a sequence ``S_1..S_q`` (``X_k = S_{k,k+1}`` its extended
+polytopes, ``T_k`` its transition zones, paper (6)-(8)) each method fixes ``n`` and assigns
+every interval to one ``X_k`` (its *slot*, 0-based ``k``):
+
+- ``bezier_min``: ``n = q + d``; interval ``j`` in ``X_j`` (the fewest control points).
+- ``bezier_guarantee`` and ``bspline_guarantee``: ``n = d (q - 1) + 2``; interval 1 in
+  ``X_1``, intervals ``d (k - 2) + 2 .. d (k - 1) + 1`` in ``X_k`` (``k = 2..q-1``), the last
+  in ``X_q = S_q`` (paper Prop. 1). :func:`control_layout` generalises it with extra control
+  points per polytope, which keep the algebraic feasible point (paper (25)).
+
+With ``q = 1`` every method has ``n = d + 1`` and one interval in ``S_1``.
+
+>>> num_control_points("bezier_guarantee", 2, 17)   # paper Table I: n = 34, nbar = 65
+34
+>>> interval_slots("bezier_guarantee", 3, 4).tolist()
+[0, 1, 1, 1, 2, 2, 2, 3]
+"""
+
+from typing import List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from ..errors import InvalidParameterError
+from ..options import METHODS, choice, degree
+from .corridor import Corridor, portal_crossings
+
+__all__ = [
+    "control_layout",
+    "extra_points_by_length",
+    "interval_slots",
+    "layout_extra",
+    "layout_slots",
+    "num_control_points",
+]
+
+
+def num_control_points(method: str, d: int, q: int) -> int:
+    """``n`` of ``method`` (one of :data:`~polytope_planner.options.METHODS`) for degree ``d``
+    and ``q`` polytopes; ``d + 1`` when ``q = 1``."""
+    choice(method, "method", METHODS)
+    d = degree(d)
+    if q < 1:
+        raise InvalidParameterError("sequence length q must be >= 1, got %r" % (q,))
+    if q == 1:
+        return d + 1
+    if method == "bezier_min":
+        return q + d
+    return d * (q - 1) + 2
+
+
+def interval_slots(method: str, d: int, q: int) -> np.ndarray:
+    """``(n - d,)``: the sequence position (0-based ``k``, set ``X_k``) of each interval."""
+    n = num_control_points(method, d, q)
+    m = n - d
+    if q == 1:
+        return np.zeros(m, dtype=np.int64)
+    if method == "bezier_min":
+        return np.arange(m, dtype=np.int64)
+    slots = np.empty(m, dtype=np.int64)
+    slots[0] = 0
+    slots[1 : m - 1] = 1 + (np.arange(m - 2) // d)
+    slots[m - 1] = q - 1
+    return slots
+
+
+def control_layout(
+    d: int, q: int, extra: Optional[Sequence[int]] = None
+) -> Tuple[np.ndarray, np.ndarray]:
+    """Labels of the control points of the guarantee methods, ``(kind (n,), index (n,))``.
+
+    Layout (paper Prop. 1, generalised): ``P_1 = P_s`` (in ``S_1``), ``extra[0]`` points in
+    ``S_1``, ``d`` points in ``T_1``, ``extra[1]`` points in ``S_2``, ``d`` points in
+    ``T_2``, ..., ``extra[q-1]`` points in ``S_q``, ``P_n = P_f``. ``kind`` is 0 for a point of
+    ``S_k`` (``index = k``) and 1 for a point of ``T_k``. With ``extra = 0`` this is the
+    paper's ``n = d (q - 1) + 2``. Any ``d + 1`` consecutive points lie in one extended
+    polytope (a window cannot hold points of ``S_k`` and ``S_{k+2}`` or ``T_{k+1}`` without the
+    whole ``d``-point block of ``T_k``), so the algebraic point of the proof of Prop. 1 exists
+    for every ``extra``.
+
+    >>> control_layout(3, 3, [1, 0, 2])[0].tolist()
+    [0, 0, 1, 1, 1, 1, 1, 1, 0, 0, 0]
+    """
+    e = [0] * q if extra is None else [int(v) for v in extra]
+    if len(e) != q or min(e) < 0:
+        raise InvalidParameterError("extra must be q = %d non-negative counts, got %r" % (q, extra))
+    kind, index = [0], [0]
+    for k in range(q):
+        kind += [0] * e[k]
+        index += [k] * e[k]
+        if k < q - 1:
+            kind += [1] * d
+            index += [k] * d
+    kind.append(0)
+    index.append(q - 1)
+    return np.array(kind, dtype=np.int64), np.array(index, dtype=np.int64)
+
+
+def layout_slots(kind: np.ndarray, index: np.ndarray, d: int) -> np.ndarray:
+    """Extended polytope of each interval (window of ``d + 1`` points) of a layout: the
+    smallest ``k`` with every point in ``X_k`` (``S_k`` -> ``{k}``, ``T_k`` -> ``{k, k+1}``)."""
+    n = kind.size
+    lo = index  # smallest admissible slot of each point
+    hi = np.where(kind == 0, index, index + 1)  # largest
+    m = n - d
+    win = np.arange(m)[:, None] + np.arange(d + 1)[None, :]
+    a = lo[win].max(axis=1)
+    b = hi[win].min(axis=1)
+    if np.any(a > b):  # cannot happen for control_layout
+        raise InvalidParameterError("control point layout with a window in no extended polytope")
+    return a
+
+
+def layout_extra(layout: Tuple[np.ndarray, np.ndarray]) -> List[int]:
+    """The ``extra`` counts per polytope of a :func:`control_layout` ``(kind, index)``."""
+    kind, index = layout
+    q = int(index[-1]) + 1
+    return np.bincount(index[1:-1][kind[1:-1] == 0], minlength=q).tolist()
+
+
+def extra_points_by_length(
+    corridor: Corridor, d: int, start, goal, polyline=None, min_intervals: int = 0
+) -> List[int]:
+    """Extra control points per polytope (:func:`control_layout`) so that each polytope gets
+    a number of intervals roughly proportional to the length of the shortest path inside it,
+    at least the paper's (1 for ``S_1`` and ``S_q``, ``d`` for the others).
+
+    The length per interval is the total length (``start``, the portal crossings of
+    ``polyline``, ``goal``) over ``max(paper's interval count, min_intervals)``, so the count
+    at most doubles (plus ``q``) when ``min_intervals`` is small.
+    """
+    q = corridor.q
+    if q < 2:
+        return [0] * q
+    x = np.vstack([start, portal_crossings(corridor, polyline), goal])
+    ell = np.linalg.norm(np.diff(x, axis=0), axis=1)  # (q,)
+    base = np.full(q, d)
+    base[0] = base[-1] = 1
+    m_paper = int(base.sum())
+    total = float(ell.sum())
+    if total <= 0:
+        return [0] * q
+    h = total / max(m_paper, int(min_intervals))
+    want = np.maximum(base, np.ceil(ell / h - 1e-9).astype(np.int64))
+    return (want - base).tolist()

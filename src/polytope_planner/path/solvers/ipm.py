@@ -1,0 +1,208 @@
+"""A Mehrotra predictor-corrector interior point for the path QP, with banded algebra.
+
+With the variables interleaved ``x_2, y_2, x_3, y_3, ...`` the normal matrix of the path QP is
+banded (half-bandwidth ``2 d + 1``: a constrained point depends on ``d + 1`` consecutive control
+points), so each iteration costs one banded Cholesky factorisation and two banded solves.
+There is no infeasibility certificate: an infeasible problem ends as a failure, never as a
+wrong answer.
+"""
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import SolveResult, initial_point
+
+__all__ = ["solve", "solve_qp"]
+
+
+def solve(problem, time_limit: float, tol: float) -> SolveResult:
+    """The interior point on ``problem``'s matrices from
+    :func:`~polytope_planner.path.solvers.initial_point`."""
+    return solve_qp(
+        problem.Q, problem.f, problem.A_in, problem.b_in, problem.A_eq, problem.b_eq,
+        initial_point(problem), time_limit, tol, problem.degree,
+    )  # fmt: skip
+
+
+class _BandedRows:
+    """Rows of a sparse matrix stored as dense segments ``(R, w)`` starting at ``start[r]``,
+    in a column order where every row's non-zeros are contiguous-ish (interleaved x/y)."""
+
+    def __init__(self, M: sp.csr_matrix, N: int):
+        M = sp.csr_matrix(M)
+        R = M.shape[0]
+        self.R, self.N = R, N
+        if R == 0:
+            self.w = 1
+            self.start = np.zeros(0, dtype=np.int64)
+            self.seg = np.zeros((0, 1))
+            self.cols = np.zeros((0, 1), dtype=np.int64)
+            return
+        counts = np.diff(M.indptr)
+        rows = np.repeat(np.arange(R), counts)
+        lo = np.full(R, N, dtype=np.int64)
+        hi = np.zeros(R, dtype=np.int64)
+        np.minimum.at(lo, rows, M.indices)
+        np.maximum.at(hi, rows, M.indices)
+        lo[counts == 0] = 0
+        hi[counts == 0] = 0
+        w = int(min(N, (hi - lo).max() + 1))
+        start = np.minimum(lo, N - w)
+        seg = np.zeros((R, w))
+        seg[rows, M.indices - start[rows]] = M.data
+        self.w, self.start, self.seg = w, start, seg
+        self.cols = start[:, None] + np.arange(w)[None, :]
+
+    def dot(self, x):  # G x
+        return np.einsum("rw,rw->r", self.seg, x[self.cols])
+
+    def tdot(self, v):  # G^T v
+        return np.bincount(
+            self.cols.ravel(), weights=(self.seg * v[:, None]).ravel(), minlength=self.N
+        )
+
+
+def _band_of(Q: sp.spmatrix, u: int) -> np.ndarray:
+    """Lower banded storage ``ab[i - j, j] = Q[i, j]`` (``i >= j``) of a symmetric matrix."""
+    N = Q.shape[0]
+    C = sp.tril(sp.coo_matrix(Q))
+    ab = np.zeros((u + 1, N))
+    ab[C.row - C.col, C.col] = C.data
+    return ab
+
+
+def _max_step(v: np.ndarray, dv: np.ndarray) -> float:
+    """Largest step in (0, 1] keeping ``v + step * dv >= 0``."""
+    neg = dv < 0
+    return float(min(1.0, (-v[neg] / dv[neg]).min())) if neg.any() else 1.0
+
+
+class _BandedKKT:
+    """Solves ``[[M, E^T], [E, 0]]`` with ``M`` given by its banded Cholesky factor ``L``
+    (equalities by the Schur complement ``E M^-1 E^T``)."""
+
+    def __init__(self, L: np.ndarray, E: sp.csr_matrix):
+        from scipy.linalg import cho_solve_banded
+
+        self._solve = lambda rhs: cho_solve_banded((L, True), rhs)
+        self.E = E
+        self.me = E.shape[0]
+        if self.me:
+            self.X = self._solve(E.T.toarray())
+            Sc = E @ self.X
+            self.Sc_f = np.linalg.cholesky(0.5 * (Sc + Sc.T))
+
+    def direction(self, G, r_d, r_g, r_p, s, z, W, r_c):
+        """Newton direction ``(dx, dy, ds, dz, G dx)`` for the complementarity target
+        ``r_c`` (see :func:`solve_qp`)."""
+        rhs = -r_d - G.tdot((z * r_g - r_c) / s)
+        if self.me:
+            v = self._solve(rhs)
+            t = np.linalg.solve(self.Sc_f, self.E @ v + r_p)
+            dy = np.linalg.solve(self.Sc_f.T, t)
+            dx = v - self.X @ dy
+        else:
+            dy = np.zeros(0)
+            dx = self._solve(rhs)
+        Gdx = G.dot(dx)
+        ds = -r_g - Gdx
+        dz = (z * r_g - r_c) / s + W * Gdx
+        return dx, dy, ds, dz, Gdx
+
+
+def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
+    """Mehrotra predictor-corrector interior point for the path QP.
+
+    ``min 1/2 x^T Q x + f^T x`` s.t. ``G x + s = h``, ``s >= 0``, ``E x = b_eq``. Eliminating
+    ``ds`` and ``dz`` from the Newton system leaves ``(Q + G^T (Z/S) G) dx + E^T dy = rhs``,
+    ``E dx = -r_p``; the matrix is banded (half-bandwidth ``2 d + 1``) when the variables are
+    interleaved ``x_2, y_2, x_3, y_3, ...``, so each iteration is one banded Cholesky plus two
+    solves (predictor, corrector). Convergence: primal residual <= 1e-10 m, dual residual
+    <= 1e-9 relative, duality gap ``s^T z <= tol * |objective|``. There is no infeasibility
+    certificate: an infeasible problem ends as a failure (Cholesky breakdown or no
+    convergence in 100 iterations), never as a wrong answer."""
+    from scipy.linalg import cholesky_banded
+
+    t0 = time.perf_counter()
+    N = Q.shape[0]
+    k = N // 2
+    perm = np.empty(N, dtype=np.int64)  # interleaved index -> original index
+    perm[0::2] = np.arange(k)
+    perm[1::2] = np.arange(k) + k
+    Qi = sp.csr_matrix(Q)[perm][:, perm]
+    fi = np.asarray(f, dtype=float)[perm]
+    G = _BandedRows(sp.csr_matrix(A_in)[:, perm], N)
+    E = sp.csr_matrix(A_eq)[:, perm]
+    h = np.asarray(b_in, dtype=float)
+    be = np.asarray(b_eq, dtype=float)
+    R, me = G.R, E.shape[0]
+    u = max(2 * d + 1, G.w - 1)
+    u = min(u, N - 1)
+    Qband = _band_of(Qi, u)
+    # pairs (a >= b) of a row segment -> lower band entries
+    aa, bb = np.tril_indices(G.w)
+    band_flat = ((aa - bb)[None, :] * N + (G.start[:, None] + bb[None, :])).ravel()
+    ok_band = (aa - bb) <= u
+    x = np.asarray(x0, dtype=float)[perm].copy()
+    y = np.zeros(me)
+    Gx = G.dot(x)
+    s = np.maximum(h - Gx, 1e-2)  # metres; x0 strictly inside keeps r_g = 0
+    z = np.ones(R)
+    Qx = Qi @ x
+    status, it = "not converged", 0
+    fnorm = max(1.0, float(np.abs(fi).max()))
+    for it in range(1, 101):  # noqa: B007 - reported below
+        r_d = Qx + fi + G.tdot(z) + (E.T @ y if me else 0.0)
+        r_g = Gx + s - h
+        r_p = E @ x - be if me else np.zeros(0)
+        gap = float(s @ z)
+        obj = 0.5 * float(x @ Qx) + float(fi @ x)
+        pres = max(float(np.abs(r_g).max()) if R else 0.0, float(np.abs(r_p).max()) if me else 0.0)
+        dres = float(np.abs(r_d).max()) / max(fnorm, float(np.abs(Qx).max()))
+        if pres <= 1e-10 and dres <= 1e-9 and gap <= tol * max(1.0, abs(obj)):
+            status = "optimal"
+            break
+        if time.perf_counter() - t0 > time_limit:
+            status = "time limit"
+            break
+        W = z / s
+        vals = (W[:, None] * G.seg[:, aa] * G.seg[:, bb])[:, ok_band].ravel()
+        idx = band_flat.reshape(R, -1)[:, ok_band].ravel() if R else band_flat
+        M = Qband + np.bincount(idx, weights=vals, minlength=(u + 1) * N).reshape(u + 1, N)
+        try:
+            kkt = _BandedKKT(cholesky_banded(M, lower=True), E)
+        except np.linalg.LinAlgError:
+            status = "numerical failure (Cholesky)"
+            break
+        mu = gap / max(R, 1)
+        # predictor (affine scaling), then Mehrotra's corrector with the same factor
+        dx, dy, ds, dz, _ = kkt.direction(G, r_d, r_g, r_p, s, z, W, s * z)
+        a_aff = min(_max_step(s, ds), _max_step(z, dz))
+        mu_aff = float((s + a_aff * ds) @ (z + a_aff * dz)) / max(R, 1)
+        sigma = (mu_aff / mu) ** 3 if mu > 0 else 0.0
+        r_c = s * z + ds * dz - sigma * mu
+        dx, dy, ds, dz, Gdx = kkt.direction(G, r_d, r_g, r_p, s, z, W, r_c)
+        alpha = min(1.0, 0.995 * min(_max_step(s, ds), _max_step(z, dz)))
+        x += alpha * dx
+        y += alpha * dy
+        s += alpha * ds
+        z += alpha * dz
+        Gx += alpha * Gdx
+        Qx = Qi @ x
+        if alpha < 1e-10:
+            status = "stalled"
+            break
+    ok = status == "optimal"
+    xo = np.empty(N)
+    xo[perm] = x
+    return SolveResult(
+        x=xo if ok else None,
+        ok=ok,
+        status="%s after %d iterations" % (status, it),
+        infeasible=False,
+        iterations=it,
+        time_ms=1e3 * (time.perf_counter() - t0),
+        solver=label,
+    )

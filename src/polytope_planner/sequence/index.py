@@ -1,0 +1,121 @@
+"""The per-map index of the sequence stage: an explicit object built from a polytope map.
+
+In the manner of shapely's ``prep()``: :class:`SequenceIndex` (or :func:`prepare`) returns a
+new object and never modifies the map. Whoever plans on a map many times builds the index
+once and passes it to every :func:`~polytope_planner.sequence.find_sequence` call.
+"""
+
+from typing import Optional
+
+import numpy as np
+
+from ..errors import InvalidParameterError
+from ..maps.polytope_map import PolytopeMap
+from .locate import PointLocator
+from .mesh import NavigationMesh
+
+__all__ = ["SequenceIndex", "index_for", "prepare"]
+
+
+class SequenceIndex:
+    """Everything the sequence queries need from one polytope map, built once.
+
+    Building it costs one pass over the map's polytopes, vertices and portals (the
+    point-location arrays and the navigation mesh), usually far more than one query; a
+    query given the index does no per-map work. The index never modifies the map and does
+    not change after construction, so several threads may query with one index.
+
+    Parameters
+    ----------
+    pmap : PolytopeMap
+        The map (may be empty). The index keeps a reference to it and serves that map
+        only, as long as its ``polytopes`` and ``portals`` lists are not replaced or resized
+        (:meth:`is_for`).
+
+    Attributes
+    ----------
+    pmap : PolytopeMap
+        The map the index was built from.
+    locator : :class:`~polytope_planner.sequence.locate.PointLocator`
+        Point location: bounding boxes, stacked half-spaces, boundary edges, components.
+    mesh : :class:`~polytope_planner.sequence.mesh.NavigationMesh`
+        The sub-edges, corners and portal adjacency the corridor search walks.
+    components : (n,) int array
+        Per polytope, the label of the set of polytopes joined to it through portals.
+
+    Examples
+    --------
+    >>> from polytope_planner.maps.polytope_map import Polytope, PolytopeMap
+    >>> pm = PolytopeMap([Polytope.from_vertices([[0, 0], [1, 0], [1, 1], [0, 1]])], [])
+    >>> index = SequenceIndex(pm)
+    >>> index.is_for(pm), index.components.tolist()
+    (True, [0])
+    """
+
+    __slots__ = ("_pmap", "_polytopes", "_portals", "_sizes", "_locator", "_mesh")
+
+    def __init__(self, pmap: PolytopeMap):
+        self._pmap = pmap
+        self._polytopes = pmap.polytopes
+        self._portals = pmap.portals
+        self._sizes = (len(pmap.polytopes), len(pmap.portals))
+        self._locator = PointLocator.build(pmap)
+        self._mesh = NavigationMesh.build(pmap)
+
+    @property
+    def pmap(self) -> PolytopeMap:
+        return self._pmap
+
+    @property
+    def locator(self) -> PointLocator:
+        return self._locator
+
+    @property
+    def mesh(self) -> NavigationMesh:
+        return self._mesh
+
+    @property
+    def components(self) -> np.ndarray:
+        return self._locator.components
+
+    def is_for(self, pmap: PolytopeMap) -> bool:
+        """Whether this index was built from ``pmap``, whose polytope and portal lists are
+        still the ones (same objects, same lengths) it was built from."""
+        return (
+            pmap is self._pmap
+            and pmap.polytopes is self._polytopes
+            and pmap.portals is self._portals
+            and (len(pmap.polytopes), len(pmap.portals)) == self._sizes
+        )
+
+    def __repr__(self) -> str:
+        return "SequenceIndex(%d polytopes, %d portals, %d mesh vertices)" % (
+            self._sizes[0],
+            self._sizes[1],
+            self._mesh.n_vertices,
+        )
+
+
+def prepare(pmap: PolytopeMap) -> SequenceIndex:
+    """A new :class:`SequenceIndex` of ``pmap`` (shapely ``prep()`` style; the map is not
+    modified). Equivalent to ``SequenceIndex(pmap)``."""
+    return SequenceIndex(pmap)
+
+
+def index_for(pmap: PolytopeMap, index: Optional[SequenceIndex]) -> SequenceIndex:
+    """``index`` after checking that it serves ``pmap``; a new index when it is None.
+
+    Raises :class:`~polytope_planner.errors.InvalidParameterError` for an object that is not
+    a :class:`SequenceIndex` or an index of another map (or of this map before its polytope
+    or portal list was replaced).
+    """
+    if index is None:
+        return SequenceIndex(pmap)
+    if not isinstance(index, SequenceIndex):
+        raise InvalidParameterError("index must be a SequenceIndex, got %s" % type(index).__name__)
+    if not index.is_for(pmap):
+        raise InvalidParameterError(
+            "index was built from another polytope map (or before this map's polytopes or "
+            "portals were replaced); build SequenceIndex(pmap) for this map"
+        )
+    return index

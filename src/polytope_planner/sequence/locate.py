@@ -1,0 +1,287 @@
+"""Point location: which polytope holds a point, and moving a point onto the polytope map.
+
+A point belongs to every polytope whose half-spaces it satisfies within a tolerance (a point
+on a shared edge belongs to all of them); the deepest one comes first. Candidates are found
+with a bounding-box filter, then checked against the stacked half-spaces ``A x <= b`` (the
+point-location step of Nguyen et al., *Navigation with polytopes and B-spline path planner*,
+Remark 3).
+
+A start outside every polytope (a robot inside the safety margin, next to a wall) is moved to
+the nearest point of the primary region; a goal outside the map, inside an obstacle or in a
+region not connected to the start is moved to the nearest point of the start's region. A
+moved point ends ``move_margin`` metres (towards the polytope's centre) strictly inside its
+polytope, and the move is reported as a :class:`~polytope_planner.sequence.types.PointMove`.
+"""
+
+import math
+from dataclasses import dataclass
+from typing import List, NamedTuple, Optional, Tuple
+
+import numpy as np
+
+from ..errors import GoalUnreachableError, PointTooFarError
+from ..maps.polytope_map import PolytopeMap
+from ..options import SequenceOptions
+from .types import MOVE_GOAL_OTHER_REGION, MOVE_GOAL_OUTSIDE, MOVE_START_OUTSIDE, PointMove
+
+__all__ = ["Endpoints", "PointLocator", "locate_endpoints", "portal_components"]
+
+# doublings of the inward step of a moved point before it falls back to the centre
+_MOVE_STEPS = 60
+
+
+def _stack(arrays: List[np.ndarray], width: int) -> np.ndarray:
+    if not arrays:
+        return np.zeros((0, width))
+    return np.concatenate(arrays).astype(float)
+
+
+def portal_components(n: int, portals) -> np.ndarray:
+    """(n,) label of the set of polytopes connected through ``portals`` (labels 0, 1, ...).
+
+    This is the search's notion of a region: two polytopes with the same label are joined by
+    a sequence of portals.
+    """
+    parent = list(range(n))
+
+    def find(x):
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for p in portals:
+        ri, rj = find(p.i), find(p.j)
+        if ri != rj:
+            parent[ri] = rj
+    roots = np.array([find(k) for k in range(n)], dtype=np.int64)
+    _, comp = np.unique(roots, return_inverse=True)
+    return comp.astype(np.int64).reshape(-1)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class PointLocator:
+    """The point-location structures of a polytope map (:meth:`build`).
+
+    Holds each polytope's bounding box, centre, region and portal component, the stacked
+    half-spaces ``A x <= b`` of all polytopes and their boundary edges. Frozen, with
+    read-only arrays, so one locator may serve several threads.
+    """
+
+    n: int  #: number of polytopes
+    offsets: np.ndarray  #: (n + 1,) polytope k owns the stacked rows offsets[k]:offsets[k + 1]
+    A: np.ndarray  #: (E, 2) stacked outward half-space normals, one per edge
+    b: np.ndarray  #: (E,) stacked offsets: polytope k is A x <= b over its rows
+    owner: np.ndarray  #: (E,) polytope of each stacked row / boundary edge
+    edge_a: np.ndarray  #: (E, 2) first point of each boundary edge
+    edge_d: np.ndarray  #: (E, 2) its direction (second point minus first)
+    edge_l2: np.ndarray  #: (E,) its squared length (1 for a degenerate edge)
+    xmin: np.ndarray  #: (n,) bounding boxes
+    ymin: np.ndarray
+    xmax: np.ndarray
+    ymax: np.ndarray
+    centre: np.ndarray  #: (n, 2) vertex means, where moved points head
+    region: np.ndarray  #: (n,) region id of each polytope
+    primary_region: int
+    components: np.ndarray  #: (n,) portal component (:func:`portal_components`)
+
+    @classmethod
+    def build(cls, pmap: PolytopeMap) -> "PointLocator":
+        """The locator of ``pmap`` (which may be empty; it is not modified)."""
+        polys = pmap.polytopes
+        n = len(polys)
+        counts = np.array([len(p.vertices) for p in polys], dtype=np.int64)
+        verts = _stack([p.vertices for p in polys], 2)
+        nxt = _stack([np.roll(p.vertices, -1, axis=0) for p in polys], 2)
+        edge_d = nxt - verts
+        edge_l2 = np.einsum("ij,ij->i", edge_d, edge_d)
+        edge_l2[edge_l2 <= 0.0] = 1.0
+        lo = np.array([p.vertices.min(axis=0) for p in polys]).reshape(-1, 2)
+        hi = np.array([p.vertices.max(axis=0) for p in polys]).reshape(-1, 2)
+        arrays = dict(
+            offsets=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
+            A=_stack([p.A for p in polys], 2),
+            b=_stack([p.b for p in polys], 1).reshape(-1),
+            owner=np.repeat(np.arange(n), counts),
+            edge_a=verts,
+            edge_d=edge_d,
+            edge_l2=edge_l2,
+            xmin=lo[:, 0].copy(),
+            ymin=lo[:, 1].copy(),
+            xmax=hi[:, 0].copy(),
+            ymax=hi[:, 1].copy(),
+            centre=np.array([p.vertices.mean(axis=0) for p in polys]).reshape(-1, 2),
+            region=np.array([p.region for p in polys], dtype=np.int64),
+            components=portal_components(n, pmap.portals),
+        )
+        for a in arrays.values():
+            a.flags.writeable = False
+        return cls(n=n, primary_region=int(pmap.primary_region), **arrays)
+
+    def containing(self, p: np.ndarray, tol: float, mask: Optional[np.ndarray] = None) -> List[int]:
+        """The polytopes containing ``p`` within ``tol`` metres, deepest first.
+
+        Ties in depth go to the lowest index. ``mask``, an (n,) bool array, restricts the
+        candidates.
+        """
+        x, y = float(p[0]), float(p[1])
+        sel = (self.xmin <= x + tol) & (x - tol <= self.xmax)
+        sel &= (self.ymin <= y + tol) & (y - tol <= self.ymax)
+        if mask is not None:
+            sel &= mask
+        cand = np.flatnonzero(sel)
+        if len(cand) == 0:
+            return []
+        found = []
+        for k in cand:
+            lo, hi = self.offsets[k], self.offsets[k + 1]
+            viol = float(np.max(self.A[lo:hi] @ p - self.b[lo:hi]))
+            if viol <= tol:
+                found.append((viol, int(k)))
+        found.sort()
+        return [k for _, k in found]
+
+    def locate(self, p: np.ndarray, tol: float = 1e-9, region: Optional[int] = None):
+        """The deepest polytope containing ``p`` (within ``tol``; in region ``region`` if
+        given), else None. ``p`` must be a finite (2,) array."""
+        mask = None if region is None else (self.region == int(region))
+        found = self.containing(p, float(tol), mask)
+        return found[0] if found else None
+
+    def halfspaces(self, k: int) -> Tuple[np.ndarray, np.ndarray]:
+        """``(A, b)`` of polytope ``k`` (read-only views)."""
+        lo, hi = self.offsets[k], self.offsets[k + 1]
+        return self.A[lo:hi], self.b[lo:hi]
+
+    def nearest_boundary_point(self, p: np.ndarray, mask: np.ndarray):
+        """``(k, q, dist)``: the point ``q`` of the boundaries of the polytopes in ``mask``
+        nearest to ``p``, its polytope ``k`` and its distance (m)."""
+        rows = np.flatnonzero(mask[self.owner])
+        a = self.edge_a[rows]
+        d = self.edge_d[rows]
+        t = np.einsum("ij,ij->i", p - a, d) / self.edge_l2[rows]
+        np.clip(t, 0.0, 1.0, out=t)
+        q = a + t[:, None] * d
+        dist2 = np.einsum("ij,ij->i", q - p, q - p)
+        r = int(np.argmin(dist2))
+        return int(self.owner[rows[r]]), q[r], float(math.sqrt(dist2[r]))
+
+    def move_into(self, p: np.ndarray, mask: np.ndarray, margin: float):
+        """``(k, used, dist)``: ``p`` moved onto the nearest polytope ``k`` of ``mask``, then
+        ``margin`` metres towards that polytope's centre so that it is strictly inside (the
+        step doubles until it is; a polytope thinner than that gives its centre)."""
+        k, q, _ = self.nearest_boundary_point(p, mask)
+        A, b = self.halfspaces(k)
+        c = self.centre[k]
+        depth_c = float(np.min(b - A @ c))
+        step = margin
+        used = q
+        for _ in range(_MOVE_STEPS):
+            dvec = c - q
+            nd = float(math.hypot(dvec[0], dvec[1]))
+            if nd <= step or depth_c <= 0.0:
+                used = c.copy()
+                break
+            used = q + dvec * (step / nd)
+            if float(np.max(A @ used - b)) < 0.0:
+                break
+            step *= 2.0
+        return k, used, float(math.hypot(used[0] - p[0], used[1] - p[1]))
+
+
+# ----------------------------------------------------------------------------- end points
+class Endpoints(NamedTuple):
+    """The located start and goal of a query."""
+
+    start: np.ndarray  #: the start actually used
+    goal: np.ndarray  #: the goal actually used
+    start_polys: List[int]  #: polytopes holding the start, deepest first, one component
+    goal_polys: List[int]  #: polytopes of that component holding the goal, deepest first
+    start_move: Optional[PointMove]
+    goal_move: Optional[PointMove]
+
+
+def locate_endpoints(
+    locator: PointLocator, start: np.ndarray, goal: np.ndarray, options: SequenceOptions
+) -> Endpoints:
+    """Locate (and move if needed) ``start`` and ``goal``, finite (2,) arrays.
+
+    The start keeps the polytopes that hold it (within ``options.zone_tol``), else it is
+    moved into the primary region. Where polytopes of several components hold the start, the
+    component that also holds the goal is preferred. The goal is then located in the start's
+    component, else moved into it (``options.goal_other_region="error"`` raises
+    :class:`~polytope_planner.errors.GoalUnreachableError` instead for a goal in another
+    component). A move longer than ``options.max_move`` raises
+    :class:`~polytope_planner.errors.PointTooFarError`. The map must not be empty.
+    """
+    tol = options.zone_tol
+    s_used, start_polys, start_move = _place_start(locator, start, options)
+    comp = _start_component(locator, start_polys, goal, tol)
+    start_polys = [k for k in start_polys if locator.components[k] == comp]
+    g_used, goal_polys, goal_move = _place_goal(locator, goal, comp, start_polys[0], options)
+    return Endpoints(s_used, g_used, start_polys, goal_polys, start_move, goal_move)
+
+
+def _place_start(locator: PointLocator, start: np.ndarray, options: SequenceOptions):
+    tol = options.zone_tol
+    start_polys = locator.containing(start, tol)
+    if start_polys:
+        return start, start_polys, None
+    primary = locator.region == locator.primary_region
+    if not primary.any():
+        primary = np.ones(locator.n, dtype=bool)
+    k, used, dist = locator.move_into(start, primary, options.move_margin)
+    if dist > options.max_move:
+        raise PointTooFarError(
+            "start (%.6g, %.6g) is %.3f m from the free space of the primary region, "
+            "more than max_move = %.3f m" % (start[0], start[1], dist, options.max_move)
+        )
+    move = PointMove(start.copy(), used, dist, MOVE_START_OUTSIDE)
+    return used, locator.containing(used, tol) or [k], move
+
+
+def _start_component(locator: PointLocator, start_polys: List[int], goal, tol: float) -> int:
+    """The component the search runs in: the deepest start polytope's, unless the start
+    touches several components and one of them also holds the goal."""
+    comps = locator.components
+    comp = int(comps[start_polys[0]])
+    if len(start_polys) > 1:
+        start_comps = set(int(comps[k]) for k in start_polys)
+        if len(start_comps) > 1:
+            for k in locator.containing(goal, tol):
+                if int(comps[k]) in start_comps:
+                    return int(comps[k])
+    return comp
+
+
+def _place_goal(
+    locator: PointLocator, goal: np.ndarray, comp: int, start_poly: int, options: SequenceOptions
+):
+    tol = options.zone_tol
+    in_comp = locator.components == comp
+    goal_polys = locator.containing(goal, tol, in_comp)
+    if goal_polys:
+        return goal, goal_polys, None
+    elsewhere = locator.containing(goal, tol)
+    if elsewhere and options.goal_other_region == "error":
+        raise GoalUnreachableError(
+            "goal (%.6g, %.6g) is in polytope %d (region %d), not connected to the start's "
+            "region (polytope %d, region %d)"
+            % (
+                goal[0],
+                goal[1],
+                elsewhere[0],
+                locator.region[elsewhere[0]],
+                start_poly,
+                locator.region[start_poly],
+            )
+        )
+    reason = MOVE_GOAL_OTHER_REGION if elsewhere else MOVE_GOAL_OUTSIDE
+    k, used, dist = locator.move_into(goal, in_comp, options.move_margin)
+    if dist > options.max_move:
+        raise PointTooFarError(
+            "goal (%.6g, %.6g) is %.3f m from the free space of the start's region (%s), "
+            "more than max_move = %.3f m" % (goal[0], goal[1], dist, reason, options.max_move)
+        )
+    move = PointMove(goal.copy(), used, dist, reason)
+    return used, locator.containing(used, tol, in_comp) or [k], move

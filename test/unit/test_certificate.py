@@ -1,0 +1,60 @@
+"""The certificate: a path that fails containment, clearance or the end tangents is never
+returned."""
+
+import numpy as np
+import pytest
+from path_cases import rung_map, sequence
+
+from polytope_planner.errors import CertificateError
+from polytope_planner.path.certificate import certify_path
+from polytope_planner.path.corridor import ConvexSet, Corridor, build_corridor
+from polytope_planner.path.plan import plan_path
+
+
+class WallGrid:
+    """A grid stub whose obstacles are everywhere (clearance 0)."""
+
+    resolution = 0.05
+
+    def clearance(self, xy):
+        return np.zeros(len(xy))
+
+
+class OpenGrid(WallGrid):
+    def clearance(self, xy):
+        return np.full(len(xy), 5.0)
+
+
+def test_clearance_failure_is_an_error_never_a_path():
+    pm, s, g = rung_map(4, 5)
+    seq = sequence(pm, range(4), s, g)
+    with pytest.raises(CertificateError, match="algebraic feasible point failed too"):
+        plan_path(pm, seq, WallGrid())
+    path = plan_path(pm, seq, OpenGrid())
+    assert path.min_clearance == 5.0 and "clearance" in path.certificate.checks
+    assert path.certificate.required_clearance == pytest.approx(0.2 - 0.05)
+
+
+def test_certificate_catches_bad_paths():
+    pm, s, g = rung_map(4, 6)
+    seq = sequence(pm, range(4), s, g)
+    path = plan_path(pm, seq)
+    cor = build_corridor(pm, seq.indices)
+    slots = path.interval_slots
+    cert, _ = certify_path(path.bezier_points, 3, cor, slots, s, g)
+    assert cert.containment_violation <= 1e-9
+    bad = path.bezier_points.copy()
+    bad[5] += 50.0
+    with pytest.raises(CertificateError, match="outside its extended polytope"):
+        certify_path(bad, 3, cor, slots, s, g)
+    with pytest.raises(CertificateError, match="end points"):
+        certify_path(path.bezier_points, 3, cor, slots, s + 1e-6, g)
+    # a (wrong) extended polytope larger than S_k ∪ S_{k+1}: the union check still catches it
+    big = np.array([[-100.0, -100.0], [100.0, -100.0], [100.0, 100.0], [-100.0, 100.0]])
+    A = np.array([[0.0, -1.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
+    box = ConvexSet(A=A, b=np.full(4, 100.0), vertices=big)
+    forged = Corridor(
+        cor.polytope_ids, cor.polytopes, (box,) * 4, cor.transitions, cor.tjunction, cor.portals
+    )
+    with pytest.raises(CertificateError, match="outside polytopes"):
+        certify_path(bad, 3, forged, slots, s, g)

@@ -1,0 +1,80 @@
+"""The eroded free space: regions, their order and ids, the steps, the offset at sharp corners."""
+
+import cv2
+import numpy as np
+import pytest
+import shapely
+from polytope_checks import allowed_loss, check_all, polytope_geoms
+
+from polytope_planner.errors import NoFreeSpaceError, OffsetTooLargeError
+from polytope_planner.maps.builder import build_polytope_map
+from polytope_planner.maps.free_space import eroded_free_space, eroded_regions
+from polytope_planner.maps.gridmap import GridMap, grid_from_occupancy
+from polytope_planner.maps.mapgen import demo_map, draw_rect
+from polytope_planner.options import MapBuildOptions
+from polytope_planner.timing import Stopwatch
+
+
+@pytest.fixture(scope="module")
+def demo():
+    return demo_map()
+
+
+def test_regions_by_decreasing_area_with_the_polytope_region_ids(demo):
+    opts = MapBuildOptions()
+    free = eroded_free_space(demo, opts)
+    areas = [p.area for p in free]
+    assert len(free) == 2 and areas == sorted(areas, reverse=True)
+    assert all(p.geom_type == "Polygon" and p.is_valid for p in free)
+    pm = build_polytope_map(demo, opts)
+    geoms = polytope_geoms(pm)
+    for k, region in enumerate(free):
+        mine = shapely.union_all([g for g, p in zip(geoms, pm.polytopes) if p.region == k])
+        assert shapely.symmetric_difference(mine, region).area <= 1e-9 * region.area
+    assert pm.stats["region_areas"] == pytest.approx(areas, rel=1e-12)
+
+
+def test_cell_units_and_steps(demo):
+    watch = Stopwatch()
+    free = eroded_regions(demo, MapBuildOptions(), watch)
+    steps = ["threshold", "contours", "rdp", "polygons", "offset", "difference", "clean"]
+    assert list(watch.timings()) == steps + ["total"]
+    assert free.n_free_cells == np.count_nonzero(~demo.occupied)
+    assert free.n_dropped_obstacles == 0 and free.n_boundary_vertices > 0
+    # the same polygons as in metres, scaled by the resolution (origin 0, yaw 0)
+    metres = eroded_free_space(demo)
+    assert [p.area * 0.05**2 for p in free.regions] == pytest.approx([p.area for p in metres])
+
+
+def test_no_free_cell_says_why():
+    occ = np.full(100, -1, dtype=np.int8)
+    g = grid_from_occupancy(occ, 10, 10, 0.05)
+    with pytest.raises(NoFreeSpaceError, match="unknown counted as obstacle"):
+        eroded_free_space(g)
+    g = GridMap(np.ones((10, 10), bool), np.zeros((10, 10), bool), 0.05)
+    with pytest.raises(NoFreeSpaceError, match=r"10 x 10 cells\) has no free cell$"):
+        eroded_free_space(g)
+
+
+def test_a_room_too_small_for_the_offset():
+    occ = np.ones((30, 30), dtype=bool)
+    draw_rect(occ, 10, 10, 16, 16, value=False)  # 6 x 6 free cells: 0.3 m at 0.05 m
+    g = GridMap(occ, np.zeros_like(occ), 0.05)
+    assert len(eroded_free_space(g, MapBuildOptions(safety_offset=0.1))) == 1
+    with pytest.raises(OffsetTooLargeError, match="safety_offset 0.15 m"):
+        eroded_free_space(g, MapBuildOptions(safety_offset=0.15))
+
+
+@pytest.mark.parametrize("join_style", ["mitre", "round"])
+def test_sharp_obstacle_corners_keep_the_offset(join_style):
+    # a wedge with an 11-degree tip at cell (120, 40): longer mitres than GEOS's limit
+    img = np.zeros((80, 160), np.uint8)
+    cv2.fillPoly(img, [np.array([(20, 30), (120, 40), (20, 50)], np.int32)], 1)
+    occ = img.astype(bool)
+    g = GridMap(occ, np.zeros_like(occ), 0.05)
+    opts = MapBuildOptions(safety_offset=0.3, join_style=join_style)
+    pm = build_polytope_map(g, opts)
+    check_all(pm, g, opts)
+    tip = shapely.box(120 * 0.05, 40 * 0.05, 121 * 0.05, 41 * 0.05)
+    loss = allowed_loss(opts, 0.05) * 0.05
+    assert shapely.union_all(polytope_geoms(pm)).distance(tip) >= 0.3 - loss

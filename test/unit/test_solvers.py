@@ -1,0 +1,137 @@
+"""The QP back-ends agree with each other and with the Pyomo model; optional ones fail with a
+one-line error."""
+
+import functools
+
+import numpy as np
+import pytest
+from path_cases import check_path, rung_map, sequence, step_map, wedge_map
+
+from polytope_planner.errors import SolverUnavailableError
+from polytope_planner.options import METHODS
+from polytope_planner.path import solvers
+from polytope_planner.path.corridor import build_corridor
+from polytope_planner.path.plan import PathOptions, plan_path
+from polytope_planner.path.problem import ProblemSpec, build_problem
+from polytope_planner.path.solvers import solve_problem
+from polytope_planner.path.solvers.pyomo_model import build_pyomo_model
+
+
+def test_ipm_backend_on_tjunctions_and_infeasible_problems():
+    pm = step_map([(0.0, 2.0), (0.5, 1.5), (0.0, 3.0), (1.0, 2.5)], [0.0, 2.0, 3.0, 5.0, 6.0])
+    seq = sequence(pm, (0, 1, 2, 3), (0.3, 0.2), (5.7, 2.3))
+    cor = build_corridor(pm, seq.indices)
+    for method in METHODS:
+        problem = build_problem(cor, seq.start, seq.goal, ProblemSpec(3, method))
+        assert problem.A_eq.shape[0] > 0  # the T-junction portal lines
+        ref, r = solve_problem(problem, "ipopt"), solve_problem(problem, "ipm")
+        assert r.ok and problem.cost(r.x) == pytest.approx(problem.cost(ref.x), rel=1e-6)
+        assert problem.max_violation(r.x) <= 1e-9
+    pm, seq = wedge_map()
+    problem = build_problem(
+        build_corridor(pm, seq.indices), seq.start, seq.goal, ProblemSpec(3, "bezier_min")
+    )
+    assert not solve_problem(problem, "ipm").ok
+    opts = PathOptions(method="bezier_min", solver="ipm")
+    path = plan_path(pm, seq, options=opts)
+    check_path(path, seq, opts)
+    assert path.method == "bezier_guarantee" and path.solver == "ipm"
+
+
+@functools.lru_cache(maxsize=None)
+def solver_case(method, d):
+    pm, s, g = rung_map(6, 11)
+    return build_problem(build_corridor(pm, range(6)), s, g, ProblemSpec(d, method))
+
+
+def skip_unless_available(solver):
+    reason = solvers.solver_unavailable(solver)
+    if reason:
+        pytest.skip(reason)
+
+
+@pytest.mark.parametrize("solver", ["ipm", "highs", "pyomo_ipopt", "pyomo_highs"])
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("d", [2, 3])
+def test_solvers_agree(method, d, solver):
+    skip_unless_available(solver)
+    problem = solver_case(method, d)
+    ref = solve_problem(problem, "ipopt")
+    assert ref.ok
+    c0 = problem.cost(ref.x)
+    assert problem.max_violation(ref.x, tightened=True) <= 1e-8
+    r = solve_problem(problem, solver, time_limit=30.0)  # the first use imports Pyomo
+    assert r.ok, (solver, r.status)
+    assert problem.cost(r.x) == pytest.approx(c0, rel=1e-6), solver
+    assert problem.max_violation(r.x) <= 1e-9
+
+
+@pytest.mark.parametrize(
+    "requirement, pattern",
+    [
+        (("no-such-solver-dist", "no_such_solver_module", "1.0"), "which is not installed"),
+        (("numpy", "numpy", "999.0"), "numpy >= 999.0; this environment has numpy"),
+    ],
+)
+def test_a_missing_or_old_optional_solver_is_a_one_line_error(monkeypatch, requirement, pattern):
+    monkeypatch.setitem(solvers.SOLVER_REQUIREMENTS, "highs", (requirement,))
+    solvers.solver_unavailable.cache_clear()
+    try:
+        with pytest.raises(SolverUnavailableError, match=pattern) as info:
+            PathOptions(solver="highs")
+        assert "\n" not in str(info.value) and info.value.code == 3
+        problem = solver_case("bezier_guarantee", 3)
+        with pytest.raises(SolverUnavailableError, match=pattern):
+            solve_problem(problem, "highs")
+    finally:
+        solvers.solver_unavailable.cache_clear()
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_pyomo_model_equals_the_direct_matrices(method):
+    import pyomo.environ as pyo
+    from pyomo.repn import generate_standard_repn
+
+    problem = solver_case(method, 3)
+    model = build_pyomo_model(problem)
+    k = problem.n - 2
+    index = {id(model.P[i, c]): (i - 1) + c * k for i in range(1, k + 1) for c in (0, 1)}
+    N = 2 * k
+    # objective: 1/2 x^T Q x + f^T x + const
+    repn = generate_standard_repn(model.cost.expr, quadratic=True)
+    Q = np.zeros((N, N))
+    for (v1, v2), c in zip(repn.quadratic_vars, repn.quadratic_coefs):
+        i, j = index[id(v1)], index[id(v2)]
+        Q[i, j] += c
+        Q[j, i] += c
+    f = np.zeros(N)
+    for v, c in zip(repn.linear_vars, repn.linear_coefs):
+        f[index[id(v)]] += c
+    np.testing.assert_allclose(Q, problem.Q.toarray(), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(f, problem.f, rtol=1e-12, atol=1e-9)
+    assert float(repn.constant) == pytest.approx(problem.const, rel=1e-12)
+
+    def rows(block):
+        M = np.zeros((len(block), N))
+        rhs = np.zeros(len(block))
+        for r, con in enumerate(block.values()):
+            rp = generate_standard_repn(con.body)
+            for v, c in zip(rp.linear_vars, rp.linear_coefs):
+                M[r, index[id(v)]] += c
+            rhs[r] = pyo.value(con.upper) - rp.constant
+        return M, rhs
+
+    A_in, b_in = rows(model.inside)
+    np.testing.assert_allclose(A_in, problem.A_in.toarray(), atol=1e-12)
+    np.testing.assert_allclose(b_in, problem.b_in, atol=1e-9)
+    A_eq, b_eq = rows(model.on_line)
+    assert A_eq.shape == problem.A_eq.shape
+    # the Pyomo model through cyipopt (and HiGHS, where installed) reaches IPOPT's optimum
+    ref = solve_problem(problem, "ipopt")
+    via_pyomo = solve_problem(problem, "pyomo_ipopt", time_limit=30.0)
+    assert via_pyomo.ok
+    assert problem.cost(via_pyomo.x) == pytest.approx(problem.cost(ref.x), rel=1e-6)
+    if not solvers.solver_unavailable("highs"):
+        res = pyo.SolverFactory("highs").solve(model)
+        assert "optimal" in str(res.solver.termination_condition).lower()
+        assert pyo.value(model.cost) == pytest.approx(problem.cost(ref.x), rel=1e-6)
