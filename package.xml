@@ -32,15 +32,30 @@
   <exec_depend>map_server</exec_depend>
   <exec_depend>move_base</exec_depend>
   <exec_depend>rviz</exec_depend>
+  <!-- apt on Noetic, held at Ubuntu 20.04's versions (numpy 1.17.4, OpenCV 4.2.0, scipy 1.3.3,
+       PyYAML 5.3.1, matplotlib 3.1.2) -->
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-numpy</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-opencv</exec_depend>
-  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-shapely</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-scipy</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-yaml</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-matplotlib</exec_depend>
+  <!-- pip keys (rosdep/polytope_planner.yaml; mapbox-earcut's is rosdistro's). Their versions are
+       pinned in requirements-noetic.txt (rosdep pip keys cannot carry versions): on Noetic,
+       `rosdep install` skips these four keys and the README's pip step installs them. shapely
+       >= 2.0 (2.0.7), pyomo 6.8.2, cyipopt 1.2.0, mapbox-earcut 1.0.1. -->
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-shapely-pip</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-pyomo-pip</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-cyipopt-pip</exec_depend>
-  <exec_depend>coinor-libipopt-dev</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-mapbox-earcut-pip</exec_depend>
+  <!-- cyipopt has no wheel: the pip step compiles it against IPOPT with Cython < 3 (focal's
+       cython3 is 0.29.14), a C compiler, the Python headers and pkg-config -->
+  <depend>coinor-libipopt-dev</depend>
+  <build_depend>build-essential</build_depend>
+  <build_depend>pkg-config</build_depend>
+  <build_depend condition="$ROS_PYTHON_VERSION == 3">python3-dev</build_depend>
+  <build_depend condition="$ROS_PYTHON_VERSION == 3">cython3</build_depend>
+  <build_depend condition="$ROS_PYTHON_VERSION == 3">python3-pip</build_depend>
+  <build_depend condition="$ROS_PYTHON_VERSION == 3">python3-wheel</build_depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>

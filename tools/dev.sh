@@ -3,14 +3,19 @@
 #
 #   tools/dev.sh setup   Debian packages, virtual environment, catkin workspace (idempotent)
 #   tools/dev.sh demo    setup, then plan on a map the package generates itself
-#   tools/dev.sh test    setup, then lint, unit/property tests and rostests
+#   tools/dev.sh test    setup, then lint, unit/property tests, rostests, the polytope-plan check,
+#                        and the unit tests + CLI demo again under Python 3.8 and 3.12 (py38, py312)
+#   tools/dev.sh py38    setup, then the unit tests and the CLI demo under Python 3.8 (ROS Noetic:
+#                        Ubuntu 20.04's apt versions held + requirements-noetic.txt) [pytest args]
+#   tools/dev.sh py312   the same under Python 3.12 (Ubuntu 24.04's apt versions held)
 #   tools/dev.sh fuzz    setup, then the long fuzz run (HYPOTHESIS_PROFILE=long, >= 10,000 cases)
 #   tools/dev.sh stress  setup, then 60 s of 20 plan requests/s while the map changes every second
 #   tools/dev.sh bench   setup, then the full benchmark against the peers (writes benchmark/)
 #   tools/dev.sh env     print the lines to source for an interactive shell
 #
 # Everything is built below build/ (ignored by git): build/venv, build/ws (catkin workspace with
-# this package linked in). Each step is skipped when its stamp is newer than its inputs.
+# this package linked in), build/venv38 and build/venv312. Each step is skipped when its stamp is
+# newer than its inputs. DEV_PYTHONS="3.8 3.12" (the default) picks the extra Pythons of `test`.
 set -euo pipefail
 
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -34,8 +39,8 @@ APT_PACKAGES=(
   libnav-msgs-dev libtf2-ros-dev libtf2-geometry-msgs-dev librostest-dev googletest libgtest-dev
   # solver stack for cyipopt
   coinor-libipopt-dev liblapack-dev libblas-dev pkg-config gfortran
-  # build tools and Python
-  build-essential cmake python3-dev python3-venv
+  # build tools and Python (python3-wheel: the venv's `pip install --no-build-isolation -e .`)
+  build-essential cmake python3-dev python3-venv python3-wheel
 )
 
 step_apt() {
@@ -52,14 +57,26 @@ step_apt() {
   $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
 }
 
+newer_than() {  # STAMP FILE...: true when STAMP exists and is newer than every FILE
+  local stamp="$1" f
+  shift
+  [ -f "$stamp" ] || return 1
+  for f in "$@"; do [ "$stamp" -nt "$f" ] || return 1; done
+}
+
 step_venv() {
   local stamp="$STAMPS/venv"
-  if [ -x "$VENV/bin/python" ] && [ "$stamp" -nt "$REPO/requirements.txt" ] \
-      && [ "$stamp" -nt "$REPO/requirements-dev.txt" ]; then return; fi
-  log "venv: $VENV (system site packages, pinned requirements)"
+  if [ -x "$VENV/bin/python" ] && [ -x "$VENV/bin/polytope-plan" ] && newer_than "$stamp" \
+      "$REPO/requirements.txt" "$REPO/requirements-dev.txt" "$REPO/setup.py"; then return; fi
+  log "venv: $VENV (system site packages, pinned requirements, polytope_planner editable)"
   [ -x "$VENV/bin/python" ] || /usr/bin/python3 -m venv --system-site-packages "$VENV"
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check \
     -r "$REPO/requirements.txt" -r "$REPO/requirements-dev.txt"
+  # build/venv/bin/polytope-plan (README): the checkout's src/ on the venv's path through a .pth
+  # file, so it runs without the workspace sourced; a sourced devel space still comes first.
+  # --no-build-isolation: the venv's setuptools, which writes no egg-info into src/.
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps \
+    --no-build-isolation -e "$REPO"
   touch "$stamp"
 }
 
@@ -155,6 +172,146 @@ cmd_rostest() {
     tail -80 "$BUILD/run_tests.log"; return 1; }
 }
 
+cmd_polytope_plan() {
+  log "polytope-plan: $VENV/bin/polytope-plan --demo without the workspace sourced"
+  local out="$BUILD/demo"
+  mkdir -p "$out"
+  (cd "$BUILD" && env -u PYTHONPATH -u ROS_PACKAGE_PATH -u CMAKE_PREFIX_PATH \
+    "$VENV/bin/polytope-plan" --demo --plot "$out/polytope-plan.png" --json "$out/polytope-plan.json")
+  [ -s "$out/polytope-plan.png" ] && [ -s "$out/polytope-plan.json" ]
+}
+
+# --- the same core under other Pythons --------------------------------------------------------
+# Python 3.8 is ROS Noetic's (Ubuntu 20.04), 3.12 Ubuntu 24.04's (ROS 1 from source). Each gets a
+# venv of its own (not --system-site-packages: Debian's packages are for its 3.11) with PyPI
+# stand-ins of that Ubuntu's apt packages held at their versions, then the pip requirements as the
+# README installs them. pyenv's interpreters are used (`pyenv root`/versions/X.Y.*/bin/python),
+# or pythonX.Y on PATH; where there is none, the step says so and is skipped.
+#
+# Debian's pure-Python ROS 1 modules the message tests need (genpy-generated messages), linked
+# into build/py-ros for the other Pythons. rospy is left out on purpose: it imports there (with
+# rosgraph, roslib, rospkg, catkin, catkin_pkg, rosgraph_msgs, roscpp), but the nodes also need
+# tf2_ros, whose tf2_py is compiled for Debian's 3.11, so test_config's node test would fail
+# instead of being skipped.
+ROS_PY_MODULES=(genpy genmsg std_msgs geometry_msgs nav_msgs visualization_msgs actionlib_msgs)
+ROS_PY_LINKS="$BUILD/py-ros"
+
+find_python() {  # VERSION: prints the newest interpreter of that version, or fails
+  local want="$1" root="" p
+  local cands=()
+  if command -v pyenv >/dev/null 2>&1; then root="$(pyenv root 2>/dev/null || true)"; fi
+  [ -n "$root" ] || root="${PYENV_ROOT:-$HOME/.pyenv}"
+  for p in "$root"/versions/"$want".*/bin/python; do
+    [ -x "$p" ] && cands+=("$p")
+  done
+  if [ ${#cands[@]} -gt 0 ]; then
+    mapfile -t cands < <(printf '%s\n' "${cands[@]}" | sort -V -r)
+  fi
+  p="$(command -v "python$want" 2>/dev/null || true)"
+  [ -n "$p" ] && cands+=("$p")
+  for p in "${cands[@]}"; do
+    if [ "$("$p" -c 'import sys, venv; print("%d.%d" % sys.version_info[:2])' 2>/dev/null)" \
+        = "$want" ]; then
+      echo "$p"
+      return 0
+    fi
+  done
+  return 1
+}
+
+# The stand-ins must still be at their apt versions after the pip step (nothing upgraded them).
+HELD_CHECK='
+import sys
+from importlib.metadata import version
+bad = []
+for line in (line for path in sys.argv[1:] for line in open(path)):
+    req = line.split("#")[0].strip()
+    if "==" in req:
+        name, want = req.split("==")
+        if version(name) != want:
+            bad.append("%s %s (held at %s)" % (name, version(name), want))
+if bad:
+    sys.exit("upgraded by the pip step: " + ", ".join(bad))
+'
+
+step_pyvenv() {  # VERSION INTERPRETER: build/venvXY (idempotent)
+  local ver="$1" py="$2" standins build reqs tests pip=""
+  local dir="$BUILD/venv${ver//./}" stamp="$STAMPS/venv${ver//./}"
+  case "$ver" in  # apt stand-ins (held), apt build tools, the pip step, the test requirements
+    3.8)
+      standins=tools/python/focal-apt.txt build=tools/python/focal-apt-build.txt
+      reqs=requirements-noetic.txt tests=tools/python/test-py38.txt
+      pip=20.0.2 ;;  # focal's python3-pip: the README's pip step runs with it
+    3.12)
+      standins=tools/python/noble-apt.txt build=tools/python/noble-apt-build.txt
+      reqs=tools/python/requirements-noble.txt tests=requirements-dev.txt ;;
+    *) log "python $ver: no recipe for it here (3.8, 3.12)"; return 1 ;;
+  esac
+  if [ -x "$dir/bin/python" ] && newer_than "$stamp" "$REPO/$standins" "$REPO/$build" \
+      "$REPO/$reqs" "$REPO/$tests"; then return 0; fi
+  log "venv: $dir ($("$py" -V 2>&1), $standins held, $reqs)"
+  rm -rf "$dir" "$stamp"
+  "$py" -m venv "$dir"
+  local pyd="$dir/bin/python"
+  # the build tools first, so that sdists among the stand-ins (PyYAML 5.3.1) build with them
+  "$pyd" -m pip install -q --disable-pip-version-check -r "$REPO/$build"
+  "$pyd" -m pip install -q --disable-pip-version-check -r "$REPO/$standins" -r "$REPO/$tests"
+  [ -z "$pip" ] || "$pyd" -m pip install -q --disable-pip-version-check "pip==$pip"
+  # the README's pip step, as a user runs it (the apt build tools are stand-ins above)
+  (cd "$REPO" && "$pyd" -m pip install -q --disable-pip-version-check --no-build-isolation \
+    -r "$reqs")
+  "$pyd" -c "$HELD_CHECK" "$REPO/$standins" "$REPO/$build"
+  # Debian's pure-Python ROS messages and the workspace's, for the message tests (step_ros_links)
+  "$pyd" -c 'import site, sys; open(site.getsitepackages()[0] + "/polytope_planner_ros.pth",
+    "w").write(sys.argv[1] + "\n")' "$ROS_PY_LINKS"
+  touch "$stamp"
+}
+
+step_ros_links() {  # build/py-ros: links to pure-Python ROS modules only (no compiled files)
+  local m src
+  rm -rf "$ROS_PY_LINKS"
+  mkdir -p "$ROS_PY_LINKS"
+  for m in "${ROS_PY_MODULES[@]}"; do
+    src="/usr/lib/python3/dist-packages/$m"
+    [ -d "$src" ] || continue
+    if [ -n "$(find -L "$src" \( -name '*.so' -o -name '*.so.*' \) -print -quit)" ]; then
+      log "py-ros: $m has compiled files, not linked"
+      continue
+    fi
+    ln -s "$src" "$ROS_PY_LINKS/$m"
+  done
+  # messages generated in the workspace (jsk_recognition_msgs where Debian lacks it); the package
+  # itself comes from PYTHONPATH (cmd_py)
+  for src in "$WS"/devel/lib/python3/dist-packages/*; do
+    [ -d "$src" ] || continue
+    m="$(basename "$src")"
+    [ "$m" = polytope_planner ] || [ -e "$ROS_PY_LINKS/$m" ] || ln -s "$src" "$ROS_PY_LINKS/$m"
+  done
+}
+
+cmd_py() {  # VERSION [pytest args]: the unit suite and the CLI demo under that Python
+  local ver="$1" py t0="$SECONDS"
+  shift
+  if ! py="$(find_python "$ver")"; then
+    log "python $ver: no interpreter on this machine, skipped"
+    return 0
+  fi
+  step_pyvenv "$ver" "$py"
+  step_ros_links
+  local pyd="$BUILD/venv${ver//./}/bin/python" out="$BUILD/demo${ver//./}" pp="$REPO/src"
+  # the devel space's polytope_planner (core + generated msg/srv) first, where it is built
+  [ -d "$WS/devel/lib/python3/dist-packages/polytope_planner" ] \
+    && pp="$WS/devel/lib/python3/dist-packages:$pp"
+  log "python $ver: unit and property tests ($("$pyd" -V 2>&1))"
+  (cd "$REPO" && PYTHONPATH="$pp" "$pyd" -m pytest -q -p no:cacheprovider test/unit "$@")
+  log "python $ver: CLI demo"
+  mkdir -p "$out"
+  (cd "$REPO" && PYTHONPATH="$REPO/src" "$pyd" -m polytope_planner.cli --demo \
+    --plot "$out/demo.png" --json "$out/demo.json")
+  [ -s "$out/demo.png" ] && [ -s "$out/demo.json" ]
+  log "python $ver: venv, unit tests and CLI demo passed in $((SECONDS - t0)) s"
+}
+
 cmd_bench_smoke() {
   log "benchmark smoke run (one small map, with the peer planners)"
   "$VENV/bin/python" "$REPO/benchmark/run_benchmark.py" --smoke
@@ -167,6 +324,9 @@ cmd_test() {
   cmd_unit
   cmd_rostest
   cmd_bench_smoke
+  cmd_polytope_plan
+  local v
+  for v in ${DEV_PYTHONS-3.8 3.12}; do cmd_py "$v"; done
   log "all tests passed"
 }
 
@@ -177,6 +337,8 @@ case "${1:-}" in
   lint) setup; ros_env; cmd_lint ;;
   unit) setup; shift; cmd_unit "$@" ;;
   rostest) setup; cmd_rostest ;;
+  py38) setup; shift; cmd_py 3.8 "$@" ;;
+  py312) setup; shift; cmd_py 3.12 "$@" ;;
   fuzz) setup; FUZZ_EXAMPLES="${FUZZ_EXAMPLES:-10000}" HYPOTHESIS_PROFILE=long cmd_unit -k fuzz \
     --hypothesis-show-statistics ;;
   bench) setup; "$VENV/bin/python" "$REPO/benchmark/run_benchmark.py" ;;
@@ -185,5 +347,5 @@ case "${1:-}" in
     rostest polytope_planner planner_stress.test report:="$BUILD/stress.json"
     cat "$BUILD/stress.json" ;;
   env) echo "source $WS/devel/setup.bash; export PATH=$VENV/bin:/usr/bin:\$PATH" ;;
-  *) sed -n '2,12p' "$0"; exit 2 ;;
+  *) sed -n '2,18p' "$0"; exit 2 ;;
 esac

@@ -22,7 +22,7 @@ def _check_versions():
         if have < MINIMUM_VERSIONS[name]:
             raise ImportError(
                 "polytope_planner needs %s >= %s, found %s %s at %s (on ROS Noetic: "
-                "pip3 install -r requirements-noetic.txt, see README)"
+                "pip3 install --user --no-build-isolation -r requirements-noetic.txt, see README)"
                 % (
                     name,
                     ".".join(map(str, MINIMUM_VERSIONS[name])),
