@@ -252,6 +252,7 @@ def test_readme_documents_each_node_parameter(node):
 
 def test_readme_documents_each_cli_flag():
     text = readme_section("Command line")
+    text = re.sub(r"pip3? install[^`\n]*", "", text)  # pip's own flags, in the install notes
     documented = set(re.findall(r"(--[a-z][a-z-]*)", text))
     flags = {flag for flag, _, _ in cli.option_flags()} | set(cli.SWITCHES)
     assert not flags - documented, "README misses the CLI flags"
