@@ -15,7 +15,8 @@ import os
 __all__ = ["MAPS_DIR", "MOVINGAI_MAPS", "REPO", "SHARED_MAPS", "map_path"]
 
 #: the source checkout this module lives in (``<REPO>/src/polytope_planner/testing``)
-REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+_HERE = os.path.dirname(os.path.realpath(__file__))  # real path: catkin links the package
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(_HERE)))
 
 #: the folder that holds the shared maps
 MAPS_DIR = os.environ.get(
