@@ -31,13 +31,16 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(REPO, "src"))
-sys.path.insert(0, os.path.join(REPO, "test", "unit"))
-
-from polytope_checks import min_clearance_cells, obstacle_mask, sample_points, to_cells  # noqa: E402
 
 from polytope_planner.maps.builder import MapBuildOptions, build_polytope_map  # noqa: E402
 from polytope_planner.maps.gridmap import load_map_yaml, load_movingai_map  # noqa: E402
 from polytope_planner.maps.mapgen import demo_map  # noqa: E402
+from polytope_planner.testing.clearance import (  # noqa: E402
+    min_clearance_cells,
+    obstacle_mask,
+    sample_points,
+    to_cells,
+)
 from polytope_planner.testing.shared_maps import MAPS_DIR, MOVINGAI_MAPS, SHARED_MAPS  # noqa: E402
 
 MAPS = (
