@@ -22,13 +22,13 @@ failed check and the amount; it returns a :class:`Certificate` with the figures 
 """
 
 import math
-import time
 from dataclasses import dataclass
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
 from ..errors import CertificateError
+from ..timing import Stopwatch
 from .bspline import bernstein_matrix
 from .corridor import ConvexSet, Corridor
 
@@ -137,7 +137,7 @@ def certify_path(
     -------
     ``(Certificate, clearance of each sample)`` (the clearances are empty without grid).
     """
-    t0 = time.perf_counter()
+    watch = Stopwatch()
     d = int(degree)
     Pb = np.asarray(bezier_points, dtype=float)
     slots = np.asarray(slots, dtype=np.int64)
@@ -172,7 +172,7 @@ def certify_path(
         required_clearance=required,
         samples=int(pts.shape[0]),
         checks=tuple(checks),
-        time_ms=1e3 * (time.perf_counter() - t0),
+        time_ms=watch.elapsed(),
         heading_error=heading_err,
     )
     return cert, clear

@@ -1,10 +1,9 @@
 """HiGHS (through highspy): its active-set QP solver on the direct matrices of the path QP."""
 
-import time
-
 import numpy as np
 import scipy.sparse as sp
 
+from ...timing import Stopwatch
 from . import SolveResult
 
 __all__ = ["solve", "solve_qp"]
@@ -25,7 +24,7 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, time_limit, label="highs") -> SolveRe
     """HiGHS on ``min 1/2 x^T Q x + f^T x`` s.t. ``A_in x <= b_in``, ``A_eq x = b_eq``."""
     import highspy
 
-    t0 = time.perf_counter()
+    watch = Stopwatch()
     N = Q.shape[0]
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
@@ -73,6 +72,6 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, time_limit, label="highs") -> SolveRe
         status=name,
         infeasible=bool(infeasible),
         iterations=iters,
-        time_ms=1e3 * (time.perf_counter() - t0),
+        time_ms=watch.elapsed(),
         solver=label,
     )

@@ -7,11 +7,10 @@ There is no infeasibility certificate: an infeasible problem ends as a failure, 
 wrong answer.
 """
 
-import time
-
 import numpy as np
 import scipy.sparse as sp
 
+from ...timing import Stopwatch
 from . import SolveResult, initial_point
 
 __all__ = ["solve", "solve_qp"]
@@ -125,7 +124,7 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
     convergence in 100 iterations), never as a wrong answer."""
     from scipy.linalg import cholesky_banded
 
-    t0 = time.perf_counter()
+    watch = Stopwatch()
     N = Q.shape[0]
     k = N // 2
     perm = np.empty(N, dtype=np.int64)  # interleaved index -> original index
@@ -164,7 +163,7 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
         if pres <= 1e-10 and dres <= 1e-9 and gap <= tol * max(1.0, abs(obj)):
             status = "optimal"
             break
-        if time.perf_counter() - t0 > time_limit:
+        if watch.elapsed() > 1e3 * time_limit:
             status = "time limit"
             break
         W = z / s
@@ -203,6 +202,6 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
         status="%s after %d iterations" % (status, it),
         infeasible=False,
         iterations=it,
-        time_ms=1e3 * (time.perf_counter() - t0),
+        time_ms=watch.elapsed(),
         solver=label,
     )

@@ -7,12 +7,12 @@ which may be infeasible, it uses the default adaptive barrier because that detec
 infeasibility (Mehrotra's variant iterates on until the limit).
 """
 
-import time
 from typing import Dict, Optional
 
 import numpy as np
 import scipy.sparse as sp
 
+from ...timing import Stopwatch
 from . import SolveResult, initial_point
 
 __all__ = ["IPOPT_OPTIONS", "solve", "solve_qp"]
@@ -101,7 +101,7 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, label="ipopt", o
     ``x0``; ``options`` override :data:`IPOPT_OPTIONS`; ``label`` names the result's solver."""
     import cyipopt
 
-    t0 = time.perf_counter()
+    watch = Stopwatch()
     N = Q.shape[0]
     A = sp.vstack([A_in, A_eq], format="coo")
     cl = np.concatenate([np.full(A_in.shape[0], -_INF), b_eq])
@@ -109,9 +109,7 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, label="ipopt", o
     cb = _IpoptQP(Q, f, A)
     if A.shape[0] == 0:  # unconstrained: IPOPT needs m >= 0 but be explicit
         x = np.asarray(sp.linalg.spsolve(sp.csc_matrix(Q), -f)).reshape(-1)
-        return SolveResult(
-            x, True, "unconstrained", False, 0, 1e3 * (time.perf_counter() - t0), label
-        )
+        return SolveResult(x, True, "unconstrained", False, 0, watch.elapsed(), label)
     nlp = cyipopt.Problem(
         n=N,
         m=A.shape[0],
@@ -142,6 +140,6 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, label="ipopt", o
         status="%s (%d)" % (msg, status),
         infeasible=status in _STATUS_INFEASIBLE,
         iterations=cb.iterations,
-        time_ms=1e3 * (time.perf_counter() - t0),
+        time_ms=watch.elapsed(),
         solver=label,
     )

@@ -8,12 +8,12 @@ need PyNumero's ASL or an ``ipopt`` executable), ``pyomo_highs`` uses Pyomo's Hi
 interface.
 """
 
-import time
 from typing import Dict
 
 import numpy as np
 import scipy.sparse as sp
 
+from ...timing import Stopwatch
 from . import SolveResult, initial_point
 from .ipopt import mehrotra_options, solve_qp
 
@@ -23,25 +23,25 @@ __all__ = ["build_pyomo_model", "qp_from_pyomo", "solve_highs", "solve_ipopt"]
 def solve_ipopt(problem, time_limit: float, tol: float) -> SolveResult:
     """The Pyomo model's standard representation solved by cyipopt; the time includes
     building the model."""
-    t0 = time.perf_counter()
+    watch = Stopwatch()
     model = build_pyomo_model(problem)
     qp = qp_from_pyomo(model, problem)
     res = solve_qp(
         qp["Q"], qp["f"], qp["A_in"], qp["b_in"], qp["A_eq"], qp["b_eq"],
-        initial_point(problem), max(1e-3, time_limit - (time.perf_counter() - t0)), tol,
+        initial_point(problem), max(1e-3, time_limit - 1e-3 * watch.elapsed()), tol,
         label="pyomo_ipopt", options=mehrotra_options(problem),
     )  # fmt: skip
     return SolveResult(
         res.x, res.ok, res.status, res.infeasible, res.iterations,
-        1e3 * (time.perf_counter() - t0), "pyomo_ipopt",
+        watch.elapsed(), "pyomo_ipopt",
     )  # fmt: skip
 
 
 def solve_highs(problem, time_limit: float, tol: float) -> SolveResult:
     """The Pyomo model solved by Pyomo's HiGHS interface; the time includes building the
     model (``tol`` is not used)."""
-    t0 = time.perf_counter()
-    return _solve_pyomo_highs(build_pyomo_model(problem), problem, time_limit, t0)
+    watch = Stopwatch()
+    return _solve_pyomo_highs(build_pyomo_model(problem), problem, time_limit, watch)
 
 
 def build_pyomo_model(problem):
@@ -168,7 +168,7 @@ def qp_from_pyomo(model, problem) -> Dict[str, object]:
     return {"Q": Q, "f": f, "const": const, "A_in": A_in, "b_in": b_in, "A_eq": A_eq, "b_eq": b_eq}
 
 
-def _solve_pyomo_highs(model, problem, time_limit: float, t0: float) -> SolveResult:
+def _solve_pyomo_highs(model, problem, time_limit: float, watch: Stopwatch) -> SolveResult:
     """Pyomo's HiGHS interface (``pyomo.contrib.solver``; the older ``appsi_highs`` handles
     linear objectives only)."""
     import pyomo.environ as pyo
@@ -195,6 +195,6 @@ def _solve_pyomo_highs(model, problem, time_limit: float, t0: float) -> SolveRes
         status=cond,
         infeasible="infeasible" in cond.lower(),
         iterations=0,
-        time_ms=1e3 * (time.perf_counter() - t0),
+        time_ms=watch.elapsed(),
         solver="pyomo_highs",
     )
