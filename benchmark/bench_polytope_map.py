@@ -56,18 +56,8 @@ TARGET_MS = {
     "willow_2010": 150,
     "nav2_planner_bench_100by100_20": 400,
 }
-STEPS = [
-    "threshold",
-    "contours",
-    "rdp",
-    "polygons",
-    "offset",
-    "difference",
-    "clean",
-    "partition",
-    "adjacency",
-    "output",
-]
+#: the build steps, in the order the builder times them (its timings_ms keys but "total")
+STEPS = [k for k in build_polytope_map(demo_map()).timings_ms if k != "total"]
 
 
 def load(maps_dir, rel):
