@@ -78,3 +78,18 @@ def test_sharp_obstacle_corners_keep_the_offset(join_style):
     tip = shapely.box(120 * 0.05, 40 * 0.05, 121 * 0.05, 41 * 0.05)
     loss = allowed_loss(opts, 0.05) * 0.05
     assert shapely.union_all(polytope_geoms(pm)).distance(tip) >= 0.3 - loss
+
+
+def test_the_general_union_gives_the_same_free_space(monkeypatch):
+    """shapely < 2.1 (Python 3.8) has no ``disjoint_subset_union_all``: the grown obstacles are
+    united by ``union_all`` instead. Both give the same eroded free space (forced here, so every
+    Python runs the ``union_all`` path)."""
+    import polytope_planner.maps.free_space as fs
+
+    grid = demo_map()
+    here = eroded_free_space(grid, MapBuildOptions())
+    monkeypatch.setattr(fs, "_union", shapely.union_all)
+    general = eroded_free_space(grid, MapBuildOptions())
+    assert len(general) == len(here)
+    for a, b in zip(general, here):
+        assert shapely.symmetric_difference(a, b).area <= 1e-9 * b.area

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import shapely
 
-from polytope_planner.maps.ring_repair import make_valid_evenodd
+from polytope_planner.maps.ring_repair import coverage_union, make_valid_evenodd
 
 
 def _areas_and_lines(geom):
@@ -83,3 +83,21 @@ def test_valid_ring_and_empty_result():
     (out,) = make_valid_evenodd([shapely.Polygon([(0, 0), (2, 0), (1, 0)])])
     area, lines = _areas_and_lines(out)
     assert area.is_empty and lines.length == pytest.approx(2.0)
+
+
+def test_coverage_union_falls_back_to_the_general_union(monkeypatch):
+    """GEOS < 3.12 (shapely 2.0, Python 3.8) rejects some valid coverages: the general union
+    must give the same polygons. Forced here, so every Python runs the fallback."""
+    cells = [
+        shapely.box(x, y, x + 1, y + 1) for x in range(4) for y in range(3) if (x, y) != (1, 1)
+    ]
+    faces = np.array(cells, dtype=object)
+    exact = coverage_union(faces)
+
+    def reject(_faces):
+        raise shapely.errors.GEOSException("TopologyException: forced by the test")
+
+    monkeypatch.setattr(shapely, "coverage_union_all", reject)
+    general = coverage_union(faces)
+    assert general.equals(exact)
+    assert general.area == pytest.approx(11.0) and len(general.interiors) == 1

@@ -395,9 +395,10 @@ def triangulate(polygons) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     cross = _orient(X, Y, ids[:, 0], ids[:, 1], ids[:, 2])
     cw = cross < 0
     ids[cw] = ids[cw][:, ::-1]
-    ra, rb = ring_ids, ring_ids[ring_next]
-    boundary = np.unique(np.minimum(ra, rb) * n + np.maximum(ra, rb))
-    ids, owner = _split_t_junctions(coords, ids, owner, boundary)
+    if not done.all():  # only ear clipping runs edges through collinear vertices
+        ra, rb = ring_ids, ring_ids[ring_next]
+        boundary = np.unique(np.minimum(ra, rb) * n + np.maximum(ra, rb))
+        ids, owner = _split_t_junctions(coords, ids, owner, boundary)
     ids = delaunay_flips(coords, ids)
     cross = _orient(X, Y, ids[:, 0], ids[:, 1], ids[:, 2])
     keep = cross > 0
@@ -410,9 +411,8 @@ def triangulate(polygons) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     return coords, ids[order], owner[order]
 
 
-def _interior_edges(tris: np.ndarray, n_vertices: int, return_slots: bool = False):
-    """Pairs of triangles sharing an edge: (t, s, u, v) with u->v in t and v->u in s (and,
-    with ``return_slots``, the slots i, j of u in t and of v in s)."""
+def _interior_edges(tris: np.ndarray, n_vertices: int):
+    """Pairs of triangles sharing an edge: (t, s, u, v) with u->v in t and v->u in s."""
     t_idx = np.repeat(np.arange(len(tris)), 3)
     u = tris.ravel()
     v = np.roll(tris, -1, axis=1).ravel()
@@ -424,9 +424,6 @@ def _interior_edges(tris: np.ndarray, n_vertices: int, return_slots: bool = Fals
     match = key[order][pos] == rkey
     other = order[pos]
     sel = match & (u < v)
-    if return_slots:
-        slot = np.tile(np.arange(3), len(tris))
-        return (t_idx[sel], t_idx[other[sel]], u[sel], v[sel], slot[sel], slot[other[sel]])
     return t_idx[sel], t_idx[other[sel]], u[sel], v[sel]
 
 

@@ -100,10 +100,10 @@ def make_valid_evenodd(polys) -> np.ndarray:
     Zero-width parts (face edges with faces of equal parity on both sides, the outside
     counting as even; cut edges and dangles) come out as line strings.
 
-    Like ``shapely.make_valid(method="linework")`` on generic rings, but faster on long rings
-    and exact where a ring runs back along itself: GEOS dissolves such doubled edges before
-    applying the even-odd rule, which can keep a region the ring does not wind around (a
-    notch closed by a doubled edge).
+    Like GEOS's make_valid (its "linework" method, the only one before GEOS 3.10) on generic
+    rings, but faster on long rings and exact where a ring runs back along itself: GEOS
+    dissolves such doubled edges before applying the even-odd rule, which can keep a region
+    the ring does not wind around (a notch closed by a doubled edge).
 
     Parameters
     ----------
