@@ -4,12 +4,13 @@ import cv2
 import numpy as np
 import pytest
 import shapely
+from conftest import shared_map_path
 from polytope_checks import allowed_loss, check_all, polytope_geoms
 
 from polytope_planner.errors import NoFreeSpaceError, OffsetTooLargeError
 from polytope_planner.maps.builder import build_polytope_map
 from polytope_planner.maps.free_space import eroded_free_space, eroded_regions
-from polytope_planner.maps.gridmap import GridMap, grid_from_occupancy
+from polytope_planner.maps.gridmap import GridMap, grid_from_occupancy, load_map_yaml
 from polytope_planner.maps.mapgen import demo_map, draw_rect
 from polytope_planner.options import MapBuildOptions
 from polytope_planner.timing import Stopwatch
@@ -80,16 +81,34 @@ def test_sharp_obstacle_corners_keep_the_offset(join_style):
     assert shapely.union_all(polytope_geoms(pm)).distance(tip) >= 0.3 - loss
 
 
-def test_the_general_union_gives_the_same_free_space(monkeypatch):
+@pytest.mark.parametrize("union", ["union_all", "disjoint_subset_union"])
+def test_the_general_unions_give_the_same_free_space(monkeypatch, union):
     """shapely < 2.1 (Python 3.8) has no ``disjoint_subset_union_all``: the grown obstacles are
-    united by ``union_all`` instead. Both give the same eroded free space (forced here, so every
-    Python runs the ``union_all`` path)."""
+    united by the own :func:`disjoint_subset_union` instead. Every union gives the same eroded
+    free space (forced here, so every Python runs each path; the map has more obstacles than
+    ``SUBSET_UNION_MIN``)."""
     import polytope_planner.maps.free_space as fs
 
-    grid = demo_map()
+    grid = load_map_yaml(shared_map_path("aws_small_house"))
     here = eroded_free_space(grid, MapBuildOptions())
-    monkeypatch.setattr(fs, "_union", shapely.union_all)
-    general = eroded_free_space(grid, MapBuildOptions())
-    assert len(general) == len(here)
-    for a, b in zip(general, here):
+    general = shapely.union_all if union == "union_all" else fs.disjoint_subset_union
+    monkeypatch.setattr(fs, "_union", general)
+    other = eroded_free_space(grid, MapBuildOptions())
+    assert len(other) == len(here)
+    for a, b in zip(other, here):
         assert shapely.symmetric_difference(a, b).area <= 1e-9 * b.area
+
+
+def test_disjoint_subset_union_equals_the_union():
+    """Random squares in clusters: the grouped union covers exactly what union_all covers and
+    is a valid (multi)polygon."""
+    from polytope_planner.maps.free_space import SUBSET_UNION_MIN, disjoint_subset_union
+
+    rng = np.random.default_rng(3)
+    centres = rng.uniform(0, 100, (8, 2))
+    xy = centres[rng.integers(0, 8, 4 * SUBSET_UNION_MIN)] + rng.normal(0, 3, (64, 2))
+    squares = shapely.buffer(shapely.points(xy), 1.5, cap_style="square")
+    got = disjoint_subset_union(squares)
+    want = shapely.union_all(squares)
+    assert shapely.is_valid(got)
+    assert shapely.symmetric_difference(got, want).area <= 1e-9 * want.area

@@ -13,6 +13,8 @@ from typing import List, NamedTuple, Optional
 import numpy as np
 import shapely
 
+from .parts import rings as get_rings
+
 __all__ = ["EdgeTable", "PortalSegments", "boundary_keys", "find_portals"]
 
 
@@ -55,7 +57,7 @@ def boundary_keys(parts, coords: np.ndarray) -> np.ndarray:
     ``coords`` are the rows of :func:`numpy.unique` (lexicographically sorted) that hold
     every ring vertex; a ring edge whose end points are not both found is left out.
     """
-    rings, _ = shapely.get_rings(np.asarray(parts, dtype=object), return_index=True)
+    rings, _ = get_rings(parts)
     xy, rid = shapely.get_coordinates(rings, return_index=True)
     n = len(coords)
     # lexicographic search of each ring vertex among the sorted unique coordinates

@@ -20,6 +20,8 @@ import numpy as np
 import shapely
 
 from ..options import DECOMPOSITIONS, choice
+from .parts import parts as get_parts
+from .parts import rings as get_rings
 
 __all__ = [
     "DECOMPOSITIONS",
@@ -33,9 +35,9 @@ __all__ = [
 def _rings(polys):
     """Per polygon: its ring coordinates without closing vertices, stacked, and the end offset
     of each ring (earcut's input), as lists."""
-    rings, owner = shapely.get_rings(polys, return_index=True)
+    rings, owner = get_rings(polys)
     xy, rid = shapely.get_coordinates(rings, return_index=True)
-    last = np.r_[rid[1:] != rid[:-1], True]  # the closing vertex of each ring
+    last = np.concatenate((rid[1:] != rid[:-1], [True]))  # the closing vertex of each ring
     xy, rid = xy[~last], rid[~last]
     ring_len = np.bincount(rid, minlength=len(rings))
     ring_end = np.cumsum(ring_len)
@@ -43,6 +45,15 @@ def _rings(polys):
     first_ring = np.searchsorted(owner, np.arange(len(polys)))
     last_ring = np.searchsorted(owner, np.arange(len(polys)), side="right")
     return xy, ring_start, ring_end, first_ring, last_ring
+
+
+def _member(keys: np.ndarray, sorted_keys: np.ndarray) -> np.ndarray:
+    """``np.isin(keys, sorted_keys)`` for a sorted array (a fraction of isin's cost)."""
+    if len(sorted_keys) == 0:
+        return np.zeros(len(keys), dtype=bool)
+    pos = sorted_keys.searchsorted(keys)
+    pos[pos == len(sorted_keys)] = 0
+    return sorted_keys[pos] == keys
 
 
 def _incircle(X, Y, weight, a, b, c, d):
@@ -88,6 +99,16 @@ def _orient(X, Y, a, b, c):
 #: incircle determinants below this fraction of (squared spread of the four points)^2 are ties,
 #: decided by the symbolic perturbation
 INCIRCLE_TOL = 1e-10
+
+#: a round with at most this many candidate edges hands over to the sequential flips
+SEQUENTIAL_FLIP_EDGES = 128
+
+#: the sequential flips stop after this many edge checks per triangle (Lawson's flips end
+#: long before; a guard against an inconsistent predicate, like MAX_FLIP_ROUNDS)
+MAX_SEQUENTIAL_CHECKS_PER_TRIANGLE = 1_000
+
+_NEXT = (1, 2, 0)
+_PREV = (2, 0, 1)
 
 #: at most this many rounds of simultaneous flips (each round flips every illegal edge that
 #: shares no triangle with a more illegal one)
@@ -162,11 +183,14 @@ def delaunay_flips(coords: np.ndarray, tris: np.ndarray) -> np.ndarray:
     for _ in range(MAX_FLIP_ROUNDS):
         # candidate edges: those of the dirty triangles with a neighbour, each once
         t_idx = np.repeat(dirty, 3)
-        ti = np.tile(np.arange(3), len(dirty))
+        ti = np.arange(3 * len(dirty)) % 3
         s_idx = nb[dirty].ravel()
         sj = slot[dirty].ravel()
         k = np.nonzero((s_idx >= 0) & ((t_idx < s_idx) | ~is_dirty[np.maximum(s_idx, 0)]))[0]
         if len(k) == 0:
+            break
+        if len(k) <= SEQUENTIAL_FLIP_EDGES:
+            _sequential_flips(X, Y, weight, tris, nb, slot, t_idx[k], ti[k])
             break
         t_idx, ti, s_idx, sj = t_idx[k], ti[k], s_idx[k], sj[k]
         u = tris[t_idx, ti]
@@ -231,6 +255,84 @@ def delaunay_flips(coords: np.ndarray, tris: np.ndarray) -> np.ndarray:
     return tris
 
 
+def _sequential_flips(X, Y, weight, tris, nb, slot, seed_t, seed_i) -> None:
+    """Lawson's flips one edge at a time, from the edges ``(seed_t[k], seed_i[k])`` on, with
+    the same predicate as :func:`_incircle` and the same flips as :func:`delaunay_flips`
+    (``tris`` is updated in place). A round of vectorised flips costs ~0.1 ms of array calls
+    whatever its size; with few candidate edges left, plain Python is faster."""
+    T = tris.tolist()
+    NB = nb.tolist()
+    SL = slot.tolist()
+    Xs, Ys, Ws = X.tolist(), Y.tolist(), weight.tolist()
+    tol = INCIRCLE_TOL
+    stack = list(zip(seed_t.tolist(), seed_i.tolist()))
+    changed = set()
+    budget = MAX_SEQUENTIAL_CHECKS_PER_TRIANGLE * len(T) + len(stack)
+    while stack and budget > 0:
+        budget -= 1
+        t, i = stack.pop()
+        s = NB[t][i]
+        if s < 0:
+            continue
+        i1, i2 = _NEXT[i], _PREV[i]
+        Tt = T[t]
+        u, v, w = Tt[i], Tt[i1], Tt[i2]
+        j = SL[t][i]
+        j1, j2 = _NEXT[j], _PREV[j]
+        x = T[s][j2]
+        xd, yd = Xs[x], Ys[x]
+        adx, ady = Xs[u] - xd, Ys[u] - yd
+        bdx, bdy = Xs[v] - xd, Ys[v] - yd
+        cdx, cdy = Xs[w] - xd, Ys[w] - yd
+        ma = bdx * cdy - cdx * bdy
+        mb = cdx * ady - adx * cdy
+        if ma <= 0.0 or mb <= 0.0:  # a new triangle would not be ccw: no flip (scale >= 0)
+            continue
+        mc = adx * bdy - bdx * ady
+        area_t = mb + ma + mc
+        area_s = -mc
+        scale = 1e-12 * max(abs(area_t), abs(area_s))
+        if mb <= scale or ma <= scale:
+            continue
+        if area_t > scale and area_s > scale:  # not degenerate: the incircle test decides
+            la = adx * adx + ady * ady
+            lb = bdx * bdx + bdy * bdy
+            lc = cdx * cdx + cdy * cdy
+            det = la * ma + lb * mb + lc * mc
+            gx = adx + bdx + cdx
+            gy = ady + bdy + cdy
+            spread = la + lb + lc - 0.25 * (gx * gx + gy * gy)
+            if abs(det) <= tol * spread * spread:
+                wd = Ws[x]
+                if not (Ws[u] - wd) * ma + (Ws[v] - wd) * mb + (Ws[w] - wd) * mc > 0:
+                    continue
+            elif not det > 0:
+                continue
+        # flip: t = (u, x, w), s = (x, v, w); the quad's sides v->w (nA), w->u (nB) of t,
+        # u->x (nC), x->v (nD) of s
+        NBt, SLt, NBs, SLs = NB[t], SL[t], NB[s], SL[s]
+        nA, sA, nB, sB = NBt[i1], SLt[i1], NBt[i2], SLt[i2]
+        nC, sC, nD, sD = NBs[j1], SLs[j1], NBs[j2], SLs[j2]
+        T[t] = [u, x, w]
+        T[s] = [x, v, w]
+        NB[t], SL[t] = [nC, s, nB], [sC, 2, sB]
+        NB[s], SL[s] = [nD, nA, t], [sD, sA, 1]
+        if nC >= 0:
+            NB[nC][sC], SL[nC][sC] = t, 0
+        if nB >= 0:
+            NB[nB][sB], SL[nB][sB] = t, 2
+        if nD >= 0:
+            NB[nD][sD], SL[nD][sD] = s, 0
+        if nA >= 0:
+            NB[nA][sA], SL[nA][sA] = s, 1
+        changed.add(t)
+        changed.add(s)
+        stack += ((t, 0), (t, 2), (s, 0), (s, 1))
+    if changed:
+        rows = sorted(changed)
+        tris[rows] = [T[k] for k in rows]
+
+
 def _split_t_junctions(coords: np.ndarray, tris: np.ndarray, owner: np.ndarray, boundary):
     """Split triangles whose edge runs through another vertex (ear clipping can bridge a hole
     along a line of collinear vertices); ``boundary`` holds the undirected keys
@@ -245,7 +347,7 @@ def _split_t_junctions(coords: np.ndarray, tris: np.ndarray, owner: np.ndarray, 
         rkey = v * n + u
         pos = np.minimum(np.searchsorted(key, rkey), len(key) - 1)
         lone = key[pos] != rkey
-        lone &= ~np.isin(np.minimum(u, v) * n + np.maximum(u, v), boundary)
+        lone &= ~_member(np.minimum(u, v) * n + np.maximum(u, v), boundary)
         edges = np.nonzero(lone)[0]
         if len(edges) == 0:
             break
@@ -278,7 +380,7 @@ def _split_t_junctions(coords: np.ndarray, tris: np.ndarray, owner: np.ndarray, 
 
 
 #: polygons with at most this many vertices start from GEOS's Delaunay triangulation
-DELAUNAY_START_MAX_VERTICES = 400
+DELAUNAY_START_MAX_VERTICES = 200
 
 
 def _next_in_rings(sel: np.ndarray, ring_next: np.ndarray) -> np.ndarray:
@@ -296,7 +398,7 @@ def _delaunay_start(polys, uniq, ring_ids, ring_poly, ring_next):
     done = np.zeros(len(polys), dtype=bool)
     nothing = np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64), done
     try:
-        parts, owner = shapely.get_parts(shapely.delaunay_triangles(polys), return_index=True)
+        parts, owner = get_parts(shapely.delaunay_triangles(polys))
     except shapely.errors.GEOSException:  # pragma: no cover - GEOS gave up: ear clipping
         return nothing
     if len(parts) == 0:
@@ -309,11 +411,9 @@ def _delaunay_start(polys, uniq, ring_ids, ring_poly, ring_next):
     pos = np.minimum(np.searchsorted(uniq, cz), n - 1)
     exact = (uniq[pos] == cz).reshape(-1, 3).all(axis=1)
     ids = pos.reshape(-1, 3).astype(np.int64)
-    centre = xy.mean(axis=1)
-    shapely.prepare(polys)
-    inside = exact & shapely.contains_xy(polys[owner], centre[:, 0], centre[:, 1])
-    ids, owner = ids[inside], owner[inside]
-    # a polygon is done when each of its edges is an edge of one of its inside triangles
+    ids, owner, xy = ids[exact], owner[exact], xy[exact]
+    # a polygon is done when each of its edges is a Delaunay edge (an edge of one of its
+    # triangles; those then are edges of the inside triangles too)
     tri_keys = np.concatenate(
         [
             np.minimum(ids[:, i], ids[:, j]) * n + np.maximum(ids[:, i], ids[:, j])
@@ -323,10 +423,17 @@ def _delaunay_start(polys, uniq, ring_ids, ring_poly, ring_next):
     tri_keys = np.tile(owner, 3) * (n * n) + tri_keys
     ra, rb = ring_ids, ring_ids[ring_next]
     ring_keys = ring_poly * (n * n) + np.minimum(ra, rb) * n + np.maximum(ra, rb)
-    missing = np.bincount(ring_poly[~np.isin(ring_keys, tri_keys)], minlength=len(polys))
+    tri_keys.sort()
+    missing = np.bincount(ring_poly[~_member(ring_keys, tri_keys)], minlength=len(polys))
     done = missing == 0
-    sel = done[owner]
-    return ids[sel], owner[sel], done
+    sel = np.nonzero(done[owner])[0]
+    if len(sel) == 0:
+        return nothing
+    ids, owner = ids[sel], owner[sel]
+    centre = xy[sel].mean(axis=1)
+    shapely.prepare(polys)
+    inside = shapely.contains_xy(polys[owner], centre[:, 0], centre[:, 1])
+    return ids[inside], owner[inside], done
 
 
 def triangulate(polygons) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -366,7 +473,7 @@ def triangulate(polygons) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     done = np.zeros(len(polys), dtype=bool)
     tri_list, owner_list = [], []
     if len(small):
-        sel = np.isin(ring_poly, small)
+        sel = n_vert[ring_poly] <= DELAUNAY_START_MAX_VERTICES
         remap = np.full(len(polys), -1, dtype=np.int64)
         remap[small] = np.arange(len(small))
         t0, o0, d0 = _delaunay_start(

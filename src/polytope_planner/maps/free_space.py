@@ -48,11 +48,15 @@ from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 import cv2
 import numpy as np
 import shapely
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from ..errors import NoFreeSpaceError, OffsetTooLargeError
 from ..options import MapBuildOptions
 from ..timing import Stopwatch
 from .gridmap import GridMap
+from .parts import explode
+from .parts import rings as get_rings
 from .ring_repair import make_valid_evenodd
 
 __all__ = [
@@ -62,7 +66,6 @@ __all__ = [
     "CellFreeSpace",
     "eroded_free_space",
     "eroded_regions",
-    "explode",
 ]
 
 #: GEOS mitre limit (a mitre longer than this many offsets is bevelled)
@@ -77,9 +80,31 @@ SNAP_CELLS = 1e-5
 #: obstacle corners sharper than this (degrees) get a square of half-side r (mitre joins)
 SHARP_CORNER_DEG = 30.0
 
-#: union of polygons that fall into many mutually disjoint groups (grown obstacles):
-#: shapely >= 2.1 (GEOS >= 3.12) unites each group of overlapping envelopes on its own
-_union = getattr(shapely, "disjoint_subset_union_all", shapely.union_all)
+#: below this many polygons a plain union_all is cheaper than grouping them first
+SUBSET_UNION_MIN = 16
+
+
+def disjoint_subset_union(geoms: np.ndarray):
+    """Union of polygons that fall into many mutually disjoint groups (grown obstacles): each
+    group of overlapping envelopes is united on its own, and the groups are put together
+    without an overlay (their envelopes are disjoint). What GEOS >= 3.12's
+    ``disjoint_subset_union_all`` does, for shapely < 2.1 (Python 3.8)."""
+    n = len(geoms)
+    if n < SUBSET_UNION_MIN:
+        return shapely.union_all(geoms)
+    a, b = shapely.STRtree(geoms).query(geoms)
+    _, label = connected_components(
+        coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)), directed=False
+    )
+    order = np.argsort(label, kind="stable")
+    groups = np.split(order, np.nonzero(np.diff(label[order]))[0] + 1)
+    united = [geoms[g[0]] if len(g) == 1 else shapely.union_all(geoms[g]) for g in groups]
+    parts, _ = explode(np.array(united, dtype=object))
+    return shapely.multipolygons(parts[shapely.get_type_id(parts) == 3])
+
+
+#: union of the grown obstacles: shapely >= 2.1's own, else :func:`disjoint_subset_union`
+_union = getattr(shapely, "disjoint_subset_union_all", disjoint_subset_union)
 
 #: padded pixel index -> cell-unit coordinates of the cell centre
 _CENTRE = np.array([-0.5, -0.5])
@@ -147,7 +172,9 @@ def _threshold(grid: GridMap, unknown_as_obstacle: bool) -> Tuple[np.ndarray, in
         raise NoFreeSpaceError(
             "the grid (%d x %d cells) has no free cell%s" % (grid.width, grid.height, why)
         )
-    return np.pad(obst, 1, constant_values=True).view(np.uint8), n_free
+    padded = np.ones((obst.shape[0] + 2, obst.shape[1] + 2), dtype=np.uint8)
+    padded[1:-1, 1:-1] = obst
+    return padded, n_free
 
 
 class _ContourTree(NamedTuple):
@@ -259,21 +286,6 @@ class _Outline(NamedTuple):
     n_regions: int
 
 
-def explode(geoms) -> Tuple[np.ndarray, np.ndarray]:
-    """Single parts of an array of geometries, with the index of their source geometry.
-
-    Nested collections are flattened to any depth.
-    """
-    parts, src = shapely.get_parts(np.asarray(geoms, dtype=object), return_index=True)
-    while True:
-        multi = shapely.get_type_id(parts) >= 4
-        if not multi.any():
-            return parts, src
-        sub, si = shapely.get_parts(parts[multi], return_index=True)
-        src = np.concatenate([src[~multi], src[multi][si]])
-        parts = np.concatenate([parts[~multi], sub])
-
-
 def _valid_ring_polygons(rings: _Rings) -> Tuple[np.ndarray, np.ndarray]:
     """One polygon per ring (shells first, then obstacles), each invalid one made valid on
     its own by the even-odd rule; and the region of each ring.
@@ -311,12 +323,12 @@ def _sharp_corners(sh_parts, sh_reg, ob_parts, ob_reg, max_angle_deg: float = SH
         return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
     regs = np.concatenate([sh_reg, ob_reg]).astype(np.int64)
     obstacle_inside = np.concatenate([np.zeros(len(sh_parts), bool), np.ones(len(ob_parts), bool)])
-    rings, owner = shapely.get_rings(geoms, return_index=True)
-    first = np.r_[True, owner[1:] != owner[:-1]]  # exterior rings come first
+    rings, owner = get_rings(geoms)
+    first = np.concatenate(([True], owner[1:] != owner[:-1]))  # exterior rings come first
     inside = np.where(first, obstacle_inside[owner], ~obstacle_inside[owner])
     xy, rid = shapely.get_coordinates(rings, return_index=True)
     # drop the closing vertex of each ring
-    last = np.r_[rid[1:] != rid[:-1], True]
+    last = np.concatenate((rid[1:] != rid[:-1], [True]))
     xy, rid = xy[~last], rid[~last]
     lens = np.bincount(rid, minlength=len(rings))
     start = (np.cumsum(lens) - lens)[rid]
@@ -346,8 +358,8 @@ def _holes_to_obstacles(sh_parts, sh_reg, ob_parts, ob_reg):
     n_holes = shapely.get_num_interior_rings(sh_parts)
     if not n_holes.any():
         return sh_parts, sh_reg, ob_parts, ob_reg
-    hole_rings, hole_src = shapely.get_rings(sh_parts[n_holes > 0], return_index=True)
-    is_ext = np.r_[True, hole_src[1:] != hole_src[:-1]]
+    hole_rings, hole_src = get_rings(sh_parts[n_holes > 0])
+    is_ext = np.concatenate(([True], hole_src[1:] != hole_src[:-1]))
     hole_polys = shapely.polygons(hole_rings[~is_ext])
     hole_reg = sh_reg[n_holes > 0][hole_src[~is_ext]]
     ob_parts = np.concatenate([ob_parts, hole_polys])
@@ -436,7 +448,7 @@ def _difference(outline: _Outline, off: _Offset) -> np.ndarray:
         if len(si):
             order = np.argsort(si, kind="stable")
             si, gi = si[order], gi[order]
-            cuts = np.nonzero(np.r_[True, si[1:] != si[:-1]])[0]
+            cuts = np.nonzero(np.concatenate(([True], si[1:] != si[:-1])))[0]
             parts_idx = si[cuts]
             obst = [_union(grown[g]) for g in np.split(gi, cuts[1:])]
             eroded[parts_idx] = shapely.difference(shrunk[parts_idx], np.array(obst, dtype=object))
