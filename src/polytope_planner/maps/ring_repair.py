@@ -18,6 +18,9 @@ builder dilates those on both sides, like obstacles).
 import numpy as np
 import shapely
 
+from .parts import parts as get_parts
+from .parts import rings as get_rings
+
 __all__ = ["coverage_union", "make_valid_evenodd"]
 
 
@@ -72,7 +75,7 @@ def _zero_width_edges(faces, fring, odd):
     The faces of a ring share the noded coordinates bit for bit, so the edges are matched as
     exact undirected segment keys.
     """
-    frings, fid = shapely.get_rings(faces, return_index=True)
+    frings, fid = get_rings(faces)
     xy, sid = shapely.get_coordinates(frings, return_index=True)
     same = sid[1:] == sid[:-1]
     p0, p1, f = xy[:-1][same], xy[1:][same], fid[sid[:-1][same]]
@@ -125,11 +128,11 @@ def make_valid_evenodd(polys) -> np.ndarray:
     noded = shapely.node(rings)
     face_sets, zero_width = [], []
     for nd in noded.tolist():
-        faces, cuts, dangles, _ = shapely.polygonize_full(shapely.get_parts(nd))
+        faces, cuts, dangles, _ = shapely.polygonize_full(get_parts(nd)[0])
         face_sets.append(faces)
         zero_width += [cuts, dangles]
-    faces, fring = shapely.get_parts(np.array(face_sets, dtype=object), return_index=True)
-    zw, zw_ring = shapely.get_parts(np.array(zero_width, dtype=object), return_index=True)
+    faces, fring = get_parts(np.array(face_sets, dtype=object))
+    zw, zw_ring = get_parts(np.array(zero_width, dtype=object))
     out_geoms = [zw]
     out_ring = [zw_ring // 2]
     if len(faces):
@@ -144,7 +147,7 @@ def make_valid_evenodd(polys) -> np.ndarray:
         out_geoms.append(kept[single])
         out_ring.append(kring[single])
         for k in np.nonzero(nk > 1)[0].tolist():
-            u = shapely.get_parts(coverage_union(kept[kring == k]))
+            u, _ = get_parts(coverage_union(kept[kring == k]))
             out_geoms.append(u)
             out_ring.append(np.full(len(u), k))
     geoms = np.concatenate(out_geoms)
