@@ -4,9 +4,11 @@
 #   tools/dev.sh setup   Debian packages, virtual environment, catkin workspace (idempotent)
 #   tools/dev.sh demo    setup, then plan on a map the package generates itself
 #   tools/dev.sh test    setup, then lint, unit/property tests, rostests, the polytope-plan check,
-#                        and the unit tests + CLI demo again under Python 3.8 and 3.12 (py38, py312)
-#   tools/dev.sh py38    setup, then the unit tests and the CLI demo under Python 3.8 (ROS Noetic:
-#                        Ubuntu 20.04's apt versions held + requirements-noetic.txt) [pytest args]
+#                        and the unit tests + CLI demo + node rostests again under Python 3.8 and
+#                        3.12 (py38, py312)
+#   tools/dev.sh py38    setup, then the unit tests, the CLI demo and the node rostests (nodes only)
+#                        under Python 3.8 (ROS Noetic: Ubuntu 20.04's apt versions held +
+#                        requirements-noetic.txt) [pytest args]
 #   tools/dev.sh py312   the same under Python 3.12 (Ubuntu 24.04's apt versions held)
 #   tools/dev.sh fuzz    setup, then the long fuzz run (HYPOTHESIS_PROFILE=long, >= 10,000 cases)
 #   tools/dev.sh stress  setup, then 60 s of 20 plan requests/s while the map changes every second
@@ -188,12 +190,15 @@ cmd_polytope_plan() {
 # README installs them. pyenv's interpreters are used (`pyenv root`/versions/X.Y.*/bin/python),
 # or pythonX.Y on PATH; where there is none, the step says so and is skipped.
 #
-# Debian's pure-Python ROS 1 modules the message tests need (genpy-generated messages), linked
-# into build/py-ros for the other Pythons. rospy is left out on purpose: it imports there (with
-# rosgraph, roslib, rospkg, catkin, catkin_pkg, rosgraph_msgs, roscpp), but the nodes also need
-# tf2_ros, whose tf2_py is compiled for Debian's 3.11, so test_config's node test would fail
-# instead of being skipped.
-ROS_PY_MODULES=(genpy genmsg std_msgs geometry_msgs nav_msgs visualization_msgs actionlib_msgs)
+# Debian's pure-Python ROS 1 modules, linked into build/py-ros for the other Pythons: the
+# genpy-generated messages of the message tests, and what the nodes import (rospy with rosgraph,
+# roslib, rospkg, catkin, catkin_pkg, rosgraph_msgs, roscpp; tf2_ros with tf2_msgs, actionlib).
+# tf2_ros's core tf2_py is compiled for Debian's 3.11 only (a module with compiled files is never
+# linked): for the other Pythons test/stand_ins/tf2_py, a pure-Python port of it, is linked in
+# its place, so that Debian's tf2_ros runs on it (ROS_TF2_STAND_IN, step_ros_links).
+ROS_PY_MODULES=(genpy genmsg std_msgs geometry_msgs nav_msgs visualization_msgs actionlib_msgs
+  rospy rosgraph roslib rospkg catkin catkin_pkg rosgraph_msgs roscpp tf2_ros tf2_msgs actionlib)
+ROS_TF2_STAND_IN="$REPO/test/stand_ins/tf2_py"
 ROS_PY_LINKS="$BUILD/py-ros"
 
 find_python() {  # VERSION: prints the newest interpreter of that version, or fails
@@ -267,8 +272,9 @@ step_pyvenv() {  # VERSION INTERPRETER: build/venvXY (idempotent)
   touch "$stamp"
 }
 
-step_ros_links() {  # build/py-ros: links to pure-Python ROS modules only (no compiled files)
-  local m src
+step_ros_links() {  # VERSION: build/py-ros, links to pure-Python ROS modules only (no compiled
+  # files), and the tf2_py stand-in unless VERSION is Debian's own Python (which has the real one)
+  local ver="$1" m src
   rm -rf "$ROS_PY_LINKS"
   mkdir -p "$ROS_PY_LINKS"
   for m in "${ROS_PY_MODULES[@]}"; do
@@ -280,6 +286,10 @@ step_ros_links() {  # build/py-ros: links to pure-Python ROS modules only (no co
     fi
     ln -s "$src" "$ROS_PY_LINKS/$m"
   done
+  if [ "$ver" != "$(/usr/bin/python3 -c 'import sys; print("%d.%d" % sys.version_info[:2])')" ]
+  then
+    ln -s "$ROS_TF2_STAND_IN" "$ROS_PY_LINKS/tf2_py"
+  fi
   # messages generated in the workspace (jsk_recognition_msgs where Debian lacks it); the package
   # itself comes from PYTHONPATH (cmd_py)
   for src in "$WS"/devel/lib/python3/dist-packages/*; do
@@ -289,7 +299,37 @@ step_ros_links() {  # build/py-ros: links to pure-Python ROS modules only (no co
   done
 }
 
-cmd_py() {  # VERSION [pytest args]: the unit suite and the CLI demo under that Python
+# The node rostests that need no move_base, run again with this package's nodes (map_yaml_publisher,
+# poly_map_construct, bspline_path_planner_node) under the other Python: the .test files start
+# them with launch-prefix="$(optenv POLYTOPE_PLANNER_NODE_PYTHON)" (empty by default), and each
+# Python test checks the nodes' /proc/PID/exe against that variable (test/rostest/node_python.py).
+# rostest, its roscore and the test nodes stay on Debian's 3.11. bridge_client_mock.test starts
+# no Python node, bridge_move_base.test needs move_base, planner_stress.test is the 60 s form.
+NODE_ROSTESTS=(planner_nodes.test planner_bad_input.test planner_own_map.test
+  planner_stress_short.test bridge_client_node.test)
+
+cmd_py_rostests() {  # VERSION: NODE_ROSTESTS with the nodes under build/venvXY/bin/python
+  local ver="$1" t t0 out failed=()
+  local pyd="$BUILD/venv${ver//./}/bin/python" results="$BUILD/test_results${ver//./}"
+  rm -rf "$results"
+  mkdir -p "$results"
+  for t in "${NODE_ROSTESTS[@]}"; do
+    t0="$SECONDS" out="$results/${t%.test}.log"
+    if (ros_env && POLYTOPE_PLANNER_NODE_PYTHON="$pyd" rostest --results-base-dir "$results" \
+        polytope_planner "$t" >"$out" 2>&1); then
+      log "python $ver: rostest $t passed in $((SECONDS - t0)) s" \
+        "($(grep -m1 -o 'TESTS: [0-9]*' "$out" || true))"
+    else
+      grep -E -A14 '^\[ROSTEST\]' "$out" || tail -40 "$out"
+      log "python $ver: rostest $t FAILED (log: $out)"
+      failed+=("$t")
+    fi
+  done
+  [ ${#failed[@]} -eq 0 ] || { log "python $ver: rostests failed: ${failed[*]}"; return 1; }
+}
+
+cmd_py() {  # VERSION [pytest args]: the unit suite, the CLI demo and the node rostests under that
+  # Python
   local ver="$1" py t0="$SECONDS"
   shift
   if ! py="$(find_python "$ver")"; then
@@ -297,7 +337,7 @@ cmd_py() {  # VERSION [pytest args]: the unit suite and the CLI demo under that 
     return 0
   fi
   step_pyvenv "$ver" "$py"
-  step_ros_links
+  step_ros_links "$ver"
   local pyd="$BUILD/venv${ver//./}/bin/python" out="$BUILD/demo${ver//./}" pp="$REPO/src"
   # the devel space's polytope_planner (core + generated msg/srv) first, where it is built
   [ -d "$WS/devel/lib/python3/dist-packages/polytope_planner" ] \
@@ -309,7 +349,9 @@ cmd_py() {  # VERSION [pytest args]: the unit suite and the CLI demo under that 
   (cd "$REPO" && PYTHONPATH="$REPO/src" "$pyd" -m polytope_planner.app.cli --demo \
     --plot "$out/demo.png" --json "$out/demo.json")
   [ -s "$out/demo.png" ] && [ -s "$out/demo.json" ]
-  log "python $ver: venv, unit tests and CLI demo passed in $((SECONDS - t0)) s"
+  log "python $ver: the nodes' rostests, the nodes under $pyd"
+  cmd_py_rostests "$ver"
+  log "python $ver: venv, unit tests, CLI demo and node rostests passed in $((SECONDS - t0)) s"
 }
 
 cmd_bench_smoke() {
@@ -347,5 +389,5 @@ case "${1:-}" in
     rostest polytope_planner planner_stress.test report:="$BUILD/stress.json"
     cat "$BUILD/stress.json" ;;
   env) echo "source $WS/devel/setup.bash; export PATH=$VENV/bin:/usr/bin:\$PATH" ;;
-  *) sed -n '2,18p' "$0"; exit 2 ;;
+  *) sed -n '2,20p' "$0"; exit 2 ;;
 esac

@@ -18,6 +18,7 @@ import rostest
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid
 from nav_msgs.srv import GetPlan, GetPlanRequest
+from node_python import assert_node_python
 
 from polytope_planner.maps.mapgen import demo_map
 from polytope_planner.msg import PolytopeMap as PolytopeMapMsg
@@ -94,6 +95,9 @@ class TestBadInput(unittest.TestCase):
             elif key == "width":
                 msg.info.width = value
         return msg
+
+    def test_0_nodes_run_under_the_intended_python(self):
+        assert_node_python(self, ["/poly_map_construct", NODE])
 
     def test_1_before_any_map(self):
         self.assert_no_map()

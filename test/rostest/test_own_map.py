@@ -8,6 +8,7 @@ import unittest
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped
+from node_python import assert_node_python
 
 from polytope_planner.srv import PlanPath, PlanPathRequest
 
@@ -23,9 +24,15 @@ def pose(x, y):
 
 
 class TestOwnMap(unittest.TestCase):
-    def test_plans_without_poly_map_construct(self):
+    @classmethod
+    def setUpClass(cls):
         rospy.init_node("test_own_map")
         rospy.wait_for_service(NODE + "/plan_path", 60)
+
+    def test_nodes_run_under_the_intended_python(self):
+        assert_node_python(self, ["/map_server", NODE])
+
+    def test_plans_without_poly_map_construct(self):
         plan_path = rospy.ServiceProxy(NODE + "/plan_path", PlanPath)
         req = PlanPathRequest(start=pose(0.6, 3.6), goal=pose(9.3, 6.8))
         t0 = time.time()

@@ -22,6 +22,7 @@ from geometry_msgs.msg import PoseStamped, TransformStamped
 from jsk_recognition_msgs.msg import PolygonArray
 from nav_msgs.msg import OccupancyGrid, Path
 from nav_msgs.srv import GetPlan, GetPlanRequest
+from node_python import assert_node_python
 from visualization_msgs.msg import MarkerArray
 
 from polytope_planner.maps.builder import build_polytope_map
@@ -133,6 +134,9 @@ class TestPlannerNodes(unittest.TestCase):
         return xy
 
     # ---------------------------------------------------------------- tests
+    def test_nodes_run_under_the_intended_python(self):
+        assert_node_python(self, ["/map_server", "/poly_map_construct", NODE])
+
     def test_polytopes_match_core(self):
         msg = self.pmap_topic.wait()
         self.assertIsNotNone(msg, "no PolytopeMap on ~polytope_map")

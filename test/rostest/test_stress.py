@@ -18,15 +18,14 @@ import sys
 import threading
 import time
 import unittest
-import xmlrpc.client
 
 import numpy as np
-import rosgraph
 import rospy
 import rostest
 import tf2_ros
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid
+from node_python import assert_node_python, node_pid
 from rospy.numpy_msg import numpy_msg
 
 from polytope_planner.ros import conversions as conv
@@ -37,10 +36,8 @@ NODE = "/bspline_path_planner_node"
 
 
 def node_rss_mb(name):
-    """VmRSS of a ROS node's process, MB (via the master's lookupNode and the node's getPid)."""
-    master = rosgraph.Master("/stress")
-    uri = master.lookupNode(name)
-    pid = xmlrpc.client.ServerProxy(uri).getPid("/stress")[2]
+    """VmRSS of a ROS node's process, MB."""
+    pid = node_pid(name, "/stress")
     with open("/proc/%d/status" % pid) as f:
         for line in f:
             if line.startswith("VmRSS:"):
@@ -76,6 +73,7 @@ class TestStress(unittest.TestCase):
         end = time.time() + 60
         while time.time() < end and probe(PlanPathRequest(goal=self.pose(9.3, 6.8))).status:
             time.sleep(0.2)
+        assert_node_python(self, ["/map_server", NODE])
         rss0 = node_rss_mb(NODE)
         goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1)
 

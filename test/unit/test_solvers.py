@@ -135,3 +135,16 @@ def test_pyomo_model_equals_the_direct_matrices(method):
         res = pyo.SolverFactory("highs").solve(model)
         assert "optimal" in str(res.solver.termination_condition).lower()
         assert pyo.value(model.cost) == pytest.approx(problem.cost(ref.x), rel=1e-6)
+
+
+def test_ipopt_callbacks_are_not_logged_at_info(caplog):
+    """A ROS node's root logger is at INFO; cyipopt would log every callback there."""
+    import logging
+
+    import cyipopt
+
+    cyipopt.set_logging_level(logging.DEBUG)  # as when cyipopt is imported under INFO
+    problem = solver_case("bezier_guarantee", 3)
+    with caplog.at_level(logging.DEBUG):
+        assert solve_problem(problem, "ipopt").ok
+    assert not [r for r in caplog.records if r.name.startswith("cyipopt")]

@@ -7,6 +7,7 @@ which may be infeasible, it uses the default adaptive barrier because that detec
 infeasibility (Mehrotra's variant iterates on until the limit).
 """
 
+import logging
 from typing import Dict, Optional
 
 import numpy as np
@@ -96,10 +97,23 @@ def solve(problem, time_limit: float, tol: float) -> SolveResult:
     )  # fmt: skip
 
 
+def _import_cyipopt():
+    """cyipopt, with its per-callback INFO messages off: it logs every callback through
+    ``logging`` when the root logger is at INFO (as a ROS node's is), about 60 KB/s of log
+    at 20 plans/s, and the records cost time."""
+    logging.getLogger("cyipopt").setLevel(logging.WARNING)
+    import cyipopt
+
+    set_level = getattr(cyipopt, "set_logging_level", None)
+    if set_level is not None:
+        set_level(logging.WARNING)
+    return cyipopt
+
+
 def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, label="ipopt", options=None):
     """IPOPT on ``min 1/2 x^T Q x + f^T x`` s.t. ``A_in x <= b_in``, ``A_eq x = b_eq`` from
     ``x0``; ``options`` override :data:`IPOPT_OPTIONS`; ``label`` names the result's solver."""
-    import cyipopt
+    cyipopt = _import_cyipopt()
 
     watch = Stopwatch()
     N = Q.shape[0]
