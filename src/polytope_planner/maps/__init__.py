@@ -15,7 +15,9 @@ One concept per module:
 - :mod:`~polytope_planner.maps.builder`: :func:`build_polytope_map`, the stages in order;
 - :mod:`~polytope_planner.maps.polytope_map`: the result (:class:`PolytopeMap`) and its
   ``.npz`` file format;
-- :mod:`~polytope_planner.maps.mapgen`: small grids the package builds itself.
+- :mod:`~polytope_planner.maps.mapgen`: small grids the package builds itself;
+- :mod:`~polytope_planner.maps.slamgen`: grids that look like laser SLAM maps (office, house,
+  warehouse) for tests and benchmarks.
 
 Import the submodules directly; this package itself imports nothing.
 """

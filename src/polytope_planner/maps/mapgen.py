@@ -3,7 +3,8 @@
 :func:`demo_map` is a fixed 200 x 150 cell map at 0.05 m (10 m x 7.5 m): three rooms joined
 by doors, a square pillar, a disc, an L-shaped block, a diagonal wall, a one-cell-thick wall,
 and a free island (unreachable) inside a large obstacle. :func:`random_map` draws random
-rectangles and discs.
+rectangles and discs. Maps that look like the output of a laser SLAM are in
+:mod:`~polytope_planner.maps.slamgen`.
 """
 
 from typing import Optional, Sequence, Tuple
