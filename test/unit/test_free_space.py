@@ -112,3 +112,27 @@ def test_disjoint_subset_union_equals_the_union():
     want = shapely.union_all(squares)
     assert shapely.is_valid(got)
     assert shapely.symmetric_difference(got, want).area <= 1e-9 * want.area
+
+
+def test_components_label_each_node_by_its_component_minimum():
+    from polytope_planner.maps.free_space import _components
+
+    rng = np.random.default_rng(7)
+    for n in (1, 5, 40):
+        a = rng.integers(0, n, 2 * n)
+        b = rng.integers(0, n, 2 * n)
+        label = _components(n, a, b)
+        # brute force: flood fill over the adjacency
+        want = np.arange(n)
+        adj = {k: set() for k in range(n)}
+        for u, v in zip(a.tolist(), b.tolist()):
+            adj[u].add(v)
+            adj[v].add(u)
+        for k in range(n):
+            seen, stack = {k}, [k]
+            while stack:
+                for v in adj[stack.pop()] - seen:
+                    seen.add(v)
+                    stack.append(v)
+            want[k] = min(seen)
+        assert label.tolist() == want.tolist()

@@ -48,8 +48,6 @@ from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 import cv2
 import numpy as np
 import shapely
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from ..errors import NoFreeSpaceError, OffsetTooLargeError
 from ..options import MapBuildOptions
@@ -84,6 +82,21 @@ SHARP_CORNER_DEG = 30.0
 SUBSET_UNION_MIN = 16
 
 
+def _components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Connected components of the graph on ``n`` nodes with edges ``a[k] - b[k]``: each
+    node's label is the smallest node of its component (min-label propagation with pointer
+    jumping; a few rounds of array calls, cheaper than scipy's csgraph on small graphs)."""
+    label = np.arange(n)
+    while True:
+        old = label
+        label = label.copy()
+        np.minimum.at(label, a, old[b])
+        np.minimum.at(label, b, old[a])
+        label = label[label]
+        if np.array_equal(label, old):
+            return label
+
+
 def disjoint_subset_union(geoms: np.ndarray):
     """Union of polygons that fall into many mutually disjoint groups (grown obstacles): each
     group of overlapping envelopes is united on its own, and the groups are put together
@@ -93,9 +106,7 @@ def disjoint_subset_union(geoms: np.ndarray):
     if n < SUBSET_UNION_MIN:
         return shapely.union_all(geoms)
     a, b = shapely.STRtree(geoms).query(geoms)
-    _, label = connected_components(
-        coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)), directed=False
-    )
+    label = _components(n, a, b)
     order = np.argsort(label, kind="stable")
     groups = np.split(order, np.nonzero(np.diff(label[order]))[0] + 1)
     united = [geoms[g[0]] if len(g) == 1 else shapely.union_all(geoms[g]) for g in groups]
