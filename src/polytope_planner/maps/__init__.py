@@ -4,6 +4,7 @@ One concept per module:
 
 - :mod:`~polytope_planner.maps.gridmap`: :class:`GridMap` (occupancy masks in metres) and
   its loaders (map_server yaml, ``nav_msgs/OccupancyGrid`` data, MovingAI maps);
+- :mod:`~polytope_planner.maps.cracks`: the exact boundaries of the obstacle cell squares;
 - :mod:`~polytope_planner.maps.free_space`: the free space shrunk by the safety offset;
 - :mod:`~polytope_planner.maps.parts`: parts and rings of geometry arrays (fast on numpy
   1.17);

@@ -48,6 +48,7 @@ def obstacle_squares(obst: np.ndarray):
     _, x1 = np.nonzero(step == -1)
     if len(y0) == 0:
         return shapely.Polygon()
+    # row runs; their union is the slow part on large maps (seconds), fine for tests
     return shapely.union_all(shapely.box(x0, y0, x1, y0 + 1))
 
 

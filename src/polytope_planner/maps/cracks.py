@@ -1,0 +1,219 @@
+"""Exact boundaries of the obstacle cell squares of a grid: crack contours.
+
+The union of the obstacle cell squares is a rectilinear region whose boundary runs along the
+cell edges (the *cracks* between an obstacle cell and a free one). :func:`crack_rings` traces
+those boundaries exactly, vectorised (no per-cell Python loop): every crack is a unit edge of
+the vertex lattice, directed with the obstacle on its left; at each lattice vertex the next
+edge is the only one leaving it, or, where two obstacle cells touch only at a corner (a
+*pinch*), the left turn, so that such cells belong to different rings (obstacles are
+4-connected, free space 8-connected). The rings are the cycles of that successor map, found
+by pointer jumping; each keeps only its corner vertices.
+
+Everything outside the grid counts as obstacle (a robot never leaves the map), so the free
+regions' outer boundaries are rings too. Cell units as in :mod:`polytope_planner.maps.gridmap`
+(cell ``(row r, col c)`` covers ``[c, c+1] x [r, r+1]``). Rings with the obstacle on the left
+are counter-clockwise around an obstacle and clockwise around free space.
+
+>>> occ = np.zeros((3, 4), bool); occ[1, 1:3] = True
+>>> rings = crack_rings(occ)
+>>> [r.tolist() for r, ccw in zip(rings.rings, rings.ccw) if ccw]
+[[[1.0, 1.0], [3.0, 1.0], [3.0, 2.0], [1.0, 2.0]]]
+>>> int(np.count_nonzero(~rings.ccw))  # the map's free region: one clockwise ring
+1
+"""
+
+from typing import List, NamedTuple
+
+import cv2
+import numpy as np
+import shapely
+
+__all__ = ["CrackRings", "crack_rings", "free_polygons", "obstacle_polygons"]
+
+# directions: 0 = +x, 1 = +y, 2 = -x, 3 = -y (y up); a left turn is d + 1 mod 4
+_DX = np.array([1, 0, -1, 0])
+_DY = np.array([0, 1, 0, -1])
+
+
+class CrackRings(NamedTuple):
+    """Closed crack rings, corner vertices only (cell units), obstacle on the left."""
+
+    rings: List[np.ndarray]  # (k, 2) float, not closed (first vertex not repeated)
+    ccw: np.ndarray  # (n,) bool: counter-clockwise, around an obstacle component
+    obstacle: np.ndarray  # (n,) the 4-connected obstacle component on the left (0: outside)
+    free: np.ndarray  # (n,) the 8-connected free region on the right (1, 2, ...)
+
+
+def _cycles(succ: np.ndarray):
+    """``(head, position)`` of every element of the permutation ``succ``: ``head`` the
+    smallest element of its cycle, ``position`` the number of steps from the head."""
+    n = len(succ)
+    head = np.arange(n)
+    jump = succ.copy()
+    span = 1
+    while span < n:
+        head = np.minimum(head, head[jump])
+        jump = jump[jump]
+        span *= 2
+    # list ranking with each cycle cut before its head: steps to the cut
+    is_head = head == np.arange(n)
+    ptr = np.where(is_head[succ], -1, succ)
+    to_end = (ptr >= 0).astype(np.int64)
+    live = np.nonzero(ptr >= 0)[0]
+    while len(live):
+        nxt = ptr[live]
+        to_end[live] += to_end[nxt]
+        ptr[live] = ptr[nxt]
+        live = live[ptr[live] >= 0]
+    length = np.bincount(head, minlength=n)
+    return head, length[head] - 1 - to_end
+
+
+def crack_rings(obst: np.ndarray) -> CrackRings:
+    """The crack rings of a (rows, cols) obstacle mask, the outside of the grid an obstacle."""
+    obst = np.asarray(obst, dtype=bool)
+    h, w = obst.shape
+    P = np.ones((h + 2, w + 2), dtype=bool)
+    P[1:-1, 1:-1] = obst
+    # horizontal cracks on lattice line y = i - 1 between padded rows i - 1 and i (x: j - 1 .. j)
+    hi, hj = np.nonzero(P[1:, :] != P[:-1, :])
+    hi = hi + 1
+    h_dir = np.where(P[hi, hj], 0, 2)  # obstacle above (row i): +x, else -x
+    hx0 = np.where(h_dir == 0, hj - 1, hj)
+    hy0 = hi - 1
+    # vertical cracks on lattice line x = j - 1 between padded columns j - 1 and j (y: i - 1 .. i)
+    vi, vj = np.nonzero(P[:, 1:] != P[:, :-1])
+    vj = vj + 1
+    v_dir = np.where(P[vi, vj - 1], 1, 3)  # obstacle left (column j - 1): +y, else -y
+    vx0 = vj - 1
+    vy0 = np.where(v_dir == 1, vi - 1, vi)
+    x0 = np.concatenate([hx0, vx0])
+    y0 = np.concatenate([hy0, vy0])
+    d = np.concatenate([h_dir, v_dir])
+    n = len(d)
+    empty = np.zeros(0, dtype=np.int64)
+    if n == 0:
+        return CrackRings([], np.zeros(0, bool), empty, empty)
+    x1, y1 = x0 + _DX[d], y0 + _DY[d]
+    # lattice vertex ids (x, y in -1 .. w + 1, -1 .. h + 1)
+    stride = w + 3
+    start = (y0 + 1) * stride + (x0 + 1)
+    end = (y1 + 1) * stride + (x1 + 1)
+    # outgoing edges by (start vertex, direction): at most one per pair
+    key_out = start * 4 + d
+    order = np.argsort(key_out)
+    sorted_out = key_out[order]
+    # the next edge: the only one leaving the end vertex, or the left turn at a pinch
+    n_out = np.bincount(start, minlength=(h + 3) * stride)
+    pinch = n_out[end] == 2
+    want = np.where(pinch, (d + 1) % 4, -1)
+    succ = np.empty(n, dtype=np.int64)
+    # single outgoing edge: the one starting at the end vertex (any direction)
+    first_at = np.searchsorted(sorted_out, end * 4)  # first outgoing key of that vertex
+    succ[~pinch] = order[first_at[~pinch]]
+    pk = end[pinch] * 4 + want[pinch]
+    succ[pinch] = order[np.searchsorted(sorted_out, pk)]
+    head, pos = _cycles(succ)
+    seq = np.lexsort((pos, head))
+    head_s = head[seq]
+    d_s = d[seq]
+    prev_d = np.empty_like(d_s)
+    # previous edge of the same ring (cyclic): the one before in seq, or the ring's last
+    ring_start = np.concatenate(([True], head_s[1:] != head_s[:-1]))
+    ring_id = np.cumsum(ring_start) - 1
+    starts = np.nonzero(ring_start)[0]
+    ends = np.concatenate((starts[1:], [n])) - 1
+    prev_d[1:] = d_s[:-1]
+    prev_d[starts] = d_s[ends]
+    corner = d_s != prev_d
+    cx = x0[seq][corner].astype(float)
+    cy = y0[seq][corner].astype(float)
+    rid = ring_id[corner]
+    counts = np.bincount(rid, minlength=len(starts))
+    bounds = np.concatenate(([0], np.cumsum(counts)))
+    xy = np.column_stack([cx, cy])
+    rings = [xy[a:b] for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist())]
+    # orientation (shoelace per ring)
+    nx = np.roll(cx, -1)
+    ny = np.roll(cy, -1)
+    last = bounds[1:] - 1
+    nx[last] = cx[bounds[:-1]]
+    ny[last] = cy[bounds[:-1]]
+    area2 = np.bincount(rid, weights=cx * ny - nx * cy, minlength=len(starts))
+    # the cells on either side of each ring's first edge: obstacle left, free right
+    e0 = seq[starts]
+    ex, ey, ed = x0[e0], y0[e0], d[e0]
+    # cell left of an edge from (x, y) in direction d: for +x the cell above (row y), etc.
+    lcol = np.select([ed == 0, ed == 1, ed == 2, ed == 3], [ex, ex - 1, ex - 1, ex])
+    lrow = np.select([ed == 0, ed == 1, ed == 2, ed == 3], [ey, ey, ey - 1, ey - 1])
+    rcol = np.select([ed == 0, ed == 1, ed == 2, ed == 3], [ex, ex, ex - 1, ex - 1])
+    rrow = np.select([ed == 0, ed == 1, ed == 2, ed == 3], [ey - 1, ey, ey, ey - 1])
+    _, obst_lab = cv2.connectedComponents(P.view(np.uint8), connectivity=4)
+    _, free_lab = cv2.connectedComponents((~P).view(np.uint8), connectivity=8)
+    obstacle = obst_lab[lrow + 1, lcol + 1].astype(np.int64)
+    obstacle = np.where(obstacle == obst_lab[0, 0], 0, obstacle)
+    free = free_lab[rrow + 1, rcol + 1].astype(np.int64)
+    return CrackRings(rings, area2 > 0, obstacle, free)
+
+
+def obstacle_polygons(obst: np.ndarray, include_outside: bool = False) -> np.ndarray:
+    """The union of the obstacle cell squares as valid polygons: one per 4-connected obstacle
+    component inside the grid (holes = the free space inside it). The components that touch
+    the outside are part of it; with ``include_outside`` it comes first, as the one-cell
+    frame around the grid with those components, its holes the free regions."""
+    cr = crack_rings(obst)
+    h, w = np.shape(obst)
+    shells = {int(k): r for r, k, c in zip(cr.rings, cr.obstacle, cr.ccw) if c and k > 0}
+    holes = {}
+    for r, k, c in zip(cr.rings, cr.obstacle, cr.ccw):
+        if not c:
+            holes.setdefault(int(k), []).append(r)
+    polys, bad = [], []
+    if include_outside:
+        frame = np.array([[-1.0, -1.0], [w + 1.0, -1.0], [w + 1.0, h + 1.0], [-1.0, h + 1.0]])
+        hs = holes.get(0, [])
+        bad.append(_touches_itself([frame] + hs))
+        polys.append(shapely.Polygon(frame, hs))
+    for k, shell in shells.items():
+        hs = holes.get(k, [])
+        bad.append(_touches_itself([shell] + hs))
+        polys.append(shapely.Polygon(shell, hs))
+    return _repaired(polys, bad)
+
+
+def free_polygons(obst: np.ndarray) -> np.ndarray:
+    """The free cells of the grid as valid polygons, one per 8-connected free region (its
+    outer boundary the clockwise ring, its holes the obstacles inside it); a region pinched at
+    a corner is split there (GEOS's repair)."""
+    cr = crack_rings(obst)
+    shells = {}
+    holes = {}
+    for r, c, f in zip(cr.rings, cr.ccw, cr.free):
+        if c:
+            holes.setdefault(int(f), []).append(r)
+        else:
+            shells.setdefault(int(f), []).append(r)
+    polys, bad = [], []
+    for f, rs in shells.items():
+        for r in rs:
+            hs = holes.get(f, [])
+            polys.append(shapely.Polygon(r[::-1], [h[::-1] for h in hs]))
+            bad.append(_touches_itself([r] + hs))
+    return _repaired(polys, bad)
+
+
+def _touches_itself(rings) -> bool:
+    """Rings of one polygon that pass through a pinch vertex twice (the only way crack rings
+    are not simple and disjoint): GEOS may find the polygon invalid there."""
+    xy = np.concatenate(rings)
+    return len(np.unique(np.ascontiguousarray(xy).view(np.complex128))) < len(xy)
+
+
+def _repaired(polys, bad) -> np.ndarray:
+    """Polygons as an array, those flagged (a ring touching itself at a pinch) made valid by
+    GEOS (split at the pinch)."""
+    out = np.array(polys, dtype=object)
+    bad = np.array(bad, dtype=bool)
+    if bad.any():
+        out[bad] = shapely.make_valid(out[bad])
+    return out

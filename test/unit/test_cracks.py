@@ -1,0 +1,90 @@
+"""Crack rings: the exact boundaries of the obstacle cell squares."""
+
+import doctest
+
+import numpy as np
+import pytest
+import shapely
+
+from polytope_planner.maps import cracks
+from polytope_planner.maps.cracks import crack_rings, free_polygons, obstacle_polygons
+
+
+def _boxes(mask):
+    rows, cols = np.nonzero(mask)
+    if len(rows) == 0:
+        return shapely.Polygon()
+    return shapely.union_all(shapely.box(cols, rows, cols + 1, rows + 1))
+
+
+def _random_masks(n, seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        shape = (int(rng.integers(1, 15)), int(rng.integers(1, 15)))
+        yield rng.random(shape) < rng.uniform(0.05, 0.8)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_polygons_are_exactly_the_cell_squares(seed):
+    for occ in _random_masks(120, seed):
+        h, w = occ.shape
+        frame = shapely.difference(shapely.box(-1, -1, w + 1, h + 1), shapely.box(0, 0, w, h))
+        obstacles = obstacle_polygons(occ, include_outside=True)
+        assert shapely.is_valid(obstacles).all()
+        want = shapely.union(frame, _boxes(occ))
+        assert shapely.symmetric_difference(shapely.union_all(obstacles), want).area < 1e-9
+        free = free_polygons(occ)
+        assert shapely.is_valid(free).all()
+        assert shapely.symmetric_difference(shapely.union_all(free), _boxes(~occ)).area < 1e-9
+        assert shapely.area(free).sum() == pytest.approx(np.count_nonzero(~occ))
+
+
+def test_rings_have_the_obstacle_on_the_left_and_only_corners():
+    for occ in _random_masks(60, 7):
+        h, w = occ.shape
+        padded = np.ones((h + 2, w + 2), bool)
+        padded[1:-1, 1:-1] = occ
+        cr = crack_rings(occ)
+        for ring, ccw in zip(cr.rings, cr.ccw):
+            nxt = np.roll(ring, -1, axis=0)
+            step = nxt - ring
+            assert np.all((step[:, 0] == 0) != (step[:, 1] == 0))  # axis-aligned, no 0 step
+            turn = np.sign(
+                step[:, 0] * np.roll(step, -1, 0)[:, 1] - step[:, 1] * np.roll(step, -1, 0)[:, 0]
+            )
+            assert np.all(turn != 0)  # corners only
+            # the cell just left of the middle of each edge is an obstacle, the right one free
+            mid = ring + 0.5 * step
+            unit = step / np.abs(step).sum(axis=1)[:, None]
+            left = mid + 0.5 * np.column_stack([-unit[:, 1], unit[:, 0]])
+            right = mid - 0.5 * np.column_stack([-unit[:, 1], unit[:, 0]])
+            assert padded[
+                np.floor(left[:, 1]).astype(int) + 1, np.floor(left[:, 0]).astype(int) + 1
+            ].all()
+            assert not padded[
+                np.floor(right[:, 1]).astype(int) + 1, np.floor(right[:, 0]).astype(int) + 1
+            ].any()
+            assert (shapely.Polygon(ring).exterior.is_ccw) == bool(ccw)
+
+
+def test_a_pinch_keeps_the_two_cells_apart():
+    occ = np.zeros((4, 4), bool)
+    occ[1, 1] = occ[2, 2] = True  # touch at the corner (2, 2)
+    obstacles = obstacle_polygons(occ)
+    assert len(obstacles) == 2 and shapely.area(obstacles).tolist() == [1.0, 1.0]
+    cr = crack_rings(occ)
+    assert sorted(len(r) for r, c in zip(cr.rings, cr.ccw) if c) == [4, 4]
+    assert len(set(cr.obstacle[cr.ccw].tolist())) == 2
+
+
+def test_empty_and_full_grids():
+    free = free_polygons(np.zeros((3, 5), bool))
+    assert len(free) == 1 and free[0].area == 15
+    assert len(obstacle_polygons(np.zeros((3, 5), bool))) == 0
+    assert len(free_polygons(np.ones((3, 5), bool))) == 0
+    assert len(crack_rings(np.ones((3, 5), bool)).rings) == 0
+
+
+def test_docstring_examples():
+    result = doctest.testmod(cracks)
+    assert result.failed == 0 and result.attempted > 0
