@@ -88,3 +88,37 @@ def test_empty_and_full_grids():
 def test_docstring_examples():
     result = doctest.testmod(cracks)
     assert result.failed == 0 and result.attempted > 0
+
+
+@pytest.mark.parametrize("eps", [0.5, 0.75, 1.5])
+def test_one_sided_simplification_only_grows_the_obstacles(eps):
+    from polytope_planner.maps.cracks import simplify_rings
+
+    for occ in _random_masks(150, 11):
+        cr = crack_rings(occ)
+        for r0, r1, ccw in zip(cr.rings, simplify_rings(cr.rings, eps), cr.ccw):
+            if len(r1) < 3:  # a free pocket that vanished (conservative)
+                assert not ccw
+                continue
+            p0, p1 = shapely.Polygon(r0), shapely.Polygon(r1)
+            if not p0.is_valid:  # a ring through a pinch twice: it touches itself there
+                continue
+            assert p1.is_valid
+            inner, outer = (p0, p1) if ccw else (p1, p0)  # obstacle inside ccw rings
+            assert shapely.covers(shapely.buffer(outer, 1e-7), inner)
+            assert shapely.hausdorff_distance(p0.exterior, p1.exterior) <= eps + 1e-7
+
+
+def test_a_45_degree_staircase_becomes_the_line_through_its_outer_corners():
+    from polytope_planner.maps.cracks import simplify_rings
+
+    occ = np.zeros((12, 12), bool)
+    for k in range(10):
+        occ[k, : k + 1] = True  # lower-left triangle with a staircase diagonal
+    cr = crack_rings(occ)
+    rings = simplify_rings(cr.rings, 0.75)
+    free = [r for r, c in zip(rings, cr.ccw) if not c]
+    assert len(free) == 1 and len(free[0]) < 12  # the staircase's 20 corners are gone
+    # every vertex of the simplified free ring is a vertex of the original
+    orig = {tuple(p) for r in cr.rings for p in r.tolist()}
+    assert all(tuple(p) in orig for p in free[0].tolist())

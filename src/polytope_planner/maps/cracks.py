@@ -22,13 +22,13 @@ are counter-clockwise around an obstacle and clockwise around free space.
 1
 """
 
-from typing import List, NamedTuple
+from typing import List, NamedTuple, Sequence
 
 import cv2
 import numpy as np
 import shapely
 
-__all__ = ["CrackRings", "crack_rings", "free_polygons", "obstacle_polygons"]
+__all__ = ["CrackRings", "crack_rings", "free_polygons", "obstacle_polygons", "simplify_rings"]
 
 # directions: 0 = +x, 1 = +y, 2 = -x, 3 = -y (y up); a left turn is d + 1 mod 4
 _DX = np.array([1, 0, -1, 0])
@@ -217,3 +217,113 @@ def _repaired(polys, bad) -> np.ndarray:
     if bad.any():
         out[bad] = shapely.make_valid(out[bad])
     return out
+
+
+def simplify_rings(rings: Sequence[np.ndarray], eps: float, tol: float = 1e-9) -> List[np.ndarray]:
+    """Ramer-Douglas-Peucker on closed rings, one-sided: every ring only grows its obstacle.
+
+    With the obstacle on the left (as :func:`crack_rings` gives them), a chord may skip
+    vertices that lie on its left (inside the obstacle, up to ``eps``) but none more than
+    ``tol`` on its right: the simplified ring encloses the original obstacle, so the free
+    space only shrinks, by at most ``eps``. A 45-degree staircase becomes the line through
+    its outer corners (its inner corners are 0.71 cell inside). All rings at once: each round
+    splits every span that has a violating vertex at its worst one (Ramer-Douglas-Peucker's
+    recursion, vectorised by rounds). Rings of 3 vertices or fewer are kept as they are.
+    """
+    out = [np.asarray(r, dtype=float) for r in rings]
+    todo = [k for k, r in enumerate(out) if len(r) > 4]
+    if not todo:
+        return out
+    lens = np.array([len(out[k]) for k in todo])
+    offs = np.concatenate(([0], np.cumsum(lens)))
+    xy = np.concatenate([out[k] for k in todo])
+    # anchors, always kept: each ring's first and middle vertex and the vertices a ring
+    # passes twice (pinches: no chord may cross them); spans (a, b) between consecutive
+    # anchors as global vertex indices, the last one wrapping (b = its index + ring length)
+    ring_of = np.repeat(np.arange(len(todo)), lens)
+    first = offs[:-1]
+    keep = np.zeros(len(xy), dtype=bool)
+    keep[first] = keep[first + lens // 2] = True
+    key = np.stack([ring_of.astype(float), xy[:, 0], xy[:, 1]], axis=1)
+    order = np.lexsort((key[:, 2], key[:, 1], key[:, 0]))
+    same = np.all(key[order[1:]] == key[order[:-1]], axis=1)
+    keep[order[1:][same]] = keep[order[:-1][same]] = True
+    anchor = np.nonzero(keep)[0]
+    a_ring = ring_of[anchor]
+    nxt = np.concatenate((anchor[1:], [0]))
+    last = np.concatenate((a_ring[1:] != a_ring[:-1], [True]))
+    nxt[last] = first[a_ring[last]] + lens[a_ring[last]]  # wrap to the ring's first vertex
+    a, b = anchor, nxt
+    rlen = lens[a_ring]
+    rbase = first[a_ring]
+    while len(a):
+        n = b - a - 1  # skipped vertices per span
+        has = n > 0
+        a, b, rlen, rbase, n = a[has], b[has], rlen[has], rbase[has], n[has]
+        if len(a) == 0:
+            break
+        span = np.repeat(np.arange(len(a)), n)
+        step = np.arange(len(span)) - np.repeat(np.cumsum(n) - n, n) + 1
+        idx_raw = np.repeat(a, n) + step  # may pass the ring's end: wrap
+        base, ln = np.repeat(rbase, n), np.repeat(rlen, n)
+        idx = base + (idx_raw - base) % ln
+        pa = xy[rbase + (a - rbase) % rlen][span]
+        pb = xy[rbase + (b - rbase) % rlen][span]
+        d = pb - pa
+        L = np.hypot(d[:, 0], d[:, 1])
+        L = np.where(L > 0, L, 1.0)
+        q = xy[idx] - pa
+        right = (q[:, 0] * d[:, 1] - q[:, 1] * d[:, 0]) / L  # > 0: right of a -> b
+        # distance to the chord segment (not its line) bounds the loss by eps
+        t = np.clip((q[:, 0] * d[:, 0] + q[:, 1] * d[:, 1]) / (L * L), 0.0, 1.0)
+        off = np.hypot(q[:, 0] - t * d[:, 0], q[:, 1] - t * d[:, 1])
+        viol = np.maximum(right - tol, off - eps)
+        worst = np.full(len(a), -np.inf)
+        np.maximum.at(worst, span, viol)
+        bad = worst > 0
+        if not bad.any():
+            break
+        # the worst vertex of each bad span: first position where viol == worst
+        hit = bad[span] & (viol == worst[span])
+        first_hit = np.full(len(a), -1)
+        pos = np.nonzero(hit)[0]
+        first_hit[span[pos[::-1]]] = pos[::-1]
+        sel = np.nonzero(bad)[0]
+        m_raw = idx_raw[first_hit[sel]]
+        keep[idx[first_hit[sel]]] = True
+        a = np.concatenate([a[sel], m_raw])
+        b = np.concatenate([m_raw, b[sel]])
+        rlen = np.concatenate([rlen[sel], rlen[sel]])
+        rbase = np.concatenate([rbase[sel], rbase[sel]])
+    simple = [xy[offs[j] : offs[j + 1]][keep[offs[j] : offs[j + 1]]] for j in range(len(todo))]
+    # a chord can still cut across another part of its ring (a thin, bent ring): where the
+    # simplified ring is not valid or does not enclose the original obstacle, keep the ring
+    orig = _polygons([out[k] for k in todo])
+    ok = np.array([len(r) >= 3 for r in simple])
+    new = np.full(len(todo), None, dtype=object)
+    new[ok] = _polygons([r for r, g in zip(simple, ok) if g])
+    valid = ok.copy()
+    valid[ok] = shapely.is_valid(new[ok])
+    ccw = np.array([_area2(out[k]) > 0 for k in todo])
+    grow, shrink = valid & ccw, valid & ~ccw
+    fine = ~ok & ~ccw  # a free ring that vanished: its region is lost, conservatively
+    fine[grow] = shapely.covers(shapely.buffer(new[grow], 1e-9), orig[grow])
+    fine[shrink] = shapely.covers(shapely.buffer(orig[shrink], 1e-9), new[shrink])
+    for j, k in enumerate(todo):
+        if fine[j]:
+            out[k] = simple[j]
+    return out
+
+
+def _polygons(rings) -> np.ndarray:
+    """One polygon per ring (each of >= 3 vertices, not closed)."""
+    if not rings:
+        return np.zeros(0, dtype=object)
+    lens = [len(r) for r in rings]
+    idx = np.repeat(np.arange(len(rings)), lens)
+    return shapely.polygons(shapely.linearrings(np.concatenate(rings), indices=idx))
+
+
+def _area2(ring: np.ndarray) -> float:
+    x, y = ring[:, 0], ring[:, 1]
+    return float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
