@@ -42,6 +42,7 @@ class CrackRings(NamedTuple):
     ccw: np.ndarray  # (n,) bool: counter-clockwise, around an obstacle component
     obstacle: np.ndarray  # (n,) the 4-connected obstacle component on the left (0: outside)
     free: np.ndarray  # (n,) the 8-connected free region on the right (1, 2, ...)
+    pinched: np.ndarray  # (n,) the ring passes a pinch vertex (it may touch another ring)
 
 
 def _cycles(succ: np.ndarray):
@@ -93,7 +94,7 @@ def crack_rings(obst: np.ndarray) -> CrackRings:
     n = len(d)
     empty = np.zeros(0, dtype=np.int64)
     if n == 0:
-        return CrackRings([], np.zeros(0, bool), empty, empty)
+        return CrackRings([], np.zeros(0, bool), empty, empty, np.zeros(0, bool))
     x1, y1 = x0 + _DX[d], y0 + _DY[d]
     # lattice vertex ids (x, y in -1 .. w + 1, -1 .. h + 1)
     stride = w + 3
@@ -133,16 +134,16 @@ def crack_rings(obst: np.ndarray) -> CrackRings:
     bounds = np.concatenate(([0], np.cumsum(counts)))
     xy = np.column_stack([cx, cy])
     rings = [xy[a:b] for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist())]
-    # orientation (shoelace per ring)
-    nx = np.roll(cx, -1)
-    ny = np.roll(cy, -1)
-    last = bounds[1:] - 1
-    nx[last] = cx[bounds[:-1]]
-    ny[last] = cy[bounds[:-1]]
-    area2 = np.bincount(rid, weights=cx * ny - nx * cy, minlength=len(starts))
+    rings = [piece for r in rings for piece in _split_at_pinches(r)]
+    pv = end[pinch]
+    pinch_xy = np.unique((pv % stride - 1) + 1j * (pv // stride - 1))
+    first = np.array([r[0] for r in rings])
+    second = np.array([r[1] for r in rings])
+    area2 = np.array([_area2(r) for r in rings])
     # the cells on either side of each ring's first edge: obstacle left, free right
-    e0 = seq[starts]
-    ex, ey, ed = x0[e0], y0[e0], d[e0]
+    step = second - first
+    ed = np.where(step[:, 0] > 0, 0, np.where(step[:, 1] > 0, 1, np.where(step[:, 0] < 0, 2, 3)))
+    ex, ey = first[:, 0].astype(np.int64), first[:, 1].astype(np.int64)
     # cell left of an edge from (x, y) in direction d: for +x the cell above (row y), etc.
     lcol = np.select([ed == 0, ed == 1, ed == 2, ed == 3], [ex, ex - 1, ex - 1, ex])
     lrow = np.select([ed == 0, ed == 1, ed == 2, ed == 3], [ey, ey, ey - 1, ey - 1])
@@ -153,7 +154,40 @@ def crack_rings(obst: np.ndarray) -> CrackRings:
     obstacle = obst_lab[lrow + 1, lcol + 1].astype(np.int64)
     obstacle = np.where(obstacle == obst_lab[0, 0], 0, obstacle)
     free = free_lab[rrow + 1, rcol + 1].astype(np.int64)
-    return CrackRings(rings, area2 > 0, obstacle, free)
+    pinched = np.zeros(len(rings), dtype=bool)
+    if len(pinch_xy):
+        allv = np.concatenate(rings)
+        rid = np.repeat(np.arange(len(rings)), [len(r) for r in rings])
+        hit = np.isin(allv[:, 0] + 1j * allv[:, 1], pinch_xy)
+        pinched[np.unique(rid[hit])] = True
+    return CrackRings(rings, area2 > 0, obstacle, free, pinched)
+
+
+def _split_at_pinches(ring: np.ndarray) -> List[np.ndarray]:
+    """A ring that passes a pinch vertex twice, cut there into simple rings (each keeps the
+    obstacle on its left: the loop of a pocket comes out clockwise, a hole)."""
+    key = np.ascontiguousarray(ring).view(np.complex128).ravel()
+    if len(np.unique(key)) == len(key):
+        return [ring]
+    seen = {}
+    for i, k in enumerate(key.tolist()):
+        if k in seen:
+            j = seen[k]
+            loop = ring[j:i]
+            rest = np.concatenate([ring[:j], ring[i:]])
+            return _split_at_pinches(_corners_only(loop)) + _split_at_pinches(_corners_only(rest))
+        seen[k] = i
+    return [ring]  # pragma: no cover - a duplicate is always found above
+
+
+def _corners_only(ring: np.ndarray) -> np.ndarray:
+    """The ring without vertices where it goes straight on (axis-aligned rings)."""
+    prev = np.roll(ring, 1, axis=0)
+    nxt = np.roll(ring, -1, axis=0)
+    cross = (ring[:, 0] - prev[:, 0]) * (nxt[:, 1] - ring[:, 1]) - (ring[:, 1] - prev[:, 1]) * (
+        nxt[:, 0] - ring[:, 0]
+    )
+    return ring[cross != 0]
 
 
 def obstacle_polygons(obst: np.ndarray, include_outside: bool = False) -> np.ndarray:
@@ -163,72 +197,89 @@ def obstacle_polygons(obst: np.ndarray, include_outside: bool = False) -> np.nda
     frame around the grid with those components, its holes the free regions."""
     cr = crack_rings(obst)
     h, w = np.shape(obst)
-    shells = {int(k): r for r, k, c in zip(cr.rings, cr.obstacle, cr.ccw) if c and k > 0}
-    holes = {}
-    for r, k, c in zip(cr.rings, cr.obstacle, cr.ccw):
-        if not c:
-            holes.setdefault(int(k), []).append(r)
-    polys, bad = [], []
+    shells: dict = {}
+    holes: dict = {}
+    pinched: dict = {}
+    for r, k, c, pc in zip(cr.rings, cr.obstacle.tolist(), cr.ccw.tolist(), cr.pinched.tolist()):
+        (shells if c else holes).setdefault(k, []).append(r)
+        pinched[k] = pinched.get(k, False) or pc
     if include_outside:
         frame = np.array([[-1.0, -1.0], [w + 1.0, -1.0], [w + 1.0, h + 1.0], [-1.0, h + 1.0]])
-        hs = holes.get(0, [])
-        bad.append(_touches_itself([frame] + hs))
-        polys.append(shapely.Polygon(frame, hs))
-    for k, shell in shells.items():
-        hs = holes.get(k, [])
-        bad.append(_touches_itself([shell] + hs))
-        polys.append(shapely.Polygon(shell, hs))
-    return _repaired(polys, bad)
+        shells[0] = [frame]
+    else:
+        shells.pop(0, None)
+    polys, check = [], []
+    for k in sorted(shells):
+        new = _with_holes(shells[k], holes.get(k, []))
+        polys += new
+        check += [pinched.get(k, False)] * len(new)
+    return _repaired(polys, check)
 
 
 def free_polygons(obst: np.ndarray) -> np.ndarray:
-    """The free cells of the grid as valid polygons, one per 8-connected free region (its
-    outer boundary the clockwise ring, its holes the obstacles inside it); a region pinched at
-    a corner is split there (GEOS's repair)."""
+    """The free cells of the grid as valid polygons: per 8-connected free region its outer
+    boundary (the clockwise rings, reversed) with the obstacles inside it as holes; a region
+    pinched at a corner comes in parts that touch there."""
     cr = crack_rings(obst)
-    shells = {}
-    holes = {}
-    for r, c, f in zip(cr.rings, cr.ccw, cr.free):
-        if c:
-            holes.setdefault(int(f), []).append(r)
-        else:
-            shells.setdefault(int(f), []).append(r)
-    polys, bad = [], []
-    for f, rs in shells.items():
-        for r in rs:
-            hs = holes.get(f, [])
-            polys.append(shapely.Polygon(r[::-1], [h[::-1] for h in hs]))
-            bad.append(_touches_itself([r] + hs))
-    return _repaired(polys, bad)
+    shells: dict = {}
+    holes: dict = {}
+    pinched: dict = {}
+    for r, f, c, pc in zip(cr.rings, cr.free.tolist(), cr.ccw.tolist(), cr.pinched.tolist()):
+        (holes if c else shells).setdefault(f, []).append(r[::-1])
+        pinched[f] = pinched.get(f, False) or pc
+    polys, check = [], []
+    for f in sorted(shells):
+        new = _with_holes(shells[f], holes.get(f, []))
+        polys += new
+        check += [pinched.get(f, False)] * len(new)
+    return _repaired(polys, check)
 
 
-def _touches_itself(rings) -> bool:
-    """Rings of one polygon that pass through a pinch vertex twice (the only way crack rings
-    are not simple and disjoint): GEOS may find the polygon invalid there."""
-    xy = np.concatenate(rings)
-    return len(np.unique(np.ascontiguousarray(xy).view(np.complex128))) < len(xy)
+def _with_holes(shells: List[np.ndarray], holes: List[np.ndarray]) -> List:
+    """Polygons of the shell rings with each hole in the shell that covers it."""
+    if len(shells) == 1:
+        return [shapely.Polygon(shells[0], holes)]
+    outer = _polygons(shells)
+    inner = _polygons(holes)
+    owner = np.zeros(len(holes), dtype=np.int64)
+    for i, o in enumerate(outer):
+        owner[shapely.covers(o, inner)] = i
+    return [
+        shapely.Polygon(sh, [hl for hl, ow in zip(holes, owner.tolist()) if ow == i])
+        for i, sh in enumerate(shells)
+    ]
 
 
-def _repaired(polys, bad) -> np.ndarray:
-    """Polygons as an array, those flagged (a ring touching itself at a pinch) made valid by
-    GEOS (split at the pinch)."""
+def _repaired(polys, check) -> np.ndarray:
+    """Polygons as an array; those with a ring through a pinch (``check``) made valid by
+    GEOS where they are not (a hole touching its shell at two pinches: the interior falls
+    apart there)."""
     out = np.array(polys, dtype=object)
-    bad = np.array(bad, dtype=bool)
+    bad = np.array(check, dtype=bool)
     if bad.any():
-        out[bad] = shapely.make_valid(out[bad])
+        bad[bad] = ~shapely.is_valid(out[bad])
+        if bad.any():
+            out[bad] = shapely.make_valid(out[bad])
     return out
 
 
-def simplify_rings(rings: Sequence[np.ndarray], eps: float, tol: float = 1e-9) -> List[np.ndarray]:
+def simplify_rings(
+    rings: Sequence[np.ndarray], eps: float, tol: float = 1e-9, push: float = 0.0
+) -> List[np.ndarray]:
     """Ramer-Douglas-Peucker on closed rings, one-sided: every ring only grows its obstacle.
 
     With the obstacle on the left (as :func:`crack_rings` gives them), a chord may skip
     vertices that lie on its left (inside the obstacle, up to ``eps``) but none more than
     ``tol`` on its right: the simplified ring encloses the original obstacle, so the free
     space only shrinks, by at most ``eps``. A 45-degree staircase becomes the line through
-    its outer corners (its inner corners are 0.71 cell inside). All rings at once: each round
+    its outer corners (its inner corners are 0.71 cell inside). With ``push > 0`` a chord may
+    also pass up to ``push`` left of skipped vertices (an irregular staircase's outer
+    corners); it is then moved right until it passes through the outermost one, and the
+    vertices become the crossings of consecutive moved chords. All rings at once: each round
     splits every span that has a violating vertex at its worst one (Ramer-Douglas-Peucker's
-    recursion, vectorised by rounds). Rings of 3 vertices or fewer are kept as they are.
+    recursion, vectorised by rounds). Rings of 3 vertices or fewer are kept as they are; a
+    ring that the result would not enclose (a chord cutting across another part of a thin,
+    bent ring) is kept too.
     """
     out = [np.asarray(r, dtype=float) for r in rings]
     todo = [k for k, r in enumerate(out) if len(r) > 4]
@@ -256,6 +307,11 @@ def simplify_rings(rings: Sequence[np.ndarray], eps: float, tol: float = 1e-9) -
     a, b = anchor, nxt
     rlen = lens[a_ring]
     rbase = first[a_ring]
+    # the rings' own edges: a chord must not touch its ring outside its span
+    nxt_v = np.arange(len(xy)) + 1
+    nxt_v[offs[1:] - 1] = offs[:-1]
+    etree = shapely.STRtree(shapely.linestrings(np.stack([xy, xy[nxt_v]], axis=1)))
+    edge_pos = np.arange(len(xy)) - first[ring_of]
     while len(a):
         n = b - a - 1  # skipped vertices per span
         has = n > 0
@@ -277,10 +333,19 @@ def simplify_rings(rings: Sequence[np.ndarray], eps: float, tol: float = 1e-9) -
         # distance to the chord segment (not its line) bounds the loss by eps
         t = np.clip((q[:, 0] * d[:, 0] + q[:, 1] * d[:, 1]) / (L * L), 0.0, 1.0)
         off = np.hypot(q[:, 0] - t * d[:, 0], q[:, 1] - t * d[:, 1])
-        viol = np.maximum(right - tol, off - eps)
+        viol = np.maximum(right - max(tol, push), off - eps)
         worst = np.full(len(a), -np.inf)
         np.maximum.at(worst, span, viol)
         bad = worst > 0
+        cross = _crossing_spans(
+            np.nonzero(~bad)[0], a, b, n, rlen, rbase, xy, etree, ring_of, edge_pos
+        )
+        if len(cross):  # split those at their vertex farthest from the chord
+            bad[cross] = True
+            score = np.where(np.isin(span, cross), off, viol)
+            worst[cross] = -np.inf
+            np.maximum.at(worst, span, np.where(np.isin(span, cross), score, -np.inf))
+            viol = score
         if not bad.any():
             break
         # the worst vertex of each bad span: first position where viol == worst
@@ -295,7 +360,10 @@ def simplify_rings(rings: Sequence[np.ndarray], eps: float, tol: float = 1e-9) -
         b = np.concatenate([m_raw, b[sel]])
         rlen = np.concatenate([rlen[sel], rlen[sel]])
         rbase = np.concatenate([rbase[sel], rbase[sel]])
-    simple = [xy[offs[j] : offs[j + 1]][keep[offs[j] : offs[j + 1]]] for j in range(len(todo))]
+    if push > 0:
+        simple = _pushed(xy, keep, offs)
+    else:
+        simple = [xy[offs[j] : offs[j + 1]][keep[offs[j] : offs[j + 1]]] for j in range(len(todo))]
     # a chord can still cut across another part of its ring (a thin, bent ring): where the
     # simplified ring is not valid or does not enclose the original obstacle, keep the ring
     orig = _polygons([out[k] for k in todo])
@@ -312,6 +380,69 @@ def simplify_rings(rings: Sequence[np.ndarray], eps: float, tol: float = 1e-9) -
     for j, k in enumerate(todo):
         if fine[j]:
             out[k] = simple[j]
+    return out
+
+
+def _crossing_spans(cand, a, b, n, rlen, rbase, xy, etree, ring_of, edge_pos) -> np.ndarray:
+    """The spans among ``cand`` whose chord touches an edge of its own ring outside the span
+    (the edges it skips and the two at its ends may touch it)."""
+    if len(cand) == 0:
+        return cand
+    ca = rbase[cand] + (a[cand] - rbase[cand]) % rlen[cand]
+    cb = rbase[cand] + (b[cand] - rbase[cand]) % rlen[cand]
+    chords = shapely.linestrings(np.stack([xy[ca], xy[cb]], axis=1))
+    ci, ei = etree.query(chords, predicate="intersects")
+    same = ring_of[ei] == ring_of[ca[ci]]
+    ci, ei = ci[same], ei[same]
+    ln = rlen[cand][ci]
+    p = (edge_pos[ei] - (a[cand][ci] - rbase[cand][ci]) % ln) % ln
+    nn = n[cand][ci]
+    inside = (p <= nn) | (p == ln - 1) | (p == nn + 1)
+    return cand[np.unique(ci[~inside])]
+
+
+def _pushed(xy: np.ndarray, keep: np.ndarray, offs: np.ndarray) -> List[np.ndarray]:
+    """The kept vertices' chords, each moved right (out of the obstacle) until no skipped
+    vertex is right of it; the ring's vertices are the crossings of consecutive chords (two
+    points where consecutive chords are nearly parallel)."""
+    out = []
+    for j in range(len(offs) - 1):
+        ring = xy[offs[j] : offs[j + 1]]
+        k = np.nonzero(keep[offs[j] : offs[j + 1]])[0]
+        n = len(ring)
+        a = ring[k]
+        b = ring[np.roll(k, -1)]
+        d = b - a
+        L = np.hypot(d[:, 0], d[:, 1])
+        L = np.where(L > 0, L, 1.0)
+        nrm = np.column_stack([d[:, 1], -d[:, 0]]) / L[:, None]  # right normal
+        # the largest right offset of each chord's skipped vertices
+        gaps = (np.roll(k, -1) - k) % n
+        gaps[gaps == 0] = n
+        cnt = gaps - 1
+        span = np.repeat(np.arange(len(k)), cnt)
+        step = np.arange(len(span)) - np.repeat(np.cumsum(cnt) - cnt, cnt) + 1
+        idx = (np.repeat(k, cnt) + step) % n
+        off = np.einsum("ij,ij->i", ring[idx] - a[span], nrm[span])
+        shift = np.zeros(len(k))
+        np.maximum.at(shift, span, off)
+        # chord i: nrm_i . x = c_i with c_i = nrm_i . a_i + shift_i; vertex i between i-1, i
+        c = np.einsum("ij,ij->i", a, nrm) + shift
+        pn, pc = np.roll(nrm, 1, axis=0), np.roll(c, 1)
+        det = pn[:, 0] * nrm[:, 1] - pn[:, 1] * nrm[:, 0]
+        moved = (shift > 0) | (np.roll(shift, 1) > 0)
+        pts = []
+        for i in range(len(k)):
+            if not moved[i]:
+                pts.append(a[i])
+            elif abs(det[i]) > 0.1:  # crossing of the two moved chords
+                x = (pc[i] * nrm[i, 1] - c[i] * pn[i, 1]) / det[i]
+                y = (pn[i, 0] * c[i] - nrm[i, 0] * pc[i]) / det[i]
+                pts.append(np.array([x, y]))
+            else:  # nearly parallel: the vertex moved onto each chord
+                pts.append(a[i] + pn[i] * (pc[i] - pn[i] @ a[i]))
+                pts.append(a[i] + nrm[i] * (c[i] - nrm[i] @ a[i]))
+        out.append(np.array(pts))
     return out
 
 
