@@ -30,6 +30,7 @@ __all__ = [
     "DECOMPOSITIONS",
     "GOAL_OTHER_REGION",
     "INTERVALS",
+    "FREE_SPACES",
     "JOIN_STYLES",
     "MAX_DEGREE",
     "METHODS",
@@ -57,6 +58,9 @@ __all__ = [
 DECOMPOSITIONS = ("hm", "triangles")
 #: ``MapBuildOptions.join_style`` of the offset
 JOIN_STYLES = ("mitre", "round")
+#: ``MapBuildOptions.free_space``: the cell-centre contours offset by o_p + half a cell, or the
+#: obstacle cell squares grown by exactly o_p (:mod:`polytope_planner.maps.exact_space`)
+FREE_SPACES = ("contours", "exact")
 #: ``SequenceOptions.goal_other_region``
 GOAL_OTHER_REGION = ("move", "error")
 #: ``SequenceOptions.rule``
@@ -275,6 +279,21 @@ class MapBuildOptions:
         _choice_of(DECOMPOSITIONS),
         "convex partition: CDT + Hertel-Mehlhorn, or its triangles",
         choices=DECOMPOSITIONS,
+    )
+    free_space: str = option(
+        "contours",
+        _choice_of(FREE_SPACES),
+        "free space: cell-centre contours offset by o_p + half a cell, or every obstacle cell"
+        " square grown by exactly o_p (conservative)",
+        choices=FREE_SPACES,
+    )
+    arc_tolerance: float = option(
+        0.004,
+        _num(lo=1e-6, unit="m"),
+        "free_space exact: arcs around obstacle corners are approximated from outside, at"
+        " most this far",
+        "m",
+        cli=False,
     )
     join_style: str = option(
         "mitre", _choice_of(JOIN_STYLES), "joins of the offset", choices=JOIN_STYLES, cli=False

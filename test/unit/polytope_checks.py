@@ -159,6 +159,8 @@ def grid_eroded_coverage(pmap, grid, safety_offset, margin_cells, unknown_as_obs
 
 def allowed_loss(opts, res):
     """Clearance loss (cells) the builder allows with the options ``opts`` at ``res``."""
+    if getattr(opts, "free_space", "contours") == "exact":
+        return 2e-5  # GEOS round-off and the coordinate snapping only
     rdp = max(opts.resolved(res)["rdp_outer"], opts.resolved(res)["rdp_inner"]) / res
     return rdp + STAIRCASE_LOSS + 2e-4  # + collinear-vertex removal and snapping
 

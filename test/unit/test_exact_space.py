@@ -97,3 +97,17 @@ def test_every_point_keeps_the_offset_on_shared_maps(name):
     from polytope_planner.maps.gridmap import load_map_yaml
 
     _check(load_map_yaml(shared_map_path(name)), 0.2)
+
+
+@pytest.mark.parametrize("seed", [1, 4])
+def test_the_polytope_map_of_the_exact_free_space_meets_every_invariant(seed):
+    from polytope_checks import check_all
+
+    from polytope_planner.maps.builder import build_polytope_map
+
+    grid = random_map(seed=seed)
+    opts = MapBuildOptions(safety_offset=0.2, free_space="exact")
+    pmap = build_polytope_map(grid, opts)
+    assert pmap.params["free_space"] == "exact"
+    worst = check_all(pmap, grid, opts)  # convex, disjoint, portals, regions, clearance
+    assert worst >= 0.2 / grid.resolution - 2e-5

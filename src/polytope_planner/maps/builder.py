@@ -3,9 +3,11 @@
 :func:`build_polytope_map` runs three stages, each a group of timing keys of
 :attr:`~polytope_planner.maps.polytope_map.PolytopeMap.timings_ms`:
 
-1. the eroded free space, in cell units (:mod:`polytope_planner.maps.free_space`:
-   *threshold*, *contours*, *rdp*, *polygons*, *offset*, *difference*, *clean*): the free
-   cells shrunk by the safety offset ``o_p``, one polygon with holes per region;
+1. the eroded free space, in cell units (*threshold*, *contours*, *rdp*, *polygons*,
+   *offset*, *difference*, *clean*): the free cells shrunk by the safety offset ``o_p``,
+   one polygon with holes per region; with ``free_space: contours`` (default) from the
+   cell-centre contours (:mod:`polytope_planner.maps.free_space`), with ``exact`` every
+   obstacle cell square grown by exactly ``o_p`` (:mod:`polytope_planner.maps.exact_space`);
 2. *partition*: constrained Delaunay triangulation merged by Hertel-Mehlhorn with strictly
    convex merges only (:mod:`polytope_planner.maps.decomposition`): edge-to-edge, no
    T-junctions, no 180-degree vertex; slivers below ``MIN_PIECE_AREA_CELLS`` are dropped
@@ -15,9 +17,10 @@
    by their vertex-id pair (exact, the partition is edge-to-edge); and *output*: the
    polytopes and portals in metres in the map frame, and the primary region.
 
-Coverage: the polytopes tile the eroded free space exactly, so they keep the clearance
-that :mod:`~polytope_planner.maps.free_space` states: at least ``o_p - eps - 0.21 cell`` from
-the obstacle cell squares with RDP tolerances ``eps``, exact along axis-aligned walls.
+Coverage: the polytopes tile the eroded free space exactly, so they keep its clearance:
+with ``contours`` at least ``o_p - eps - 0.21 cell`` from the obstacle cell squares with RDP
+tolerances ``eps`` (:mod:`~polytope_planner.maps.free_space`), exact along axis-aligned
+walls; with ``exact`` at least ``o_p`` (to floating point).
 """
 
 from typing import List, NamedTuple, Optional, Tuple
@@ -30,6 +33,7 @@ from ..options import JOIN_STYLES, MapBuildOptions
 from ..timing import Stopwatch
 from .adjacency import EdgeTable, PortalSegments, boundary_keys, find_portals
 from .decomposition import convex_partition
+from .exact_space import exact_regions
 from .free_space import CellFreeSpace, eroded_free_space, eroded_regions
 from .gridmap import GridMap
 from .polytope_map import Polytope, PolytopeMap, Portal
@@ -179,7 +183,8 @@ def build_polytope_map(grid: GridMap, options: Optional[MapBuildOptions] = None)
     if not isinstance(grid, GridMap):
         raise InvalidParameterError("grid must be a GridMap, got %r" % (type(grid).__name__,))
     watch = Stopwatch()
-    free = eroded_regions(grid, options, watch)
+    stage = exact_regions if options.free_space == "exact" else eroded_regions
+    free = stage(grid, options, watch)
 
     coords, pieces, part_of = convex_partition(free.regions, options.decomposition)
     watch.lap("partition")

@@ -81,7 +81,7 @@ def exact_regions(
     watch = Stopwatch() if watch is None else watch
     prm = options.resolved(grid.resolution)
     r = prm["safety_offset"] / grid.resolution
-    arc_tol = prm.get("arc_tolerance", 0.004) / grid.resolution
+    arc_tol = prm["arc_tolerance"] / grid.resolution
     min_region = prm["min_region_area"] / grid.resolution**2
     padded, n_free = _threshold(grid, prm["unknown_as_obstacle"])
     watch.lap("threshold")

@@ -548,7 +548,7 @@ def eroded_regions(
 
 
 def eroded_free_space(grid: GridMap, options: Optional[MapBuildOptions] = None) -> List:
-    """The eroded free space in metres in the map frame.
+    """The eroded free space in metres in the map frame (of either ``free_space`` option).
 
     Returns
     -------
@@ -564,5 +564,10 @@ def eroded_free_space(grid: GridMap, options: Optional[MapBuildOptions] = None) 
     """
     if options is None:
         options = MapBuildOptions()
-    free = eroded_regions(grid, options)
+    if options.free_space == "exact":
+        from .exact_space import exact_regions  # (it builds on this module)
+
+        free = exact_regions(grid, options)
+    else:
+        free = eroded_regions(grid, options)
     return [shapely.transform(p, grid.cells_to_world) for p in free.regions]
