@@ -109,7 +109,7 @@ def stats(v):
 
 
 def bench_map(name, grid, args):
-    opts = MapBuildOptions(safety_offset=args.offset)
+    opts = MapBuildOptions(safety_offset=args.offset, free_space=args.free_space)
     t = time.perf_counter()
     planner = PolytopePlanner(grid, PlannerConfig(map=opts))
     build_ms = (time.perf_counter() - t) * 1e3
@@ -117,7 +117,8 @@ def bench_map(name, grid, args):
     efs = efs_mod.exact_free_space(grid, args.offset)
     union = efs_mod.polytope_union(planner.pmap, grid)
     cov = efs_mod.coverage(union, efs)
-    lost = efs_mod.passages(union, efs, 0.001 / grid.resolution)
+    min_region = 4.0  # cells^2: the builder's default min_region_area drops smaller regions
+    lost = efs_mod.passages(union, efs, 0.001 / grid.resolution, min_area=min_region)
     oracle = ExactOracle(grid, args.offset)
     corridor, path_r, turn, clear, query = [], [], [], [], []
     moved = failed = no_optimum = 0
@@ -178,12 +179,13 @@ def table(rows, args):
             os.getloadavg()[0],
         ),  # fmt: skip
         "",
-        "Default options. Coverage: area of the polytopes inside the exact eroded free space over"
-        " its area (low / high bound). Lost passages: components of the exact space (shrunk by"
-        " 0.5 mm) that the polytopes split or miss, holes they merge away, and the largest piece"
-        " cut off (m^2). Ratios median / p95 / worst over the pairs planned without moving an"
-        " end; heading change: the largest over any 0.05 m of the path, median / worst (deg);"
-        " clearance: the smallest exact clearance of any path (m).",
+        "Default options but ``free_space``. Coverage: area of the polytopes inside the exact"
+        " eroded free space over its area (low / high bound). Lost passages: components of the"
+        " exact space (shrunk by 0.5 mm, at least 4 cells) that the polytopes split or miss,"
+        " holes they merge away, and the largest piece cut off (m^2). Ratios median / p95 /"
+        " worst over the pairs planned without moving an end; heading change: the largest over"
+        " any 0.05 m of the path, median / worst (deg); clearance: the smallest exact clearance"
+        " of any path (m).",
         "",
         "| map | cells | polytopes | build ms | coverage | split / holes lost / largest cut"
         " off | corridor / optimum | path / optimum | heading change in 0.05 m | min clearance |"
@@ -225,6 +227,7 @@ def main(argv=None):
     ap.add_argument("--pairs", type=int, default=30)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--offset", type=float, default=0.2)
+    ap.add_argument("--free-space", default="contours", choices=("contours", "exact"))
     ap.add_argument("--maps", nargs="*", default=list(SHARED_MAPS) + GENERATED)
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
