@@ -79,7 +79,7 @@ SNAP_CELLS = 1e-5
 SHARP_CORNER_DEG = 30.0
 
 #: below this many polygons a plain union_all is cheaper than grouping them first
-SUBSET_UNION_MIN = 16
+SUBSET_UNION_MIN = 8
 
 
 def _components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
