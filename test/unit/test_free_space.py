@@ -106,7 +106,8 @@ def test_disjoint_subset_union_equals_the_union():
 
     rng = np.random.default_rng(3)
     centres = rng.uniform(0, 100, (8, 2))
-    xy = centres[rng.integers(0, 8, 4 * SUBSET_UNION_MIN)] + rng.normal(0, 3, (64, 2))
+    n = 4 * SUBSET_UNION_MIN
+    xy = centres[rng.integers(0, 8, n)] + rng.normal(0, 3, (n, 2))
     squares = shapely.buffer(shapely.points(xy), 1.5, cap_style="square")
     got = disjoint_subset_union(squares)
     want = shapely.union_all(squares)
