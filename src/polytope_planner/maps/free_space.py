@@ -483,13 +483,20 @@ def _clean(parts: np.ndarray, min_region_cells: float) -> np.ndarray:
         snapped = shapely.remove_repeated_points(
             shapely.set_precision(parts, SNAP_CELLS, mode="pointwise")
         )
-        bad = ~shapely.is_valid(snapped)
+        # plain Douglas-Peucker (a tenth of the topology-preserving one's cost); where it
+        # or the snapping broke the topology, snap with repair and preserve the topology
+        simple = shapely.simplify(snapped, COLLINEAR_TOL_CELLS, preserve_topology=False)
+        bad = ~shapely.is_valid(simple)
     except shapely.errors.GEOSException:  # a ring collapsed: snap with topology repair
-        snapped = parts.copy()
+        simple = parts.copy()
         bad = np.ones(len(parts), dtype=bool)
-    if bad.any():  # snapping broke the topology somewhere: repair those
-        snapped[bad] = shapely.set_precision(parts[bad], SNAP_CELLS)
-    parts = shapely.simplify(snapped, COLLINEAR_TOL_CELLS, preserve_topology=True)
+    if bad.any():
+        simple[bad] = shapely.simplify(
+            shapely.set_precision(parts[bad], SNAP_CELLS),
+            COLLINEAR_TOL_CELLS,
+            preserve_topology=True,
+        )
+    parts = simple
     parts, _ = explode(parts)
     parts = parts[shapely.get_type_id(parts) == 3]
     areas = shapely.area(parts)
