@@ -106,7 +106,12 @@ def test_one_sided_simplification_only_grows_the_obstacles(eps):
             assert p1.is_valid
             inner, outer = (p0, p1) if ccw else (p1, p0)  # obstacle inside ccw rings
             assert shapely.covers(shapely.buffer(outer, 1e-7), inner)
-            assert shapely.hausdorff_distance(p0.exterior, p1.exterior) <= eps + 1e-7
+            # every original vertex within eps of the simplified ring, whose vertices are
+            # original ones (GEOS 3.11.3's hausdorff_distance is wrong on rings: not used)
+            far = shapely.distance(shapely.points(r0), p1.exterior).max()
+            assert far <= eps + 1e-7
+            orig = {tuple(p) for p in r0.tolist()}
+            assert all(tuple(p) in orig for p in r1.tolist())
 
 
 def test_a_45_degree_staircase_becomes_the_line_through_its_outer_corners():
