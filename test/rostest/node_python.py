@@ -9,6 +9,7 @@ scripts themselves run under the default interpreter.
 """
 
 import os
+import time
 import xmlrpc.client
 
 import rosgraph
@@ -18,10 +19,24 @@ __all__ = ["NODE_PYTHON_ENV", "assert_node_python", "node_pid"]
 NODE_PYTHON_ENV = "POLYTOPE_PLANNER_NODE_PYTHON"
 
 
-def node_pid(name, caller="/node_python"):
-    """The pid of a ROS node's process (the master's lookupNode, then the node's getPid)."""
-    uri = rosgraph.Master(caller).lookupNode(name)
-    return xmlrpc.client.ServerProxy(uri).getPid(caller)[2]
+#: how long a node may take to register with the master (s): a node started under another
+#: Python may still be importing when the test begins
+REGISTER_TIMEOUT = 60.0
+
+
+def node_pid(name, caller="/node_python", timeout=REGISTER_TIMEOUT):
+    """The pid of a ROS node's process (the master's lookupNode, then the node's getPid),
+    waiting up to ``timeout`` seconds for the node to register."""
+    master = rosgraph.Master(caller)
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            uri = master.lookupNode(name)
+            return xmlrpc.client.ServerProxy(uri).getPid(caller)[2]
+        except (rosgraph.MasterError, OSError):  # not registered (or not serving) yet
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)
 
 
 def node_interpreter(name):
