@@ -8,6 +8,8 @@ skipping the pairs where it is missing.
 """
 
 import os
+import platform
+import sys
 from collections import OrderedDict
 
 import numpy as np
@@ -122,3 +124,19 @@ def peer_count(rec, name):
     n = sum(1 for pr in rec["pairs"] if name in pr.get("peers", {}))
     ok = sum(1 for pr in rec["pairs"] if pr.get("peers", {}).get(name, {}).get("ok"))
     return n, ok
+
+
+def machine_line(script, argv=None):
+    """The "Machine: ..., Command: ..." line that opens a benchmark's report."""
+    return (
+        "Machine: %s, %s, Python %s, %d CPUs (shared with other jobs). Command: "
+        "`build/venv/bin/python benchmark/%s %s`\n"
+        % (
+            platform.processor() or platform.machine(),
+            platform.platform(),
+            platform.python_version(),
+            os.cpu_count(),
+            script,
+            " ".join(argv if argv is not None else sys.argv[1:]),
+        )
+    )

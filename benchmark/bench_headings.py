@@ -27,7 +27,6 @@ Run::
 import argparse
 import math
 import os
-import platform
 import sys
 import time
 
@@ -38,6 +37,7 @@ REPO = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(REPO, "src"))
 sys.path.insert(0, HERE)
 
+from bench_common import machine_line  # noqa: E402
 from bench_path_planner import SHARED, convex_sets, draw_queries, load_maps  # noqa: E402
 
 from polytope_planner.path.bspline import bernstein_matrix  # noqa: E402
@@ -168,17 +168,7 @@ def main(argv=None):
         kw["smoothing"] = args.smoothing
     options = PathOptions(**kw)
     print("# bench_headings\n")
-    print(
-        "Machine: %s, %s, Python %s, %d CPUs (shared with other jobs). Command: "
-        "`build/venv/bin/python benchmark/bench_headings.py %s`\n"
-        % (
-            platform.processor() or platform.machine(),
-            platform.platform(),
-            platform.python_version(),
-            os.cpu_count(),
-            " ".join(argv if argv is not None else sys.argv[1:]),
-        )
-    )
+    print(machine_line("bench_headings.py", argv))
     print(
         "Options: `bezier_guarantee`, degree %d, solver %s, heading_min_length %.3g m, "
         "smoothing %.3g m. Random start/goal pairs per map with independent uniform random "

@@ -23,7 +23,6 @@ region, fixed seed. Run::
 import argparse
 import contextlib
 import os
-import platform
 import sys
 import time
 from collections import defaultdict
@@ -33,6 +32,8 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(REPO, "src"))
+
+from bench_common import machine_line  # noqa: E402
 
 from polytope_planner.maps.builder import build_polytope_map  # noqa: E402
 from polytope_planner.maps.gridmap import load_map_yaml, load_movingai_map  # noqa: E402
@@ -380,17 +381,7 @@ def main(argv=None):
     ap.add_argument("--only-smoothing", action="store_true")
     args = ap.parse_args(argv)
     print("# bench_path_planner\n")
-    print(
-        "Machine: %s, %s, Python %s, %d CPUs (shared with other jobs). Command: "
-        "`build/venv/bin/python benchmark/bench_path_planner.py %s`\n"
-        % (
-            platform.processor() or platform.machine(),
-            platform.platform(),
-            platform.python_version(),
-            os.cpu_count(),
-            " ".join(argv if argv is not None else sys.argv[1:]),
-        )
-    )
+    print(machine_line("bench_path_planner.py", argv))
     maps = load_maps([m for m in args.maps.split(",") if m])
     if args.only_smoothing:
         table_smoothing(maps, args.queries)

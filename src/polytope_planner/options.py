@@ -386,7 +386,10 @@ class PathOptions:
     (linear constraints on extra control points, so the problem stays a convex QP with a known
     feasible point); a heading that does not fit is dropped and the path says why.
     ``smoothing`` ``l`` adds ``(l / L_0)^2 int |z''|^2`` to the paper's ``int |z'|^2`` (``L_0``
-    the corridor's shortest length); 0 gives the paper's objective.
+    the corridor's shortest length); 0 gives the paper's objective. ``max_curvature`` (1/m)
+    bounds the path's curvature (a car-like robot: 1 / its turning radius); None is
+    ``1 / safety_offset`` of the polytope map (no bound when that is 0), inf no bound; where
+    the corridor admits no such path the path says so (``curvature_ok``).
     """
 
     degree: int = option(3, degree, "B-spline degree d")
@@ -452,6 +455,12 @@ class PathOptions:
         "curvature regulariser length l (0: the paper's objective)",
         "m",
         cli=False,
+    )
+    max_curvature: Optional[float] = option(
+        None,
+        _num(lo=0.0, lo_open=True, allow_inf=True, allow_none=True, unit="1/m"),
+        "curvature bound, 1 / turning radius (None: 1 / safety_offset; inf: no bound)",
+        "1/m",
     )
 
     def __post_init__(self):

@@ -59,6 +59,18 @@ def _optional_str(value):
     return None if value is None else str(value)
 
 
+def _finite_or_none(value):
+    """A float, None when it is not finite (e.g. no curvature bound)."""
+    v = float(value)
+    return v if math.isfinite(v) else None
+
+
+def _number(value):
+    """A float, its text when not finite (``"inf"``: JSON has no infinity)."""
+    v = float(value)
+    return v if math.isfinite(v) else str(v)
+
+
 def _option_values(options):
     """``{name: value}`` of an options dataclass, from its table (non-finite floats as text)."""
     if options is None:
@@ -94,6 +106,11 @@ _QUERY_FIELDS: Tuple[Tuple[str, Callable[[Any], Any]], ...] = (
     ("start_heading_honoured", lambda r: bool(r.path.start_heading_honoured)),
     ("goal_heading_honoured", lambda r: bool(r.path.goal_heading_honoured)),
     ("heading_reason", lambda r: _optional_str(r.path.heading_reason)),
+    ("curvature_limit", lambda r: _finite_or_none(r.path.curvature_limit)),
+    ("max_curvature", lambda r: _number(r.path.max_curvature)),
+    ("curvature_ok", lambda r: bool(r.path.curvature_ok)),
+    ("curvature_reason", lambda r: _optional_str(r.path.curvature_reason)),
+    ("max_heading_change", lambda r: _number(r.path.max_heading_change)),
     ("path_timings_ms", lambda r: {k: float(v) for k, v in r.path.timings_ms.items()}),
     ("path_options", lambda r: _option_values(r.path_options)),
 )

@@ -159,3 +159,19 @@ def queries(pm, count, seed, max_q=25):
         if len(out) == count:
             break
     return out
+
+
+def pyomo_rows(block, index, n):
+    """The rows ``M x <= rhs`` of a Pyomo constraint block (each ``body <= upper``), with
+    ``index`` mapping ``id(variable)`` to its column of ``n``."""
+    import pyomo.environ as pyo
+    from pyomo.repn import generate_standard_repn
+
+    M = np.zeros((len(block), n))
+    rhs = np.zeros(len(block))
+    for r, con in enumerate(block.values()):
+        rp = generate_standard_repn(con.body)
+        for v, c in zip(rp.linear_vars, rp.linear_coefs):
+            M[r, index[id(v)]] += c
+        rhs[r] = pyo.value(con.upper) - rp.constant
+    return M, rhs

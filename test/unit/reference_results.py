@@ -63,7 +63,9 @@ def compute():
         rows = []
         for s, g in pairs_for(grid, planner.config.map.safety_offset):
             try:
-                length = round(float(planner.plan(s, g).path.length), 6)
+                # the QP pipeline itself: the curvature attempts depend on the time left
+                path = planner.plan(s, g, max_curvature=float("inf")).path
+                length = round(float(path.length), 6)
             except PolytopePlannerError:
                 length = None  # e.g. the two cells lie in different regions
             rows.append([round(c, 6) for c in s + g] + [length])

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from sequence_checks import (
     EXACT,
@@ -113,6 +113,9 @@ _coord = st.floats(-3, 3, allow_nan=False)
     b=st.tuples(_coord, _coord),
     t=st.tuples(_coord, _coord),
 )
+@example(r=(0.0, 1.0), a=(0.0, 0.0), b=(0.0, 2.0), t=(0.0, 1.0))  # all on one line
+@example(r=(0.0, -1.0), a=(0.0, 0.0), b=(0.0, 2.0), t=(0.0, 3.0))
+@example(r=(0.0, 3.0), a=(0.0, 0.0), b=(0.0, 2.0), t=(0.0, 4.0))
 def test_heuristic_is_the_minimum_over_the_interval(r, a, b, t):
     """``_h_value`` is min over p in [a, b] of |r p| + |p t| (never above any sample)."""
     h = _h_value(r[0], r[1], a[0], a[1], b[0], b[1], t[0], t[1])

@@ -5,7 +5,7 @@ import functools
 
 import numpy as np
 import pytest
-from path_cases import check_path, rung_map, sequence, step_map, wedge_map
+from path_cases import check_path, pyomo_rows, rung_map, sequence, step_map, wedge_map
 
 from polytope_planner.errors import SolverUnavailableError
 from polytope_planner.options import METHODS
@@ -111,20 +111,10 @@ def test_pyomo_model_equals_the_direct_matrices(method):
     np.testing.assert_allclose(f, problem.f, rtol=1e-12, atol=1e-9)
     assert float(repn.constant) == pytest.approx(problem.const, rel=1e-12)
 
-    def rows(block):
-        M = np.zeros((len(block), N))
-        rhs = np.zeros(len(block))
-        for r, con in enumerate(block.values()):
-            rp = generate_standard_repn(con.body)
-            for v, c in zip(rp.linear_vars, rp.linear_coefs):
-                M[r, index[id(v)]] += c
-            rhs[r] = pyo.value(con.upper) - rp.constant
-        return M, rhs
-
-    A_in, b_in = rows(model.inside)
+    A_in, b_in = pyomo_rows(model.inside, index, N)
     np.testing.assert_allclose(A_in, problem.A_in.toarray(), atol=1e-12)
     np.testing.assert_allclose(b_in, problem.b_in, atol=1e-9)
-    A_eq, b_eq = rows(model.on_line)
+    A_eq, b_eq = pyomo_rows(model.on_line, index, N)
     assert A_eq.shape == problem.A_eq.shape
     # the Pyomo model through cyipopt (and HiGHS, where installed) reaches IPOPT's optimum
     ref = solve_problem(problem, "ipopt")

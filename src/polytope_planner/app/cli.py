@@ -183,6 +183,18 @@ def _summary(planner, result):
         lines.append(
             "  fallback   : %s (requested %s)" % (path.fallback_reason, path.requested_method)
         )
+    if math.isfinite(path.curvature_limit):
+        lines.append(
+            "  curvature  : max %.3g 1/m, bound %.3g 1/m %s; sharpest turn %.1f deg in 5 cm"
+            % (
+                path.max_curvature,
+                path.curvature_limit,
+                "met" if path.curvature_ok else "NOT met",
+                math.degrees(path.max_heading_change),
+            )
+        )
+        if path.curvature_reason:
+            lines.append("  curvature  : %s" % (path.curvature_reason,))
     query = ", ".join("%s %.2f" % (k, v) for k, v in result.timings_ms.items() if k != "map")
     lines.append("timings (ms) : %s (+ map %.1f)" % (query, planner.map_ms))
     return "\n".join(lines)

@@ -16,11 +16,24 @@ and the goal (within 1e-9 m):
 4. **headings** (when given): the curve's end tangents, along ``b_1 - b_0`` and
    ``b_nbar - b_{nbar-1}`` (the derivative at the ends), point along the honoured start /
    goal headings within ``heading_tol`` (1e-6 rad), with non-zero legs.
+5. **curvature** (when a bound is claimed): the path's maximum curvature, an upper bound
+   certified by :func:`interval_curvature` (always computed, reported as
+   ``Certificate.max_curvature``), is at most the bound times ``1 + curvature_tol``
+   (:data:`CURVATURE_TOL`, 1e-6).
+
+:func:`interval_curvature` bounds ``kappa = |z' x z''| / |z'|^3`` of each Bézier interval
+from its control points: ``z' x z''`` (degree ``2 d - 3``) and ``|z'|^2`` (degree
+``2 d - 2``) are polynomials whose Bernstein coefficients are exact products of the
+hodograph points, so ``kappa <= max |c| / (min s)^(3/2)`` on a piece (``c``, ``s`` their
+coefficients, ``min s > 0``); pieces are halved (de Casteljau) until every upper bound is
+within ``rtol`` (1e-3) of the largest curvature evaluated at a sample, or a piece stops
+(zero speed: the curvature is unbounded there, reported as inf).
 
 :func:`certify_path` raises :class:`~polytope_planner.errors.CertificateError` naming the
 failed check and the amount; it returns a :class:`Certificate` with the figures otherwise.
 """
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Optional, Sequence, Tuple
@@ -34,10 +47,13 @@ from .corridor import ConvexSet, Corridor
 
 __all__ = [
     "CONTAINMENT_TOL",
+    "CURVATURE_TOL",
     "HEADING_TOL",
     "UNION_TOL",
     "Certificate",
     "certify_path",
+    "interval_curvature",
+    "max_curvature",
     "padded_halfspaces",
     "sample_intervals",
 ]
@@ -48,6 +64,14 @@ CONTAINMENT_TOL = 1e-9
 UNION_TOL = 1e-7
 #: (rad) check 4: an end tangent may be this far from its heading
 HEADING_TOL = 1e-6
+#: check 5: relative excess of the certified curvature over the claimed bound
+CURVATURE_TOL = 1e-6
+#: relative accuracy of :func:`interval_curvature`'s upper bound of the maximum
+CURVATURE_RTOL = 1e-3
+#: (1/m) curvature bounds below this are not refined
+CURVATURE_ATOL = 1e-6
+#: the refinement stops (its bounds stand) beyond this many pieces per interval
+MAX_PIECES_PER_INTERVAL = 64
 
 
 @dataclass(frozen=True)
@@ -59,7 +83,10 @@ class Certificate:
     measure); ``endpoint_error``; ``min_clearance`` / ``required_clearance`` (grid only);
     ``samples``: number of curve samples; ``checks``: names of the checks run;
     ``heading_error``: largest end-tangent angle from the honoured headings (rad; nan without
-    headings).
+    headings); ``max_curvature``: a certified upper bound of the curvature (1/m, within
+    :data:`CURVATURE_RTOL` of the maximum; inf where the curve stops or has corners, i.e.
+    degree 1 with a bend); ``curvature_bound``: the bound checked (nan when none was
+    claimed).
     """
 
     containment_violation: float
@@ -71,6 +98,8 @@ class Certificate:
     checks: Tuple[str, ...]
     time_ms: float
     heading_error: float = math.nan
+    max_curvature: float = math.nan
+    curvature_bound: float = math.nan
 
 
 def padded_halfspaces(sets: Sequence[ConvexSet]) -> Tuple[np.ndarray, np.ndarray]:
@@ -117,6 +146,8 @@ def certify_path(
     start_heading: Optional[float] = None,
     goal_heading: Optional[float] = None,
     heading_tol: float = HEADING_TOL,
+    max_curvature: Optional[float] = None,
+    curvature_tol: float = CURVATURE_TOL,
 ) -> Tuple[Certificate, np.ndarray]:
     """Certify a path or raise :class:`CertificateError`.
 
@@ -132,6 +163,9 @@ def certify_path(
         clearance is measured only.
     tol, union_tol, heading_tol : tolerances of checks 1, 2 and 4.
     start_heading, goal_heading : (rad) headings the path claims to honour; None skips them.
+    max_curvature : (1/m) a curvature bound the path claims to meet (check 5); None or inf
+        skips the check (the curvature is computed anyway).
+    curvature_tol : relative tolerance of check 5.
 
     Returns
     -------
@@ -155,6 +189,9 @@ def certify_path(
     if not math.isnan(heading_err):
         checks.append("headings")
     cont = _check_containment(segs, corridor, slots, tol)
+    kappa, bound = _check_curvature(segs, max_curvature, curvature_tol)
+    if not math.isnan(bound):
+        checks.append("curvature")
     res = float(getattr(grid, "resolution", 0.0) or 0.0) if grid is not None else 0.0
     spacing = 0.5 * res if res > 0 else max(1e-3, 0.01 * float(np.ptp(Pb, axis=0).max() + 1e-9))
     pts, interval, _ = sample_intervals(segs, spacing)
@@ -174,8 +211,145 @@ def certify_path(
         checks=tuple(checks),
         time_ms=watch.elapsed(),
         heading_error=heading_err,
+        max_curvature=kappa,
+        curvature_bound=bound,
     )
     return cert, clear
+
+
+def _check_curvature(segs: np.ndarray, bound, curvature_tol: float) -> Tuple[float, float]:
+    """5. ``(certified maximum curvature, the bound checked or nan)``."""
+    limit = math.nan if bound is None or not math.isfinite(float(bound)) else float(bound)
+    kappa = float(interval_curvature(segs)[1].max())
+    if not math.isnan(limit) and not kappa <= limit * (1.0 + curvature_tol):
+        raise CertificateError(
+            "curvature up to %.6g 1/m above the bound %.6g 1/m; tolerance %.1g relative"
+            % (kappa, limit, curvature_tol)
+        )
+    return kappa, limit
+
+
+# --------------------------------------------------------------------------- curvature
+@functools.lru_cache(maxsize=None)
+def _product_weights(p: int, r: int) -> np.ndarray:
+    """``W[j, i, k]``: ``B^p_i B^r_k = W[i + k, i, k] B^(p+r)_(i+k)`` (Bernstein products)."""
+    W = np.zeros((p + r + 1, p + 1, r + 1))
+    for i in range(p + 1):
+        for k in range(r + 1):
+            W[i + k, i, k] = math.comb(p, i) * math.comb(r, k) / math.comb(p + r, i + k)
+    return W
+
+
+def _piece_bounds(pieces: np.ndarray, u: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """``(curvature at the parameters u, upper bound)`` of each Bézier piece ``(N, d + 1, 2)``,
+    ``d >= 2``."""
+    d = pieces.shape[1] - 1
+    D = d * np.diff(pieces, axis=1)  # (N, d, 2)
+    E = (d - 1) * np.diff(D, axis=1)  # (N, d - 1, 2)
+    cross = D[:, :, None, 0] * E[:, None, :, 1] - D[:, :, None, 1] * E[:, None, :, 0]
+    c = np.einsum("jik,nik->nj", _product_weights(d - 1, d - 2), cross)
+    s = np.einsum("jik,nik->nj", _product_weights(d - 1, d - 1), np.einsum("nic,nkc->nik", D, D))
+    smin = s.min(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        ub = np.where(smin > 0, np.abs(c).max(axis=1) / np.maximum(smin, 1e-300) ** 1.5, np.inf)
+        v1 = np.einsum("kr,nrc->nkc", bernstein_matrix(d - 1, u), D)
+        v2 = np.einsum("kr,nrc->nkc", bernstein_matrix(d - 2, u), E)
+        sp = np.hypot(v1[..., 0], v1[..., 1])
+        cr = np.abs(v1[..., 0] * v2[..., 1] - v1[..., 1] * v2[..., 0])
+        at = np.where(sp > 0, cr / np.maximum(sp, 1e-300) ** 3, np.where(cr > 0, np.inf, 0.0))
+    return at, ub
+
+
+def _halves(pieces: np.ndarray) -> np.ndarray:
+    """The two halves (de Casteljau at 1/2) of each piece: ``(2 N, d + 1, 2)``, left, right
+    alternating."""
+    d = pieces.shape[1] - 1
+    left = [pieces[:, 0]]
+    right = [pieces[:, -1]]
+    cur = pieces
+    for _ in range(d):
+        cur = 0.5 * (cur[:, 1:] + cur[:, :-1])
+        left.append(cur[:, 0])
+        right.append(cur[:, -1])
+    L = np.stack(left, axis=1)
+    R = np.stack(right[::-1], axis=1)
+    return np.stack([L, R], axis=1).reshape(-1, d + 1, pieces.shape[2])
+
+
+def interval_curvature(
+    segs: np.ndarray,
+    rtol: float = CURVATURE_RTOL,
+    max_depth: int = 40,
+    limit: Optional[float] = None,
+) -> Tuple[np.ndarray, np.ndarray]:
+    """``(lower, upper)`` bounds (1/m) of the maximum curvature of each Bézier interval
+    ``segs`` (``(m, d + 1, 2)``): ``lower`` is attained (the largest curvature at a sample),
+    ``upper`` is certified (see the module docstring); every upper bound is at most
+    ``(1 + rtol)`` times the largest lower bound of all intervals, or is that interval's own
+    bound within ``rtol`` (unless the refinement reaches :data:`MAX_PIECES_PER_INTERVAL`
+    pieces per interval or ``max_depth`` halvings: its bounds then stand, still certified; a
+    piece that is a point, where the curve stops, is inf). Degree 1 (straight pieces) gives
+    0; the corners between them are not intervals (see :func:`max_curvature`). With a
+    ``limit`` (1/m) every interval's upper bound is also refined until it is at most the
+    limit or within ``rtol`` of its own maximum (which intervals exceed it).
+
+    >>> import numpy as np
+    >>> t = np.linspace(0, np.pi / 2, 4)  # a cubic close to a quarter circle of radius 2
+    >>> seg = 2 * np.array([[[1, 0], [1, 0.5523], [0.5523, 1], [0, 1]]])
+    >>> lo, hi = interval_curvature(seg)
+    >>> bool(0.49 < lo[0] <= hi[0] <= lo[0] * 1.001 < 0.52)
+    True
+    """
+    segs = np.asarray(segs, dtype=float)
+    m, dp1 = segs.shape[0], segs.shape[1]
+    if dp1 < 3:
+        z = np.zeros(m)
+        return z, z.copy()
+    u = np.linspace(0.0, 1.0, 9)
+    at, pub = _piece_bounds(segs, u)
+    lower = at.max(axis=1)
+    upper = np.zeros(m)
+    pieces, owner = segs, np.arange(m)
+    size = np.abs(segs - segs[:, :1]).max(axis=(1, 2))  # an interval that is a point stops
+    scale = max(float(size.max()), 1e-300)
+    for _ in range(max_depth):
+        # a piece is settled when its bound cannot raise the maximum by more than rtol, or is
+        # within rtol of its own interval's maximum (or negligible, or a point: a stop)
+        top = float(lower.max())
+        if limit is not None:
+            top = min(top, float(limit))
+        open_ = (pub > (1.0 + rtol) * top) & (pub > (1.0 + rtol) * lower[owner])
+        open_ &= pub > CURVATURE_ATOL
+        open_ &= np.abs(pieces - pieces[:, :1]).max(axis=(1, 2)) > 1e-12 * scale
+        np.maximum.at(upper, owner[~open_], pub[~open_])
+        if not open_.any() or open_.sum() > MAX_PIECES_PER_INTERVAL * m + 256:
+            np.maximum.at(upper, owner[open_], pub[open_])
+            pieces = pieces[:0]
+            break
+        pieces = _halves(pieces[open_])
+        owner = np.repeat(owner[open_], 2)
+        at, pub = _piece_bounds(pieces, u[::4])
+        np.maximum.at(lower, owner, at.max(axis=1))
+    if pieces.shape[0]:  # the depth ran out (a stop: zero speed)
+        np.maximum.at(upper, owner, pub)
+    return lower, np.maximum(upper, lower)
+
+
+def max_curvature(bezier_points: np.ndarray, degree: int) -> float:
+    """A certified upper bound (1/m) of the curvature of a stacked piecewise-Bézier curve
+    (:func:`interval_curvature`); degree 1: 0 when straight, inf at a corner."""
+    d = int(degree)
+    Pb = np.asarray(bezier_points, dtype=float)
+    m = (Pb.shape[0] - 1) // d
+    segs = Pb[np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]]
+    if d == 1:
+        v = np.diff(Pb, axis=0)
+        cross = v[:-1, 0] * v[1:, 1] - v[:-1, 1] * v[1:, 0]
+        dot = np.einsum("ic,ic->i", v[:-1], v[1:])
+        scale = np.hypot(v[:-1, 0], v[:-1, 1]) * np.hypot(v[1:, 0], v[1:, 1])
+        bent = (np.abs(cross) > 1e-12 * scale) | (dot <= 0)
+        return math.inf if bent.any() else 0.0
+    return float(interval_curvature(segs)[1].max())
 
 
 def _check_endpoints(Pb: np.ndarray, start, goal) -> float:

@@ -1,18 +1,23 @@
 """What :func:`polytope_planner.path.plan.plan_path` tried, as data, and its words for it.
 
 :class:`FallbackRecord` holds the attempts in order (:class:`Attempt`: method, headings,
-outcome) and what became of each requested heading (:class:`HeadingOutcome`). The text
-fields of :class:`~polytope_planner.path.plan.BSplinePath` (``fallback_reason``,
-``heading_reason``, ``solver_status``) are derived from it here and nowhere else.
+outcome), what became of each requested heading (:class:`HeadingOutcome`) and, with a
+curvature bound, the attempts made for it after the first certified path. The text fields of
+:class:`~polytope_planner.path.plan.BSplinePath` (``fallback_reason``, ``heading_reason``,
+``curvature_reason``, ``solver_status``) are derived from it here and nowhere else.
 """
 
+import math
 from dataclasses import dataclass
 from typing import List, Optional, Tuple
 
+from .certificate import CURVATURE_TOL
 from .headings import HeadingLeg
 
 __all__ = [
+    "GRADED",
     "CERTIFICATE_FAILED",
+    "CURVATURE_ROWS",
     "CERTIFIED",
     "INFEASIBLE",
     "LEGS_LOST",
@@ -42,6 +47,12 @@ OUTCOMES = (CERTIFIED, LEGS_LOST, NO_TIME, INFEASIBLE, SOLVER_FAILED, CERTIFICAT
 #: :attr:`FallbackRecord.method` when no attempt was certified: the algebraic point (25)
 ALGEBRAIC = "algebraic"
 
+#: :attr:`Attempt.curvature` of an attempt for a curvature bound: intervals graded by length
+#: (:func:`~polytope_planner.path.layout.extra_points_graded`), no rows ...
+GRADED = "graded"
+#: ... or with the curvature rows of :mod:`polytope_planner.path.curvature`
+CURVATURE_ROWS = "rows"
+
 
 @dataclass(frozen=True)
 class Attempt:
@@ -57,6 +68,9 @@ class Attempt:
     lost : the legs dropped for lack of control points (``LEGS_LOST``).
     moved : fraction of the way the solution was moved toward the known feasible point to
         satisfy every row before the certificate (0: not moved).
+    curvature : ``""`` for the attempts of the method / heading fall-backs, else an attempt
+        for the curvature bound: :data:`GRADED` or :data:`CURVATURE_ROWS`.
+    max_curvature : (1/m) the certified path's maximum curvature (nan when not certified).
     """
 
     method: str
@@ -67,10 +81,17 @@ class Attempt:
     error: Optional[str] = None
     lost: Tuple[HeadingLeg, ...] = ()
     moved: float = 0.0
+    curvature: str = ""
+    max_curvature: float = math.nan
 
     @property
     def label(self) -> str:
-        return self.method + (" with headings" if self.headings else "")
+        text = self.method + (" with headings" if self.headings else "")
+        if self.curvature == GRADED:
+            text += ", intervals graded by length"
+        elif self.curvature == CURVATURE_ROWS:
+            text += ", curvature rows"
+        return text
 
     def text(self) -> str:
         """Why this attempt did not give the path (not for ``CERTIFIED``)."""
@@ -83,6 +104,8 @@ class Attempt:
             return "%s: %s (%s)" % (self.label, what, self.status)
         if self.outcome == CERTIFICATE_FAILED:
             return "%s: certificate failed (%s)" % (self.label, self.error)
+        if self.curvature:
+            return "%s: certified, curvature up to %.3g 1/m" % (self.label, self.max_curvature)
         return "%s: certified" % self.label
 
 
@@ -119,13 +142,23 @@ class FallbackRecord:
     """The attempts of ``plan_path`` in order and the fate of each requested heading.
 
     ``method`` is the method of the certified attempt, or :data:`ALGEBRAIC` when none was
-    certified and the path is the algebraic feasible point (25).
+    certified and the path is the algebraic feasible point (25). With a curvature bound
+    (``curvature_limit``, 1/m, finite) that the first certified path does not meet,
+    ``curvature_attempts`` are the attempts for it (:attr:`Attempt.curvature`) and
+    ``curvature_used`` the index of the one that gave the path (None: an attempt of
+    ``attempts``), ``curvature_notes`` why none was made; ``curvature`` is the path's
+    certified maximum curvature (1/m).
     """
 
     requested_method: str
     method: str
     attempts: Tuple[Attempt, ...]
     headings: Tuple[HeadingOutcome, ...] = ()
+    curvature_limit: float = math.inf
+    curvature: float = math.nan
+    curvature_attempts: Tuple[Attempt, ...] = ()
+    curvature_used: Optional[int] = None
+    curvature_notes: Tuple[str, ...] = ()
 
     @property
     def failures(self) -> Tuple[Attempt, ...]:
@@ -133,9 +166,43 @@ class FallbackRecord:
 
     @property
     def certified(self) -> Optional[Attempt]:
-        """The attempt that gave the path (None for the algebraic point)."""
+        """The certified attempt of the method / heading fall-backs (None for the algebraic
+        point)."""
         last = self.attempts[-1] if self.attempts else None
         return last if last is not None and last.outcome == CERTIFIED else None
+
+    @property
+    def used(self) -> Optional[Attempt]:
+        """The attempt that gave the path (None for the algebraic point)."""
+        if self.curvature_used is not None:
+            return self.curvature_attempts[self.curvature_used]
+        return self.certified
+
+    @property
+    def curvature_ok(self) -> bool:
+        """The path meets the curvature bound (certified); True without a bound."""
+        return not math.isfinite(self.curvature_limit) or (
+            self.curvature <= self.curvature_limit * (1.0 + CURVATURE_TOL)
+        )
+
+    @property
+    def curvature_reason(self) -> Optional[str]:
+        """None when :attr:`curvature_ok`, else the bound, the path's curvature and what was
+        tried for the bound."""
+        if self.curvature_ok:
+            return None
+        k = self.curvature_limit
+        text = "max curvature %.4g 1/m (turning radius %.4g m) not met: the path's is %s" % (
+            k,
+            1.0 / k,
+            "unbounded (it stops, reverses or has corners)"
+            if not math.isfinite(self.curvature)
+            else "%.4g 1/m" % self.curvature,
+        )
+        notes = list(self.curvature_notes) + [a.text() for a in self.curvature_attempts]
+        if not notes and self.method == ALGEBRAIC:
+            notes.append("no optimised path to bound")
+        return text + ("; " + "; ".join(notes) if notes else "")
 
     @property
     def fallback_reason(self) -> Optional[str]:
@@ -155,13 +222,19 @@ class FallbackRecord:
 
     @property
     def solver(self) -> str:
-        """The back-end of the certified attempt, ``"none"`` for the algebraic point."""
-        won = self.certified
+        """The back-end of the attempt that gave the path, ``"none"`` for the algebraic
+        point."""
+        won = self.used
         return won.solver if won is not None else "none"
 
     @property
     def solver_status(self) -> str:
-        """The words of the last solver run (or of the time limit that prevented it)."""
+        """The words of the solver run that gave the path, else of the last one (or of the
+        time limit that prevented it)."""
+        if self.curvature_used is not None:
+            a = self.used
+            moved = "; moved %.2g toward the feasible point" % a.moved if a.moved else ""
+            return a.status + moved
         for a in reversed(self.attempts):
             if a.outcome == NO_TIME:
                 return "not run (time limit)"

@@ -20,6 +20,7 @@ With ``q = 1`` every method has ``n = d + 1`` and one interval in ``S_1``.
 [0, 1, 1, 1, 2, 2, 2, 3]
 """
 
+import math
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -31,6 +32,8 @@ from .corridor import Corridor, portal_crossings
 __all__ = [
     "control_layout",
     "extra_points_by_length",
+    "extra_points_graded",
+    "guide_extents",
     "interval_slots",
     "layout_extra",
     "layout_slots",
@@ -146,3 +149,121 @@ def extra_points_by_length(
     h = total / max(m_paper, int(min_intervals))
     want = np.maximum(base, np.ceil(ell / h - 1e-9).astype(np.int64))
     return (want - base).tolist()
+
+
+# --------------------------------------------------------------------------- graded
+def _guide(corridor: Corridor, start, goal, polyline) -> np.ndarray:
+    """The corridor's shortest polyline from ``start`` to ``goal`` (through the portal
+    crossings when ``polyline`` is None), without repeated points."""
+    start = np.asarray(start, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    if polyline is not None and np.asarray(polyline).reshape(-1, 2).shape[0] >= 2:
+        inner = np.asarray(polyline, dtype=float).reshape(-1, 2)[1:-1]
+    else:
+        inner = portal_crossings(corridor, None)
+    G = np.vstack([start, inner, goal])
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(G, axis=0), axis=1) > 1e-9])
+    G = G[keep]
+    return G if G.shape[0] >= 2 else np.vstack([start, goal])
+
+
+def _locate(G: np.ndarray, arc: np.ndarray, p: np.ndarray, first: int) -> Tuple[float, int]:
+    """Arc length of the point of segment ``first`` or later of ``G`` nearest ``p``, and its
+    segment (the first one within 1e-9 m)."""
+    best, where, seg = math.inf, float(arc[-1]), first
+    for i in range(first, G.shape[0] - 1):
+        a, e = G[i], G[i + 1] - G[i]
+        ee = float(e @ e)
+        t = 0.0 if ee <= 0 else min(1.0, max(0.0, float((p - a) @ e) / ee))
+        dist = float(np.linalg.norm(a + t * e - p))
+        if dist < best - 1e-12:
+            best, where, seg = dist, float(arc[i] + t * math.sqrt(ee)), i
+        if best < 1e-9:
+            break
+    return where, seg
+
+
+def _run_inside(G, arc, s0: float, seg: int, A: np.ndarray, b: np.ndarray) -> float:
+    """Length of ``G`` from arc length ``s0`` (on segment ``seg``) on inside ``A x <= b``."""
+    run = 0.0
+    for i in range(seg, G.shape[0] - 1):
+        lo, hi = max(s0, float(arc[i])), float(arc[i + 1])
+        if hi <= lo:
+            continue
+        e = (G[i + 1] - G[i]) / (arc[i + 1] - arc[i])
+        p = G[i] + (lo - arc[i]) * e
+        slack = b + 1e-9 - A @ p
+        if np.any(slack < 0):
+            return run
+        rate = A @ e
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lim = np.where(rate > 1e-15, slack / rate, np.inf)
+        step = float(min(hi - lo, lim.min()))
+        run += step
+        if step < hi - lo:
+            return run
+    return run
+
+
+def guide_extents(corridor: Corridor, start, goal, polyline=None):
+    """``(length, crossing (q - 1,), transit (q - 1,))``: the shortest polyline's length,
+    the arc length where it crosses each portal, and its length inside ``T_k`` beyond that
+    crossing (0 for a degenerate ``T_k``)."""
+    G = _guide(corridor, start, goal, polyline)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(G, axis=0), axis=1))])
+    x = portal_crossings(corridor, polyline)
+    cross, transit = [], []
+    seg = 0
+    for k in range(corridor.q - 1):
+        s, seg = _locate(G, arc, x[k], seg)
+        T = corridor.transitions[k]
+        cross.append(s)
+        transit.append(0.0 if T.segment else _run_inside(G, arc, s, seg, T.A, T.b))
+    return float(arc[-1]), np.array(cross, dtype=float), np.array(transit, dtype=float)
+
+
+def extra_points_graded(
+    corridor: Corridor,
+    d: int,
+    start,
+    goal,
+    polyline=None,
+    minimum: Optional[Sequence[int]] = None,
+    min_intervals: int = 0,
+    growth: float = 0.3,
+) -> List[int]:
+    """Extra control points per polytope (:func:`control_layout`) for intervals of slowly
+    varying length: about the length per interval of :func:`extra_points_by_length`, but
+    shorter toward a polytope whose stretch of the shortest path is short for the
+    ``minimum`` intervals it must hold (``minimum[k]``; the layout's counts without extras
+    by default): the length grows by ``growth`` times the distance from that stretch.
+
+    A polytope's stretch runs from where the path crosses into it to the end of its run
+    inside ``T_k`` (where the intervals of the next polytope may start). The curve's speed
+    (in its uniform parameter) follows the interval lengths, so graded lengths let it slow
+    down gradually into a short polytope instead of hooking (a curvature bound needs that).
+    """
+    q = corridor.q
+    if q < 2:
+        return [0] * q
+    if minimum is None:
+        minimum = np.bincount(layout_slots(*control_layout(d, q), d), minlength=q)
+    minimum = np.asarray(minimum, dtype=np.int64)
+    L, cross, transit = guide_extents(corridor, start, goal, polyline)
+    if L <= 0:
+        return [0] * q
+    lo = np.concatenate([[0.0], cross])
+    hi = np.concatenate([cross + transit, [L]])
+    mid = np.concatenate([[0.0], cross + 0.5 * transit, [L]])
+    h_len = L / max(int(minimum.sum()), int(min_intervals), 1)
+    s = np.linspace(0.0, L, 4096)
+    h = np.full(s.shape, h_len)
+    for a, b, c in zip(lo.tolist(), hi.tolist(), minimum.tolist()):
+        short = max(b - a, 1e-6 * L) / max(c, 1)
+        if short < h_len:
+            dist = np.maximum(0.0, np.maximum(a - s, s - b))
+            h = np.minimum(h, short + growth * dist)
+    inv = 1.0 / h
+    N = np.concatenate([[0.0], np.cumsum(0.5 * (inv[1:] + inv[:-1]) * np.diff(s))])
+    want = np.round(np.diff(np.interp(mid, s, N))).astype(np.int64)
+    return np.maximum(0, want - minimum).tolist()

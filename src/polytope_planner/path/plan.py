@@ -19,6 +19,29 @@ the path is the algebraic feasible point (25) of the guarantee problem (``method
 outcomes; ``fallback_reason`` and ``heading_reason`` are its words. With ``q = 1`` (start and
 goal in one polytope) the path is the straight segment.
 
+Curvature (``PathOptions.max_curvature``, by default ``1 / safety_offset``): the certificate
+computes every path's maximum curvature (a certified upper bound). When the path found above
+does not meet the bound (degree >= 2, not the algebraic point), :meth:`_Run.bound_curvature`
+tries, until one meets it:
+
+1. a *repair* (:meth:`_Run._repair`): the curvature rows of
+   :mod:`polytope_planner.path.curvature`, made from the path, on the intervals above the
+   bound and :data:`REPAIR_WINDOW` intervals each side, every other control point held where
+   it is (a small problem); if it fails, the same in :data:`HOMOTOPY_STEPS` steps of bounds
+   decreasing geometrically from the path's curvature to the bound, each step made from the
+   last one's path (its turns widen gradually);
+2. the problem again with intervals graded by length
+   (:func:`~polytope_planner.path.layout.extra_points_graded`: short ones toward a polytope the
+   corridor crosses briefly, so that the curve can slow down into it; skipped for
+   ``bezier_min``), then its repair as in 1.
+
+The first path that meets the bound is returned, certified against it; when none does, the
+certified path of least curvature, with ``curvature_ok`` False and ``curvature_reason``
+saying what was tried (a dropped bound never drops a heading or changes the method: those
+fall-backs come first). A path without rows that meets the bound is the optimum of the bounded
+problem (a bound only removes paths); a repair is a certified feasible path of it. The
+curvature attempts share the time left like the attempts above.
+
 Headings (``PathOptions.start_heading`` / ``goal_heading``) are linear constraints on extra
 departure control points (:mod:`polytope_planner.path.headings`): the curve leaves along the
 start heading and arrives along the goal heading, with a straight run of about
@@ -39,7 +62,7 @@ checks that the end tangents match the honoured headings (1e-6 rad).
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
@@ -48,12 +71,15 @@ from ..errors import CertificateError, InvalidParameterError, InvalidPointError
 from ..options import INTERVALS, METHODS, SOLVERS, PathOptions, point
 from ..timing import Stopwatch
 from .bspline import bezier_arc_length, clamped_uniform_knots
-from .certificate import Certificate, certify_path
+from .certificate import CURVATURE_TOL, Certificate, certify_path, interval_curvature
 from .corridor import ConvexSetCache, Corridor, build_corridor
+from .curvature import CurvatureReference, reference_from_solution, resolve_max_curvature
 from .fallback import (
     ALGEBRAIC,
     CERTIFICATE_FAILED,
     CERTIFIED,
+    CURVATURE_ROWS,
+    GRADED,
     INFEASIBLE,
     LEGS_LOST,
     NO_TIME,
@@ -63,9 +89,9 @@ from .fallback import (
     HeadingOutcome,
 )
 from .headings import HeadingLeg, active_legs, plan_heading_legs
-from .layout import extra_points_by_length
+from .layout import extra_points_by_length, extra_points_graded
 from .problem import PathProblem, ProblemSpec, build_problem
-from .sampling import sample_path
+from .sampling import max_heading_change, sample_path
 from .solvers import solve_problem
 
 __all__ = [
@@ -82,6 +108,13 @@ __all__ = [
 
 #: keys of :attr:`BSplinePath.timings_ms` (ms): the steps of :func:`plan_path` and the total
 STEPS = ("corridor", "build", "solve", "certificate", "sampling", "total")
+#: a curvature repair frees the control points of the intervals above the bound and of this
+#: many intervals each side of them
+REPAIR_WINDOW = 10
+#: a failed repair is tried again in this many steps of decreasing bounds
+HOMOTOPY_STEPS = 3
+#: the intervals of an honoured heading's departure points P_2..P_4 (and the mirror)
+LEG_INTERVALS = 4
 
 
 @dataclass(frozen=True)
@@ -121,6 +154,15 @@ class BSplinePath:
     heading_reason : None when every requested heading is honoured with the requested
         ``heading_min_length``; else which leg was shortened or which heading dropped, and
         why.
+    curvature_limit : (1/m) the curvature bound asked for (inf: none).
+    max_curvature : (1/m) the path's maximum curvature, a certified upper bound (within 0.1 %
+        of the maximum; inf where the path stops or, at degree 1, has a corner).
+    curvature_ok : the path meets ``curvature_limit`` (certified; True without a bound).
+    curvature_reason : None when ``curvature_ok``, else the bound, the path's curvature and
+        what was tried.
+    max_heading_change : (rad) the largest change of the tangent heading within
+        :data:`~polytope_planner.path.sampling.HEADING_CHANGE_WINDOW` (0.05 m) of arc; at
+        most ``0.05 * max_curvature``.
     record : the attempts and their outcomes
         (:class:`~polytope_planner.path.fallback.FallbackRecord`), from which the reasons
         above are derived.
@@ -149,6 +191,11 @@ class BSplinePath:
     start_heading_length: float = math.nan
     goal_heading_length: float = math.nan
     heading_reason: Optional[str] = None
+    curvature_limit: float = math.inf
+    max_curvature: float = math.nan
+    curvature_ok: bool = True
+    curvature_reason: Optional[str] = None
+    max_heading_change: float = math.nan
     record: Optional[FallbackRecord] = None
 
     @property
@@ -232,10 +279,28 @@ def plan_path(
             break
     if found is None:
         found = run.algebraic_point()
+    else:
+        found = run.bound_curvature(found)
     return run.path(found)
 
 
 # --------------------------------------------------------------------------- helpers
+def _graded_extra(corridor, d, query) -> List[int]:
+    """The extra control points of the curvature attempt with graded intervals."""
+    return extra_points_graded(
+        corridor, d, query.start, query.goal, query.polyline, min_intervals=4 * d
+    )
+
+
+def _dilate(mask: np.ndarray, w: int) -> np.ndarray:
+    """``mask`` grown by ``w`` entries each side."""
+    out = mask.copy()
+    for s in range(1, w + 1):
+        out[s:] |= mask[:-s]
+        out[:-s] |= mask[s:]
+    return out
+
+
 def _blend_into(problem: PathProblem, x: np.ndarray) -> Tuple[np.ndarray, float]:
     """Move ``x`` toward the algebraic feasible point just enough to satisfy every
     (untightened) constraint (convexity makes the segment feasible near that point).
@@ -265,7 +330,8 @@ class _Query(NamedTuple):
 
 
 class _Found(NamedTuple):
-    """A certified solution: its problem, variables, control and Bézier points."""
+    """A certified solution: its problem, variables, control and Bézier points, the extra
+    control points it was built with."""
 
     problem: PathProblem
     x: np.ndarray
@@ -273,6 +339,11 @@ class _Found(NamedTuple):
     Pb: np.ndarray
     certificate: Certificate
     method: str
+    extra: Optional[tuple] = None
+
+    @property
+    def curvature(self) -> float:
+        return self.certificate.max_curvature
 
 
 def _query(sequence) -> _Query:
@@ -314,6 +385,11 @@ class _Run:
         self.attempts: List[Attempt] = []
         self.problem: Optional[PathProblem] = None  # the last one built
         self.planned = (None, None)  # legs of the last attempt with requested headings
+        self.kappa = resolve_max_curvature(options.max_curvature, o_p)
+        self.curvature_attempts: List[Attempt] = []
+        self.curvature_used: Optional[int] = None
+        self.curvature_notes: List[str] = []
+        self.best: Optional[_Found] = None  # the certified path of least curvature so far
 
     def plan_legs(self, method: str, headings: Headings) -> Tuple[Optional[HeadingLeg], ...]:
         """The heading legs of ``method`` for ``headings``."""
@@ -326,54 +402,224 @@ class _Run:
             self.planned = legs
         return legs
 
-    def _build(self, method: str, legs) -> PathProblem:
+    def _build(
+        self, method: str, legs, extra=None, curvature=None, hold=None, x_guess=None
+    ) -> PathProblem:
         o = self.options
         spec = ProblemSpec(
             degree=o.degree,
             method=method,
             margin=o.margin,
             smoothing=o.smoothing,
-            extra=None if method == "bezier_min" else self.extra,
+            extra=extra,
             heading_legs=legs,
+            curvature=curvature,
+            hold=hold,
         )
         q = self.query
         problem = build_problem(self.corridor, q.start, q.goal, spec, q.polyline)
+        if x_guess is not None and problem.x_feasible is None:
+            problem.x_guess = problem.variables(x_guess)  # the solver's start
         self.watch.lap("build")
         return problem
 
-    def attempt(self, method: str, legs, share: float) -> Optional[_Found]:
+    def attempt(
+        self,
+        method: str,
+        legs,
+        share: float,
+        extra="options",
+        curvature: Optional[CurvatureReference] = None,
+        kind: str = "",
+        hold=None,
+        x_guess=None,
+    ) -> Optional[_Found]:
         """Build, solve and certify ``method`` with ``legs`` within ``share`` of the time
-        left; the certified solution, or None (the outcome is recorded either way)."""
+        left; the certified solution, or None (the outcome is recorded either way). ``extra``
+        (default: by the options), ``curvature`` (the rows' reference: the certificate then
+        checks the bound), ``kind`` and ``x_guess`` are for the curvature attempts."""
+        if isinstance(extra, str):
+            extra = None if method == "bezier_min" else self.extra
+        extra = None if extra is None else tuple(int(e) for e in extra)
         headings = any(active_legs(legs))
-        problem = self.problem = self._build(method, legs)
+        record = self._record if not kind else self._record_curvature
+        problem = self._build(method, legs, extra, curvature, hold, x_guess)
+        if not kind:
+            self.problem = problem
         lost = tuple(
             leg
             for leg, kept in zip(problem.heading_legs, legs)
             if kept is not None and kept.kept and not leg.kept
         )
         if lost:
-            return self._record(Attempt(method, headings, LEGS_LOST, lost=lost))
+            return record(Attempt(method, headings, LEGS_LOST, lost=lost, curvature=kind))
         left = (self.deadline - time.perf_counter()) * share
         if left <= 0:
-            return self._record(Attempt(method, headings, NO_TIME))
+            return record(Attempt(method, headings, NO_TIME, curvature=kind))
         o = self.options
         sol = solve_problem(problem, o.solver, left, o.tol)
         self.watch.lap("solve")
-        solved = dict(solver=sol.solver, status=sol.status)
+        solved = dict(solver=sol.solver, status=sol.status, curvature=kind)
         if not sol.ok:
             outcome = INFEASIBLE if sol.infeasible else SOLVER_FAILED
-            return self._record(Attempt(method, headings, outcome, **solved))
+            return record(Attempt(method, headings, outcome, **solved))
         x, theta = _blend_into(problem, problem.snap_headings(sol.x))
         x = problem.snap_headings(x)
+        claim = None if curvature is None else curvature.kappa
         try:
-            found = self._certify(problem, x, method)
+            found = self._certify(problem, x, method, extra, claim)
         except CertificateError as exc:
             failed = Attempt(method, headings, CERTIFICATE_FAILED, error=str(exc), **solved)
-            return self._record(failed)
+            return record(failed)
         finally:
             self.watch.lap("certificate")
-        self._record(Attempt(method, headings, CERTIFIED, moved=theta, **solved))
+        k = found.curvature
+        record(Attempt(method, headings, CERTIFIED, moved=theta, max_curvature=k, **solved))
         return found
+
+    # ----------------------------------------------------------------- curvature
+    def _meets(self, found: _Found) -> bool:
+        return found.curvature <= self.kappa * (1.0 + CURVATURE_TOL)
+
+    def _claimed(self, found: _Found) -> _Found:
+        """``found`` (which meets the bound) with the bound in its certificate."""
+        cert = found.certificate
+        if cert.curvature_bound == self.kappa:
+            return found
+        checks = cert.checks + (() if "curvature" in cert.checks else ("curvature",))
+        return found._replace(certificate=replace(cert, curvature_bound=self.kappa, checks=checks))
+
+    def bound_curvature(self, found: _Found) -> _Found:
+        """``found`` if it meets the curvature bound; else the attempts for the bound (module
+        docstring): the first certified path that meets it, or the certified path of least
+        curvature."""
+        if not math.isfinite(self.kappa):
+            return found
+        if self._meets(found):
+            return self._claimed(found)
+        d = self.options.degree
+        if d < 2:
+            self.curvature_notes.append("degree 1: its corners cannot be bounded")
+            return found
+        self.best = found
+        if self._bent_at_legs(found):
+            # the honoured heading legs themselves bend too much: one repair, no more (the
+            # legs' rows fix the first and last control points' directions and lengths, and
+            # further attempts rarely help there)
+            got = self._repair_to(found, self.kappa, last=True)
+            return self._use(got) if got is not None and self._meets(got) else self._least()
+        got = self._repair(found, last=False)
+        if got is not None:
+            return self._use(got)
+        method, legs = found.method, found.problem.heading_legs
+        q = self.corridor.q
+        extra = None
+        if q > 1 and method != "bezier_min":
+            extra = tuple(_graded_extra(self.corridor, d, self.query))
+        elif q == 1 and any(active_legs(legs)):
+            extra = (2 * d,)
+        if extra is None or extra == found.extra:
+            return self._least()
+        got = self.attempt(method, legs, 0.5, extra=extra, kind=GRADED)
+        if got is None:
+            return self._least()
+        if got.curvature < self.best.curvature:
+            self.best = got
+        if self._meets(got):
+            return self._use(got)
+        fixed = self._repair(got, last=True)
+        return self._least() if fixed is None else self._use(fixed)
+
+    def _bent_at_legs(self, found: _Found) -> bool:
+        """An interval above the bound touches the departure points of an honoured heading."""
+        legs = active_legs(found.problem.heading_legs)
+        if not any(legs):
+            return False
+        over = self._over(found, self.kappa)
+        m = over.size
+        near = np.zeros(m, dtype=bool)
+        reach = LEG_INTERVALS
+        if legs[0]:
+            near[:reach] = True
+        if legs[1]:
+            near[max(0, m - reach) :] = True
+        return bool(np.any(over & near))
+
+    def _least(self) -> _Found:
+        """The certified path of least curvature so far (no bound met)."""
+        self._point_at(self.best)
+        return self.best
+
+    def _use(self, found: _Found) -> _Found:
+        """``found``, which meets the bound, as the path: claimed, its attempt recorded."""
+        self._point_at(found)
+        return self._claimed(found)
+
+    def _point_at(self, found: _Found) -> None:
+        """``curvature_used``: the (last) curvature attempt that gave ``found``, if any."""
+        self.curvature_used = None
+        for i, a in enumerate(self.curvature_attempts):
+            if a.outcome == CERTIFIED and a.max_curvature == found.curvature:
+                self.curvature_used = i
+
+    def _repair(self, base: _Found, last: bool) -> Optional[_Found]:
+        """Curvature rows around the intervals of ``base`` above the bound, the other control
+        points held where they are (:meth:`_repair_to`); if that fails, the same in
+        :data:`HOMOTOPY_STEPS` steps of bounds decreasing geometrically to the bound, each
+        from the last one's path (its turns widen step by step). The certified repair, or
+        None."""
+        got = self._repair_to(base, self.kappa, last and HOMOTOPY_STEPS < 2)
+        if got is not None or HOMOTOPY_STEPS < 2 or not math.isfinite(base.curvature):
+            return got if got is None or self._meets(got) else None
+        ratio = base.curvature / self.kappa
+        current = base
+        for i in range(1, HOMOTOPY_STEPS + 1):
+            target = self.kappa * ratio ** ((HOMOTOPY_STEPS - i) / HOMOTOPY_STEPS)
+            final = i == HOMOTOPY_STEPS
+            got = self._repair_to(current, target if not final else self.kappa, last and final)
+            if got is None:
+                return None
+            current = got
+        return current if self._meets(current) else None
+
+    def _repair_to(self, base: _Found, bound: float, last: bool) -> Optional[_Found]:
+        """One repair of ``base`` to ``bound`` (1/m): rows on the intervals above it and
+        :data:`REPAIR_WINDOW` each side; the certified path (against ``bound``) or None."""
+        d = self.options.degree
+        n = base.P.shape[0]
+        m = n - d
+        if base.curvature <= bound * (1.0 + CURVATURE_TOL):  # a homotopy step did more
+            return base
+        over = self._over(base, bound)
+        free_ends = tuple(leg is None or not leg.kept for leg in base.problem.heading_legs)
+        grow = _dilate(over, REPAIR_WINDOW)
+        free = np.zeros(n, dtype=bool)
+        for s in range(d + 1):
+            free[s : s + m] |= grow
+        free[[0, n - 1]] = False
+        if not free.any():
+            return None
+        touch = np.zeros(m, dtype=bool)
+        for s in range(d + 1):
+            touch |= free[s : s + m]
+        ref = reference_from_solution(base.Pb, d, bound, touch, free_ends)
+        hold = np.where(free[:, None], np.nan, base.P)
+        got = self.attempt(
+            base.method, base.problem.heading_legs, 1.0 if last else 0.5, extra=base.extra,
+            curvature=ref, kind=CURVATURE_ROWS, hold=hold, x_guess=base.P,
+        )  # fmt: skip
+        if got is not None and got.curvature < self.best.curvature:
+            self.best = got
+        return got
+
+    def _over(self, found: _Found, bound: float) -> np.ndarray:
+        """``(m,)`` the intervals of ``found`` above ``bound`` (certified bounds)."""
+        d = found.problem.degree
+        Pb = found.Pb
+        m = (Pb.shape[0] - 1) // d
+        segs = Pb[np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]]
+        limit = bound * (1.0 + CURVATURE_TOL)
+        return interval_curvature(segs, limit=limit)[1] > limit
 
     def algebraic_point(self) -> _Found:
         """The algebraic feasible point (25) of the last problem built, else of the
@@ -391,20 +637,30 @@ class _Run:
         finally:
             self.watch.lap("certificate")
 
-    def _certify(self, problem: PathProblem, x: np.ndarray, method: str) -> _Found:
+    def _certify(
+        self, problem: PathProblem, x: np.ndarray, method: str, extra=None, claim=None
+    ) -> _Found:
         P = problem.control_points(x)
         Pb = problem.bezier_points(x)
         hs, hg = problem.honoured_headings
         cert, _ = certify_path(
             Pb, problem.degree, self.corridor, problem.slots, problem.start, problem.goal,
             grid=self.grid, safety_offset=self.safety_offset, start_heading=hs,
-            goal_heading=hg,
+            goal_heading=hg, max_curvature=claim,
         )  # fmt: skip
-        return _Found(problem, x, P, Pb, cert, method)
+        if problem.degree == 1:  # the corners between the straight intervals
+            from .certificate import max_curvature
+
+            cert = replace(cert, max_curvature=max_curvature(Pb, 1))
+        return _Found(problem, x, P, Pb, cert, method, extra)
 
     def _record(self, attempt: Attempt) -> None:
         """Append ``attempt``; None (no certified solution) for ``return self._record(...)``."""
         self.attempts.append(attempt)
+
+    def _record_curvature(self, attempt: Attempt) -> None:
+        """Append an attempt for the curvature bound; None."""
+        self.curvature_attempts.append(attempt)
 
     def _heading_outcomes(self, problem: PathProblem) -> Tuple[HeadingOutcome, ...]:
         want = (self.options.start_heading, self.options.goal_heading)
@@ -425,6 +681,11 @@ class _Run:
             method=found.method,
             attempts=tuple(self.attempts),
             headings=self._heading_outcomes(problem),
+            curvature_limit=self.kappa,
+            curvature=found.curvature,
+            curvature_attempts=tuple(self.curvature_attempts),
+            curvature_used=self.curvature_used,
+            curvature_notes=tuple(self.curvature_notes),
         )
         honoured = problem.honoured_headings
         leg_len = [math.nan, math.nan]
@@ -433,6 +694,7 @@ class _Run:
                 leg_len[i] = float(np.hypot(v[0], v[1]))
         pts, yaw, _ = sample_path(Pb, d, self.options.sample_spacing)
         length = bezier_arc_length(Pb, d)
+        turn = max_heading_change(Pb, d)
         self.watch.lap("sampling")
         timings = dict.fromkeys(STEPS, 0.0)
         timings.update(self.watch.timings())
@@ -459,6 +721,11 @@ class _Run:
             start_heading_length=leg_len[0],
             goal_heading_length=leg_len[1],
             heading_reason=record.heading_reason,
+            curvature_limit=self.kappa,
+            max_curvature=found.curvature,
+            curvature_ok=record.curvature_ok,
+            curvature_reason=record.curvature_reason,
+            max_heading_change=turn,
             timings_ms=timings,
             certificate=found.certificate,
             record=record,

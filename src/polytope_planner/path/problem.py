@@ -27,12 +27,15 @@ inequalities. Inequalities are tightened by ``margin`` (:data:`~polytope_planner
 DEFAULT_MARGIN`) so that solver round-off still passes the containment certificate
 (:data:`polytope_planner.path.certificate.CONTAINMENT_TOL`).
 
-Optional additions, both keeping the problem a convex QP: start / goal headings (linear rows
+Optional additions, all keeping the problem a convex QP: start / goal headings (linear rows
 on three extra *departure* control points per end, :mod:`polytope_planner.path.headings`; they
-keep the guarantee methods' algebraic point feasible) and the ``smoothing`` regulariser
-``(l / L_0)^2 int |z''|^2`` (:func:`polytope_planner.path.bspline.smoothness_matrix`).
+keep the guarantee methods' algebraic point feasible), the ``smoothing`` regulariser
+``(l / L_0)^2 int |z''|^2`` (:func:`polytope_planner.path.bspline.smoothness_matrix`) and a
+curvature bound (linear cone and bend rows on each interval's hodograph,
+:mod:`polytope_planner.path.curvature`; they have no known feasible point).
 """
 
+import math
 from dataclasses import dataclass, field
 from typing import Dict, NamedTuple, Optional, Sequence, Tuple
 
@@ -45,6 +48,7 @@ from ..timing import Stopwatch
 from .bezier_matrix import conversion_blocks, to_bezier
 from .bspline import cost_matrix, smoothness_matrix
 from .corridor import ConvexSet, Corridor, portal_crossings
+from .curvature import CurvatureReference, CurvatureRows, curvature_rows
 from .headings import (
     HeadingLeg,
     active_legs,
@@ -81,6 +85,17 @@ class ProblemSpec:
     heading_legs : ``(start, goal)`` legs of
         :func:`~polytope_planner.path.headings.plan_heading_legs` (None or a dropped leg:
         no heading at that end).
+    curvature : a :class:`~polytope_planner.path.curvature.CurvatureReference` (degree
+        >= 2, as many intervals as the problem has): bound the curvature by the rows of
+        :func:`~polytope_planner.path.curvature.curvature_rows`; None: no bound.
+
+    hold : ``(n, 2)`` control points (map frame) to keep where they are, NaN rows for the
+        free ones (the problem's ``n``); None: only ``P_1`` and ``P_n`` are held. With held
+        points the problem is a local repair of a known path (it has no known feasible
+        point), its rows without a free point are left out.
+
+    With ``q = 1`` and headings, ``extra`` may hold one count: that many more intervals in
+    ``S_1`` (room for a bounded-curvature turn).
     """
 
     degree: int = 3
@@ -89,12 +104,25 @@ class ProblemSpec:
     smoothing: float = 0.0
     extra: Optional[Tuple[int, ...]] = None
     heading_legs: Tuple[Optional[HeadingLeg], Optional[HeadingLeg]] = (None, None)
+    curvature: Optional[CurvatureReference] = None
+    hold: Optional[np.ndarray] = None
 
     def __post_init__(self):
         object.__setattr__(self, "degree", degree(self.degree))
         choice(self.method, "method", METHODS)
         object.__setattr__(self, "margin", number(self.margin, "margin", lo=0.0))
         object.__setattr__(self, "smoothing", number(self.smoothing, "smoothing", lo=0.0))
+        if self.curvature is not None:
+            if not isinstance(self.curvature, CurvatureReference):
+                raise InvalidParameterError("curvature must be a CurvatureReference or None")
+            if self.degree < 2:
+                raise InvalidParameterError("a curvature bound needs degree >= 2")
+        if self.hold is not None:
+            hold = np.array(self.hold, dtype=float)
+            if hold.ndim != 2 or hold.shape[1] != 2:
+                raise InvalidParameterError("hold must be an (n, 2) array, got %s" % (hold.shape,))
+            hold.setflags(write=False)
+            object.__setattr__(self, "hold", hold)
         if self.extra is not None:
             object.__setattr__(self, "extra", tuple(int(v) for v in self.extra))
         legs = tuple(self.heading_legs)
@@ -108,7 +136,9 @@ class PathProblem:
     """A built instance of (paper (28)): geometry, interval assignment and the QP matrices.
 
     The QP is ``min 1/2 x^T Q x + f^T x + const`` s.t. ``A_in x <= b_in``, ``A_eq x = b_eq``
-    over ``x = [x_2..x_{n-1}, y_2..y_{n-1}]``, metres **relative to** ``origin`` (the start
+    over the free control points ``free`` (0-based, sorted; ``P_2..P_{n-1}`` unless the spec
+    holds more), ``x = [x_free, y_free]``, the others at ``held`` (``(n, 2)``, local frame;
+    its free rows unused), metres **relative to** ``origin`` (the start
     point: a local frame keeps the numbers small on maps far from their origin; the
     cost is translation invariant). ``b_in`` is already tightened by ``margin``. Constraint
     rows come from *constrained points*: point ``p`` is
@@ -126,8 +156,11 @@ class PathProblem:
     :class:`~polytope_planner.path.headings.HeadingLeg` pair (None entries: no heading; a leg
     without room among the control points is dropped, its ``length`` None).
     ``smoothing_weight`` and ``H_objective``: the regulariser's weight and ``H + weight H2``
-    (the objective's matrix; ``H`` alone is the cost's). ``timings_ms``: the build steps
-    ``cost``, ``constraints``, ``start_point`` and ``total``.
+    (the objective's matrix; ``H`` alone is the cost's). ``curvature``: the curvature rows
+    (:class:`~polytope_planner.path.curvature.CurvatureRows`, None without a bound), the last
+    rows of ``A_in`` / ``b_in`` (not tightened); ``max_curvature``: the bound they meet (1/m,
+    inf without). ``timings_ms``: the build steps ``cost``, ``constraints``, ``start_point``
+    and ``total``.
     """
 
     degree: int
@@ -162,11 +195,23 @@ class PathProblem:
     ineq_tight: Optional[np.ndarray] = None
     smoothing_weight: float = 0.0
     H_objective: Optional[np.ndarray] = None
+    curvature: Optional[CurvatureRows] = None
+    max_curvature: float = math.inf
+    free: Optional[np.ndarray] = None
+    held: Optional[np.ndarray] = None
     timings_ms: Dict[str, float] = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.free is None:
+            self.free = np.arange(1, self.n - 1)
+        if self.held is None:
+            self.held = np.zeros((self.n, 2))
+            self.held[-1] = self.goal - self.origin
+            self.held[0] = self.start - self.origin
 
     @property
     def num_variables(self) -> int:
-        return 2 * (self.n - 2)
+        return 2 * int(self.free.size)
 
     @property
     def q(self) -> int:
@@ -174,12 +219,10 @@ class PathProblem:
 
     def local_control_points(self, x: np.ndarray) -> np.ndarray:
         """``(n, 2)`` control points relative to :attr:`origin` from the variables ``x``."""
-        k = self.n - 2
-        P = np.empty((self.n, 2))
-        P[0] = self.start - self.origin
-        P[-1] = self.goal - self.origin
-        P[1:-1, 0] = x[:k]
-        P[1:-1, 1] = x[k:]
+        k = self.free.size
+        P = np.array(self.held, dtype=float)
+        P[self.free, 0] = x[:k]
+        P[self.free, 1] = x[k:]
         return P
 
     def control_points(self, x: np.ndarray) -> np.ndarray:
@@ -191,7 +234,7 @@ class PathProblem:
     def variables(self, P: np.ndarray) -> np.ndarray:
         """The variable vector ``x`` of the ``(n, 2)`` control points ``P`` (map frame)."""
         P = np.asarray(P, dtype=float) - self.origin
-        return np.concatenate([P[1:-1, 0], P[1:-1, 1]])
+        return np.concatenate([P[self.free, 0], P[self.free, 1]])
 
     def bezier_points(self, x: np.ndarray) -> np.ndarray:
         """Stacked Bézier points (map frame); the end points are exactly start and goal."""
@@ -216,10 +259,13 @@ class PathProblem:
         """``x`` with ``P_2`` / ``P_{n-1}`` moved onto their heading rays exactly (the solver
         meets the equality only to its tolerance, 1e-9 m: up to 1e-6 rad on a 1 mm leg)."""
         x = np.array(x, dtype=float)
-        k = self.n - 2
+        k = self.free.size
         anchors = (self.start - self.origin, self.goal - self.origin)
-        for leg, i, anchor in zip(self.heading_legs, (0, k - 1), anchors):
+        for leg, j, anchor in zip(self.heading_legs, (1, self.n - 2), anchors):
             if leg is None or leg.length is None:
+                continue
+            i = int(np.searchsorted(self.free, j))
+            if i >= k or self.free[i] != j:  # held: it is where it was
                 continue
             u = leg.direction
             p = np.array([x[i], x[i + k]])
@@ -279,6 +325,9 @@ def _constrained_points(
 def _point_rows(sets: Sequence[ConvexSet]):
     """Half-space rows of every constrained point: (ineq_point, ineq_a, ineq_b, eq_point,
     eq_a, eq_b). A degenerate (segment) set gives one equality (its line) and two end caps."""
+    if not len(sets):
+        e = np.zeros(0, dtype=np.int64)
+        return e, np.zeros((0, 2)), np.zeros(0), e.copy(), np.zeros((0, 2)), np.zeros(0)
     uniq = {}
     for s in sets:
         uniq.setdefault(id(s), s)
@@ -312,23 +361,30 @@ def _point_rows(sets: Sequence[ConvexSet]):
     return ip, ia, ib, ep, ea, eb
 
 
-def _assemble(n, support, weights, point_of_row, rows_a, rows_b, start, goal):
-    """Linear rows ``a . point <= b`` -> sparse rows over x plus the constant part."""
+def _positions(n: int, free: np.ndarray) -> np.ndarray:
+    """``(n,)`` the position of each control point among the free ones, -1 when held."""
+    pos = np.full(n, -1, dtype=np.int64)
+    pos[free] = np.arange(free.size)
+    return pos
+
+
+def _assemble(n, support, weights, point_of_row, rows_a, rows_b, held, free):
+    """Linear rows ``a . point <= b`` -> sparse rows over x plus the constant part (the held
+    control points ``held`` (``(n, 2)``), all but ``free``)."""
     R = point_of_row.size
-    k = n - 2
+    k = free.size
     if R == 0:
         return sp.csr_matrix((0, 2 * k)), np.zeros(0), np.zeros(0, dtype=bool)
     sup = support[point_of_row]  # (R, s)
     w = weights[point_of_row]  # (R, s)
     s = sup.shape[1]
-    # constant part from P_1, P_n
-    const = np.zeros(R)
-    for fixed, P in ((0, start), (n - 1, goal)):
-        wf = np.where(sup == fixed, w, 0.0).sum(axis=1)
-        const += wf * (rows_a @ P)
-    var = (sup > 0) & (sup < n - 1) & (w != 0.0)
+    pos = _positions(n, free)[sup]
+    # constant part from the held points
+    wh = np.where(pos < 0, w, 0.0)  # (R, s)
+    const = np.einsum("rs,rsc,rc->r", wh, held[sup], rows_a)
+    var = (pos >= 0) & (w != 0.0)
     rr = np.repeat(np.arange(R)[:, None], s, axis=1)
-    cx = sup - 1
+    cx = pos
     vals_x = w * rows_a[:, 0:1]
     vals_y = w * rows_a[:, 1:2]
     rows = np.concatenate([rr[var], rr[var]])
@@ -460,8 +516,8 @@ def build_problem(
     ----------
     corridor : the sequence's geometry.
     start, goal : ``P_s`` in ``S_1`` and ``P_f`` in ``S_q`` (map frame, m).
-    spec : degree, method, margin, smoothing, extra points and heading legs
-        (:class:`ProblemSpec`; its defaults when None).
+    spec : degree, method, margin, smoothing, extra points, heading legs, curvature rows
+        and held control points (:class:`ProblemSpec`; its defaults when None).
     polyline : the corridor's shortest path (optional); it only shapes the starting points
         and the smoothing weight.
 
@@ -475,12 +531,19 @@ def build_problem(
     ``n = max(d + 1, 2 + 3 * headings + d)``, every Bézier point is kept in ``S_1`` and the
     feasible point is the straight segment with the departure points.
 
+    The curvature rows (``spec.curvature``,
+    :func:`~polytope_planner.path.curvature.curvature_rows`) are appended to ``A_in`` (not
+    tightened). With them, or with held control points (``spec.hold``: only the other ones are
+    variables, and only the rows with a variable are built), there is no known feasible point
+    (``x_feasible`` None); ``x_guess`` is then the caller's to set (a known path).
+
     Raises
     ------
     InvalidPointError
         Start and goal coincide or lie outside their polytopes.
     InvalidParameterError
-        ``extra`` without a guarantee method and ``q >= 2``, or of the wrong length.
+        ``extra`` without a guarantee method and ``q >= 2``, or of the wrong length; a
+        ``hold`` or a curvature reference of another size.
     """
     spec = ProblemSpec() if spec is None else spec
     watch = Stopwatch()
@@ -490,11 +553,23 @@ def build_problem(
     # Local frame: everything is relative to ``origin`` (the start), so that maps far from
     # their origin do not lose the cost and the rows to cancellation.
     origin = P_s.copy()
-    objective = _objective(corridor, P_s, P_f, origin, shape.n, spec, polyline)
+    free, held = _held(shape.n, spec.hold, P_s, P_f, origin)
+    objective = _objective(corridor, P_s, P_f, origin, shape.n, spec, polyline, free, held)
     watch.lap("cost")
-    rows = _constraints(corridor, P_s, P_f, origin, shape, blocks, spec)
+    rows = _constraints(corridor, P_s, P_f, origin, shape, blocks, spec, free, held)
+    bend = None
+    if spec.curvature is not None and shape.n > spec.degree + 1:
+        bend = curvature_rows(shape.n, spec.degree, blocks, spec.curvature)
+        rows = _add_general_rows(rows, shape.n, bend, held, free)
     watch.lap("constraints")
-    x_guess, x_feasible = _starting_points(corridor, P_s, P_f, origin, shape, spec, polyline)
+    x_guess, x_feasible = _starting_points(
+        corridor, P_s, P_f, origin, shape, spec, polyline, feasible=spec.hold is None
+    )
+    G = np.array(held)
+    G[1:-1, 0], G[1:-1, 1] = x_guess[: shape.n - 2], x_guess[shape.n - 2 :]
+    x_guess = np.concatenate([G[free, 0], G[free, 1]])
+    if bend is not None or spec.hold is not None:
+        x_feasible = None  # the algebraic point (25) stops: it violates the curvature rows
     watch.lap("start_point")
     return PathProblem(
         degree=spec.degree,
@@ -510,6 +585,10 @@ def build_problem(
         x_feasible=x_feasible,
         x_guess=x_guess,
         heading_legs=shape.legs,
+        curvature=bend,
+        max_curvature=spec.curvature.kappa if bend is not None else math.inf,
+        free=free,
+        held=held,
         timings_ms=watch.timings(),
         **objective,
         **rows,
@@ -548,14 +627,35 @@ def _shape(q: int, spec: ProblemSpec) -> _Shape:
         n = layout[0].size
         slots = layout_slots(layout[0], layout[1], d)
     elif spec.extra is not None and any(spec.extra):
-        raise InvalidParameterError("extra control points need a guarantee method and q >= 2")
+        if not (q == 1 and len(spec.extra) == 1 and any(active)):
+            raise InvalidParameterError(
+                "extra control points need a guarantee method and q >= 2 (or headings and q = 1)"
+            )
     if q == 1 and any(active):
         n = max(d + 1, 2 + 3 * sum(active) + d)
+        if spec.extra is not None:
+            n += int(spec.extra[0])
         slots = np.zeros(n - d, dtype=np.int64)
     return _Shape(n, slots, layout, drop_unplaceable_legs(spec.heading_legs, n))
 
 
-def _objective(corridor, P_s, P_f, origin, n: int, spec: ProblemSpec, polyline) -> Dict:
+def _held(n: int, hold, P_s, P_f, origin) -> Tuple[np.ndarray, np.ndarray]:
+    """``(free, held)`` of :class:`PathProblem` for ``ProblemSpec.hold``."""
+    held = np.zeros((n, 2))
+    keep = np.zeros(n, dtype=bool)
+    if hold is not None:
+        if hold.shape != (n, 2):
+            raise InvalidParameterError(
+                "hold has %d control points, the problem %d" % (hold.shape[0], n)
+            )
+        keep = np.all(np.isfinite(hold), axis=1)
+        held[keep] = hold[keep] - origin
+    keep[[0, n - 1]] = True
+    held[0], held[-1] = P_s - origin, P_f - origin
+    return np.flatnonzero(~keep), held
+
+
+def _objective(corridor, P_s, P_f, origin, n: int, spec: ProblemSpec, polyline, free, held) -> Dict:
     """The objective's fields of :class:`PathProblem` (over the free control points, in the
     local frame)."""
     d = spec.degree
@@ -569,11 +669,12 @@ def _objective(corridor, P_s, P_f, origin, n: int, spec: ProblemSpec, polyline) 
         L0 = float(np.linalg.norm(np.diff(ends, axis=0), axis=1).sum())
         weight = (float(spec.smoothing) / max(L0, 1e-9)) ** 2
         H_obj = H + weight * smoothness_matrix(n, d)
-    # sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c)
-    HII = H_obj[1:-1, 1:-1]
-    HIB = H_obj[1:-1][:, [0, n - 1]]
-    HBB = H_obj[np.ix_([0, n - 1], [0, n - 1])]
-    Pb = np.vstack([P_s - origin, P_f - origin])  # (2, 2): rows = fixed points
+    # sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c), B the held points
+    B = np.setdiff1d(np.arange(n), free)
+    HII = H_obj[np.ix_(free, free)]
+    HIB = H_obj[np.ix_(free, B)]
+    HBB = H_obj[np.ix_(B, B)]
+    Pb = held[B]  # rows = held points
     Hs = sp.csc_matrix(2.0 * HII)
     Q = sp.block_diag([Hs, Hs], format="csc")
     Q.eliminate_zeros()  # block_diag keeps explicit zeros: IPOPT would see a dense Hessian
@@ -582,10 +683,12 @@ def _objective(corridor, P_s, P_f, origin, n: int, spec: ProblemSpec, polyline) 
     return dict(H=H, H_objective=H_obj, smoothing_weight=weight, Q=Q, f=f, const=const)
 
 
-def _constraints(corridor, P_s, P_f, origin, shape: _Shape, blocks, spec: ProblemSpec) -> Dict:
+def _constraints(
+    corridor, P_s, P_f, origin, shape: _Shape, blocks, spec: ProblemSpec, free, held
+) -> Dict:
     """The constraints' fields of :class:`PathProblem`: the rows of every constrained point
     (containment, then headings) in the local frame; rows without a variable are checked
-    here and left out."""
+    here (only ``P_1``, ``P_n`` held) and left out."""
     d, n, q = spec.degree, shape.n, corridor.q
     if q == 1 and not shape.headings:  # the straight segment: nothing to constrain
         support = np.zeros((0, d + 1), dtype=np.int64)
@@ -598,6 +701,10 @@ def _constraints(corridor, P_s, P_f, origin, shape: _Shape, blocks, spec: Proble
         support, weights, sets = _constrained_points(
             method, d, n, corridor, blocks, shape.slots, shape.layout
         )
+        if spec.hold is not None:  # a repair: only the points that move
+            moves = np.any((_positions(n, free)[support] >= 0) & (weights != 0.0), axis=1)
+            support, weights = support[moves], weights[moves]
+            sets = [c for c, keep in zip(sets, moves.tolist()) if keep]
         ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b = _point_rows(sets)
     n_set_rows = ineq_point.size  # containment rows (tightened by the margin)
     if shape.headings:
@@ -612,13 +719,13 @@ def _constraints(corridor, P_s, P_f, origin, shape: _Shape, blocks, spec: Proble
     ineq_b = ineq_b - (ineq_a @ origin) * wsum[ineq_point]
     eq_b = eq_b - (eq_a @ origin) * wsum[eq_point]
     tighten = np.arange(ineq_point.size) < n_set_rows  # heading rows are not tightened
-    L_s, L_f = P_s - origin, P_f - origin
-    A_in, rhs_in, var_in = _assemble(n, support, weights, ineq_point, ineq_a, ineq_b, L_s, L_f)
-    A_eq, rhs_eq, var_eq = _assemble(n, support, weights, eq_point, eq_a, eq_b, L_s, L_f)
-    # rows without variables (e.g. Pbar_1 = P_s) must hold as constants
+    A_in, rhs_in, var_in = _assemble(n, support, weights, ineq_point, ineq_a, ineq_b, held, free)
+    A_eq, rhs_eq, var_eq = _assemble(n, support, weights, eq_point, eq_a, eq_b, held, free)
+    # rows without variables (e.g. Pbar_1 = P_s) must hold as constants (the held points of
+    # a repair are a certified path's)
     bad = (~var_in) & (rhs_in < -1e-8)
     bad_eq = (~var_eq) & (np.abs(rhs_eq) > 1e-8)
-    if bad.any() or bad_eq.any():
+    if spec.hold is None and (bad.any() or bad_eq.any()):
         raise InvalidPointError("start or goal outside the set its Bezier point is assigned to")
     return dict(
         point_support=support,
@@ -637,9 +744,38 @@ def _constraints(corridor, P_s, P_f, origin, shape: _Shape, blocks, spec: Proble
     )
 
 
-def _starting_points(corridor, P_s, P_f, origin, shape: _Shape, spec: ProblemSpec, polyline):
+def _add_general_rows(rows: Dict, n: int, general: CurvatureRows, held, free) -> Dict:
+    """``rows`` with the rows ``sum_s coef[r, s] . P[support[r, s]] <= rhs[r]`` of
+    ``general`` (local frame, ``held`` the held control points) appended to ``A_in`` /
+    ``b_in``."""
+    k = free.size
+    sup, coef = general.support, general.coef
+    R, w = sup.shape
+    pos = _positions(n, free)[sup]
+    rhs = general.rhs - np.einsum("rs,rsc,rsc->r", (pos < 0).astype(float), coef, held[sup])
+    var = pos >= 0
+    rr = np.repeat(np.arange(R)[:, None], w, axis=1)[var]
+    cx = pos[var]
+    M = sp.csr_matrix(
+        (
+            np.concatenate([coef[:, :, 0][var], coef[:, :, 1][var]]),
+            (np.concatenate([rr, rr]), np.concatenate([cx, cx + k])),
+        ),
+        shape=(R, 2 * k),
+    )
+    M.sum_duplicates()
+    M.eliminate_zeros()
+    out = dict(rows)
+    out["A_in"] = sp.vstack([rows["A_in"], M], format="csr")
+    out["b_in"] = np.concatenate([rows["b_in"], rhs])
+    return out
+
+
+def _starting_points(
+    corridor, P_s, P_f, origin, shape: _Shape, spec: ProblemSpec, polyline, feasible=True
+):
     """``(x_guess, x_feasible)``: points spread along the polyline, and the known feasible
-    point (None for ``bezier_min``)."""
+    point (None for ``bezier_min``, and without ``feasible``)."""
     d, n, q = spec.degree, shape.n, corridor.q
     G = _polyline_guess(n, P_s, P_f, polyline)
     if q == 1 and shape.headings:  # inside S_1: pull the free points a little toward its centre
@@ -649,7 +785,7 @@ def _starting_points(corridor, P_s, P_f, origin, shape: _Shape, spec: ProblemSpe
     G -= origin
     x_guess = np.concatenate([G[1:-1, 0], G[1:-1, 1]])
     x_feasible = None
-    if q > 1 and spec.method != "bezier_min":
+    if q > 1 and spec.method != "bezier_min" and feasible:
         extra = layout_extra(shape.layout)
         Pf = algebraic_control_points(corridor, d, P_s, P_f, polyline, extra=extra)
         set_departure_points(Pf, P_s, P_f, shape.legs)

@@ -1,4 +1,5 @@
-"""Points of a path along its arc length, with their tangent headings."""
+"""Points of a path along its arc length, with their tangent headings, and the path's sharpest
+turn (:func:`max_heading_change`)."""
 
 import math
 from typing import Tuple
@@ -8,7 +9,10 @@ import numpy as np
 from .bspline import bernstein_matrix, bezier_derivative_points
 from .certificate import sample_intervals
 
-__all__ = ["sample_path"]
+__all__ = ["HEADING_CHANGE_WINDOW", "max_heading_change", "sample_path"]
+
+#: (m) arc length over which :func:`max_heading_change` measures the turn
+HEADING_CHANGE_WINDOW = 0.05
 
 
 def sample_path(
@@ -61,3 +65,63 @@ def sample_path(
     use = np.where((speed > 1e-9 * scale)[:, None], vel, chord)
     yaw = np.arctan2(use[:, 1], use[:, 0])
     return pts, yaw, t
+
+
+def max_heading_change(
+    bezier_points: np.ndarray, degree: int, window: float = HEADING_CHANGE_WINDOW
+) -> float:
+    """The largest change of the tangent heading (rad) within any ``window`` metres of arc
+    length: ``max |psi(s1) - psi(s2)|`` over ``|s1 - s2| <= window``, ``psi`` continuous.
+
+    A curve of curvature at most ``kappa`` turns by at most ``kappa * window``; a cusp (the
+    curve stops and reverses) counts as pi, a corner of a degree-1 path as its angle. The
+    tangent comes from the derivative at samples at most ``window / 32`` apart (the chord
+    where the derivative vanishes).
+
+    >>> seg = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])  # degree 1: a right angle
+    >>> round(math.degrees(max_heading_change(seg, 1)), 6)
+    90.0
+    """
+    d = int(degree)
+    Pb = np.asarray(bezier_points, dtype=float)
+    m = (Pb.shape[0] - 1) // d
+    segs = Pb[np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]]
+    pts, interval, u = sample_intervals(segs, float(window) / 32.0, min_per_interval=4)
+    dq = d * np.diff(segs, axis=1)
+    vel = np.einsum("kr,krc->kc", bernstein_matrix(d - 1, u), dq[interval])
+    speed = np.hypot(vel[:, 0], vel[:, 1])
+    if pts.shape[0] > 1:
+        chord = np.gradient(pts, axis=0)
+        tiny = speed <= 1e-12 * max(float(speed.max()), 1e-300)
+        vel = np.where(tiny[:, None], chord, vel)
+    psi = np.unwrap(np.arctan2(vel[:, 1], vel[:, 0]))
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    return _window_range(psi, s, float(window))
+
+
+def _window_range(values: np.ndarray, s: np.ndarray, window: float) -> float:
+    """``max_i (max - min)`` of ``values`` over the samples with ``s`` in ``[s_i, s_i +
+    window]`` (sparse tables of maxima and minima; ``s`` non-decreasing)."""
+    N = values.size
+    if N < 2:
+        return 0.0
+    i = np.arange(N)
+    j = np.searchsorted(s, s + window, side="right") - 1
+    longest = int((j - i).max()) + 1
+    hi = [values]
+    lo = [values]
+    k = 1
+    while 2 * k <= min(N, longest):  # only the levels a window needs
+        hi.append(np.maximum(hi[-1][:-k], hi[-1][k:]))
+        lo.append(np.minimum(lo[-1][:-k], lo[-1][k:]))
+        k *= 2
+    length = j - i + 1
+    lev = np.floor(np.log2(length)).astype(np.int64)
+    best = 0.0
+    for e in np.unique(lev).tolist():
+        sel = lev == e
+        a, b = i[sel], j[sel] - (1 << e) + 1
+        top = np.maximum(hi[e][a], hi[e][b])
+        bot = np.minimum(lo[e][a], lo[e][b])
+        best = max(best, float((top - bot).max()))
+    return best

@@ -84,10 +84,11 @@ class BSplinePathPlannerNode:
         (> 0: replaces ``~max_move``) -> plan; an empty plan on failure (the reason is
         logged). An empty start frame uses the robot pose.
         ``~plan_path`` (polytope_planner/PlanPath) - start (empty frame: the robot pose),
-        goal, PathOptions overrides (``degree``, ``method``, ``solver``, ``time_limit``; empty
-        or zero: the parameter), ``use_start_heading`` / ``use_goal_heading`` -> path,
-        control points, sequence, status, message, timings (the fields of
-        :func:`polytope_planner.results.query_to_dict`).
+        goal, PathOptions overrides (``degree``, ``method``, ``solver``, ``time_limit``,
+        ``max_curvature``; empty or zero: the parameter), ``use_start_heading`` /
+        ``use_goal_heading`` -> path, control points, sequence, status, message (the
+        fall-back and curvature reasons), ``curvature_ok``, ``max_curvature``, timings (the
+        fields of :func:`polytope_planner.results.query_to_dict`).
     """
 
     def __init__(self):
@@ -326,6 +327,8 @@ class BSplinePathPlannerNode:
             result.path.method,
             watch.elapsed(),
         )
+        if not result.path.curvature_ok:
+            rospy.logwarn("%s: %s", rospy.get_name(), result.path.curvature_reason)
 
     def _on_make_plan(self, req):
         try:
@@ -359,8 +362,9 @@ class BSplinePathPlannerNode:
             fields = query_to_dict(status=STATUS_INTERNAL, message="internal error: %r" % (exc,))
             return conv.dict_to_plan_path_response(fields)
         result = planned.result
+        notes = [result.path.fallback_reason, result.path.curvature_reason]
         fields = query_to_dict(
-            result, planned.planner.map_ms, message=result.path.fallback_reason or "ok"
+            result, planned.planner.map_ms, message="; ".join(n for n in notes if n) or "ok"
         )
         self.publish(planned)
         return conv.dict_to_plan_path_response(fields, planned.path_msg, planned.map_stamp)

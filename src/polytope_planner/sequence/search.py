@@ -395,6 +395,11 @@ def _h_value(rx, ry, lx, ly, qx, qy, tx, ty) -> float:
         ct = -ct
     den = cr - ct
     if abs(den) <= 1e-300:
+        # r and t on the interval's line: straight if [r, t] overlaps the interval
+        sr = ((rx - lx) * ux + (ry - ly) * uy) / uu
+        st_ = ((tx - lx) * ux + (ty - ly) * uy) / uu
+        if min(sr, st_) <= 1.0 and max(sr, st_) >= 0.0:
+            return math.hypot(tx - rx, ty - ry)
         via_l = math.hypot(lx - rx, ly - ry) + math.hypot(tx - lx, ty - ly)
         via_q = math.hypot(qx - rx, qy - ry) + math.hypot(tx - qx, ty - qy)
         return min(via_l, via_q)

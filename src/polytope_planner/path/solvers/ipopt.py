@@ -16,7 +16,7 @@ import scipy.sparse as sp
 from ...timing import Stopwatch
 from . import SolveResult, initial_point
 
-__all__ = ["IPOPT_OPTIONS", "solve", "solve_qp"]
+__all__ = ["CURVATURE_MAX_ITER", "IPOPT_OPTIONS", "mehrotra_options", "solve", "solve_qp"]
 
 _INF = 2e19  # IPOPT's infinity
 _STATUS_OK = (0, 1)  # Solve_Succeeded, Solved_To_Acceptable_Level
@@ -82,10 +82,21 @@ class _IpoptQP:
         return True
 
 
-def mehrotra_options(problem) -> Optional[Dict[str, str]]:
+#: iteration limit of a problem with curvature rows (feasible ones take 10-30 iterations;
+#: proving infeasibility takes longer, and the path without the rows is known then)
+CURVATURE_MAX_ITER = 30
+
+
+def mehrotra_options(problem) -> Optional[Dict[str, object]]:
     """Options on top of :data:`IPOPT_OPTIONS` for ``problem``: Mehrotra's variant only where
-    a feasible point is known (it cannot detect infeasibility)."""
-    return {"mehrotra_algorithm": "no"} if problem.x_feasible is None else None
+    a feasible point is known (it cannot detect infeasibility); an iteration limit of
+    :data:`CURVATURE_MAX_ITER` with curvature rows."""
+    opts: Dict[str, object] = {}
+    if problem.x_feasible is None:
+        opts["mehrotra_algorithm"] = "no"
+    if getattr(problem, "curvature", None) is not None:
+        opts["max_iter"] = CURVATURE_MAX_ITER
+    return opts or None
 
 
 def solve(problem, time_limit: float, tol: float) -> SolveResult:

@@ -53,11 +53,14 @@ def build_pyomo_model(problem):
       :class:`~polytope_planner.path.problem.PathProblem` (map coordinates are
       ``origin + P``);
     - ``P[i, c]``: the control points (``i = 0..n-1``, ``c = 0, 1``); ``P[0, :]`` and
-      ``P[n-1, :]`` are fixed to the start and the goal, i.e. 0 and ``goal - origin``;
+      ``P[n-1, :]`` are fixed to the start and the goal, i.e. 0 and ``goal - origin`` (and
+      the held points of a repair, all but ``problem.free``, where they are);
     - ``point[p, c]``: the constrained points (Bézier points, or B-spline points for
       ``bspline_guarantee``) as expressions of ``P``;
     - ``inside[r]``: the tightened half-space rows ``a_r . point <= b_r - margin`` (heading
       rows untightened); ``on_line[r]``: the equalities;
+    - ``bend[r]``: the curvature rows ``sum_s coef_rs . P[support_rs] <= rhs_r``
+      (:mod:`polytope_planner.path.curvature`; none without a curvature bound);
     - ``cost``: ``int_0^1 |z'|^2`` (the exact Gram form), plus the ``smoothing`` regulariser
       when the problem has one.
 
@@ -76,9 +79,11 @@ def build_pyomo_model(problem):
     for i in range(n):
         for c in range(2):
             m.P[i, c].value = float(P0[i, c])
-    for c in range(2):
-        m.P[0, c].fix(float(P0[0, c]))
-        m.P[n - 1, c].fix(float(P0[-1, c]))
+    free = set(int(i) for i in problem.free)
+    for i in range(n):
+        if i not in free:  # P_1, P_n and the held points of a repair
+            for c in range(2):
+                m.P[i, c].fix(float(P0[i, c]))
     m.margin = pyo.Param(initialize=problem.margin, mutable=True)
     used = np.unique(np.concatenate([problem.ineq_point, problem.eq_point]))
     m.Pts = pyo.Set(initialize=[int(p) for p in used])
@@ -110,6 +115,19 @@ def build_pyomo_model(problem):
 
     m.inside = pyo.Constraint(m.R_in, rule=in_rule)
     m.on_line = pyo.Constraint(m.R_eq, rule=eq_rule)
+    bend = problem.curvature
+    m.R_bend = pyo.RangeSet(0, (0 if bend is None else bend.rhs.size) - 1)
+
+    def bend_rule(mdl, r):
+        terms = [
+            float(bend.coef[r, s, c]) * mdl.P[int(bend.support[r, s]), c]
+            for s in range(bend.support.shape[1])
+            for c in range(2)
+            if bend.coef[r, s, c] != 0.0
+        ]
+        return sum(terms) <= float(bend.rhs[r])
+
+    m.bend = pyo.Constraint(m.R_bend, rule=bend_rule)
     H = problem.H if problem.H_objective is None else problem.H_objective
     nz = np.argwhere(np.triu(H) != 0.0)
     m.cost = pyo.Objective(
@@ -124,8 +142,8 @@ def build_pyomo_model(problem):
 
 
 def _var_index(model, problem) -> Dict[int, int]:
-    k = problem.n - 2
-    return {id(model.P[i, c]): (i - 1) + c * k for i in range(1, problem.n - 1) for c in (0, 1)}
+    k = problem.free.size
+    return {id(model.P[int(i), c]): r + c * k for r, i in enumerate(problem.free) for c in (0, 1)}
 
 
 def qp_from_pyomo(model, problem) -> Dict[str, object]:
@@ -164,6 +182,10 @@ def qp_from_pyomo(model, problem) -> Dict[str, object]:
     from pyomo.environ import value as pyo_value
 
     A_in, b_in = rows(model.inside, False)
+    if len(model.bend):
+        A_bend, b_bend = rows(model.bend, False)
+        A_in = sp.vstack([A_in, A_bend], format="csr")
+        b_in = np.concatenate([b_in, b_bend])
     A_eq, b_eq = rows(model.on_line, True)
     return {"Q": Q, "f": f, "const": const, "A_in": A_in, "b_in": b_in, "A_eq": A_eq, "b_eq": b_eq}
 
