@@ -121,7 +121,7 @@ def bench_map(name, grid, args):
     lost = efs_mod.passages(union, efs, 0.001 / grid.resolution, min_area=min_region)
     oracle = ExactOracle(grid, args.offset)
     corridor, path_r, turn, clear, query = [], [], [], [], []
-    moved = failed = no_optimum = 0
+    moved = failed = no_optimum = bent = 0
     for s, g in draw_pairs(grid, efs, args.pairs, args.seed):
         opt = oracle.distance(s, g)
         if opt is None:
@@ -129,7 +129,7 @@ def bench_map(name, grid, args):
             continue
         t = time.perf_counter()
         try:
-            res = planner.plan(s, g)
+            res = planner.plan(s, g, **args.path_kw)
         except PolytopePlannerError:
             failed += 1
             continue
@@ -137,6 +137,7 @@ def bench_map(name, grid, args):
         path = res.path
         pts = sample_path(path.bezier_points, path.degree, STEP)[0]
         turn.append(max_heading_change(pts))
+        bent += not path.curvature_ok
         clear.append(float(np.min(oracle.clearance(pts))))
         if np.linalg.norm(res.start_used - s) > 1e-3 or np.linalg.norm(res.goal_used - g) > 1e-3:
             moved += 1
@@ -156,6 +157,7 @@ def bench_map(name, grid, args):
         "turn": "%.1f / %.1f" % (np.median(turn), np.max(turn)) if turn else "-",
         "clearance": min(clear) if clear else float("nan"),
         "moved": moved,
+        "bent": bent,
         "failed": failed,
         "no_optimum": no_optimum,
         "query_ms": float(np.median(query)) if query else float("nan"),
@@ -167,12 +169,14 @@ def table(rows, args):
     out = [
         "# Exactness against the exact optimum",
         "",
-        "`build/venv/bin/python benchmark/bench_exactness.py --pairs %d --seed %d --offset %.2f`;"
-        " %s, Python %s, %d CPU(s), load average before the run %.2f."
+        "`build/venv/bin/python benchmark/bench_exactness.py --pairs %d --seed %d --offset %.2f"
+        " --free-space %s%s`; %s, Python %s, %d CPU(s), load average before the run %.2f."
         % (
             args.pairs,
             args.seed,
             args.offset,
+            args.free_space,
+            " --path " + " ".join(args.path) if args.path else "",
             platform.machine(),
             platform.python_version(),
             os.cpu_count() or 0,
@@ -185,19 +189,20 @@ def table(rows, args):
         " holes they merge away, and the largest piece cut off (m^2). Ratios median / p95 /"
         " worst over the pairs planned without moving an end; heading change: the largest over"
         " any 0.05 m of the path, median / worst (deg); clearance: the smallest exact clearance"
-        " of any path (m).",
+        " of any path (m); above bound: paths whose certified curvature exceeds max_curvature"
+        " (the result says so).",
         "",
         "| map | cells | polytopes | build ms | coverage | split / holes lost / largest cut"
         " off | corridor / optimum | path / optimum | heading change in 0.05 m | min clearance |"
-        " moved | failed | no optimum | query ms |",
-        "|---|---|---:|---:|---|---|---|---|---|---:|---:|---:|---:|---:|",
+        " above bound | moved | failed | no optimum | query ms |",
+        "|---|---|---:|---:|---|---|---|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lost = r["lost"]
         res2 = r["res"] ** 2
         out.append(
             "| %s | %s | %d | %.1f | %.4f - %.4f | %d of %d / %d / %.3f | %s | %s | %s | %.3f |"
-            " %d | %d | %d | %.1f |"
+            " %d | %d | %d | %d | %.1f |"
             % (
                 r["name"],
                 r["cells"],
@@ -213,6 +218,7 @@ def table(rows, args):
                 r["path"],
                 r["turn"],
                 r["clearance"],
+                r["bent"],
                 r["moved"],
                 r["failed"],
                 r["no_optimum"],
@@ -220,6 +226,15 @@ def table(rows, args):
             )  # fmt: skip
         )
     return "\n".join(out) + "\n"
+
+
+def _path_option(kv):
+    key, _, text = kv.partition("=")
+    try:
+        value = float(text)
+    except ValueError:
+        value = text
+    return key, value
 
 
 def main(argv=None):
@@ -230,7 +245,15 @@ def main(argv=None):
     ap.add_argument("--free-space", default="contours", choices=("contours", "exact"))
     ap.add_argument("--maps", nargs="*", default=list(SHARED_MAPS) + GENERATED)
     ap.add_argument("--out", default=None)
+    ap.add_argument(
+        "--path",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="path options of every query (PathOptions fields, e.g. intervals=length)",
+    )
     args = ap.parse_args(argv)
+    args.path_kw = dict(_path_option(kv) for kv in args.path)
     rows = []
     for name in args.maps:
         grid = load(name)

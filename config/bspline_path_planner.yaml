@@ -29,7 +29,7 @@ time_limit: 1.0             # solver time limit; beyond it the algebraic feasibl
 tol: 1.0e-09                # solver tolerance (IPOPT tol)
 margin: 1.0e-07             # half-spaces tightened by this against solver round-off, m
 heading_min_length: 0.25    # length of the first / last leg along a heading (about the turning radius), m
-intervals: paper            # Bezier intervals: a fixed number per polytope, or in proportion to length (paper | length)
+intervals: length           # Bezier intervals: a fixed number per polytope, or in proportion to length (paper | length)
 smoothing: 0.1              # curvature regulariser length l (0: the paper's objective), m
 # max_curvature:            # curvature bound, 1 / turning radius (None: 1 / safety_offset; inf: no bound), 1/m
 # --- node

@@ -443,7 +443,7 @@ class PathOptions:
         cli=False,
     )
     intervals: str = option(
-        "paper",
+        "length",
         _choice_of(INTERVALS),
         "Bezier intervals: a fixed number per polytope, or in proportion to length",
         choices=INTERVALS,

@@ -274,13 +274,16 @@ def test_degree_one_says_why():
     assert "degree 1" in path.curvature_reason
 
 
-def test_the_issue_pair_has_no_near_reversal():
+@pytest.mark.parametrize("intervals", ["paper", "length"])
+def test_the_issue_pair_has_no_near_reversal(intervals):
     grid, pm = real_map("aws_small_house")
     seq = find_sequence(pm, *ISSUE_PAIR)
-    opts = PathOptions(time_limit=SLOW)
+    opts = PathOptions(time_limit=SLOW, intervals=intervals)
     K = resolve_max_curvature(None, pm.safety_offset)
     assert K == pytest.approx(1.0 / pm.safety_offset)
-    before = plan_path(pm, seq, grid, dataclasses.replace(opts, max_curvature=float("inf")))
+    # the issue's path: the paper's layout without a bound nearly reverses
+    old = dataclasses.replace(opts, max_curvature=float("inf"), intervals="paper")
+    before = plan_path(pm, seq, grid, old)
     assert dense_turn(before.control_points, before.degree) > math.radians(150)
     path = plan_path(pm, seq, grid, opts)
     check_bounded(path, K)

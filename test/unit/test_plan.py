@@ -39,7 +39,7 @@ from polytope_planner.path.solvers import solve_problem
 def test_methods_on_a_hand_built_corridor(method, d):
     pm, s, g = rung_map(7, 3)
     seq = sequence(pm, range(7), s, g)
-    opts = PathOptions(degree=d, method=method)
+    opts = PathOptions(degree=d, method=method, intervals="paper")  # Table I
     path = plan_path(pm, seq, options=opts)
     check_path(path, seq, opts)
     assert path.method == method
@@ -97,7 +97,7 @@ def test_solver_failure_gives_the_algebraic_point(monkeypatch, method):
     monkeypatch.setattr(pp, "solve_problem", failing_solver)
     pm, s, g = rung_map(6, 2)
     seq = sequence(pm, range(6), s, g)
-    opts = PathOptions(degree=3, method=method)
+    opts = PathOptions(degree=3, method=method, intervals="paper")  # (25)
     path = plan_path(pm, seq, options=opts)
     check_path(path, seq, opts)
     assert path.method == "algebraic" and "forced failure" in path.fallback_reason
