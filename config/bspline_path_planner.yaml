@@ -32,6 +32,7 @@ heading_min_length: 0.25    # length of the first / last leg along a heading (ab
 intervals: length           # Bezier intervals: a fixed number per polytope, or in proportion to length (paper | length)
 smoothing: 0.1              # curvature regulariser length l (0: the paper's objective), m
 # max_curvature:            # curvature bound, 1 / turning radius (None: 1 / safety_offset; inf: no bound), 1/m
+curvature_budget: 3.0       # curvature attempts after the first repair stop once the query has taken (1 + this) times as long as before them (inf: every attempt)
 # --- node
 global_frame: map           # frame of the published maps and plans when the grid has none
 robot_base_frame: base_link # the robot's frame in tf

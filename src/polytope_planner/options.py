@@ -462,6 +462,13 @@ class PathOptions:
         "curvature bound, 1 / turning radius (None: 1 / safety_offset; inf: no bound)",
         "1/m",
     )
+    curvature_budget: float = option(
+        3.0,
+        _num(lo=0.0, allow_inf=True),
+        "curvature attempts after the first repair stop once the query has taken (1 + this)"
+        " times as long as before them (inf: every attempt)",
+        cli=False,
+    )
 
     def __post_init__(self):
         validate(self)

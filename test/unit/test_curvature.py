@@ -34,6 +34,8 @@ from polytope_planner.testing.oracle import grid_map, guillotine_map, sample_poi
 
 #: plenty of time: the attempts do not depend on the machine's speed
 SLOW = 60.0
+#: every curvature attempt, whatever it costs
+ALL = math.inf
 #: the issue's pair on aws_small_house: a 174 degree turn within 5 cm before
 ISSUE_PAIR = ((-0.425, 2.875), (-3.825, -5.125))
 
@@ -202,7 +204,9 @@ def test_max_curvature_option():
 def test_a_u_turn_meets_the_bound(K):
     pm = u_turn_map()
     seq = find_sequence(pm, (0.5, 0.5), (2.5, 0.5))
-    path = plan_path(pm, seq, None, PathOptions(max_curvature=K, time_limit=SLOW))
+    path = plan_path(
+        pm, seq, None, PathOptions(max_curvature=K, time_limit=SLOW, curvature_budget=ALL)
+    )
     check_bounded(path, K)
     without = plan_path(pm, seq, None, PathOptions(max_curvature=float("inf")))
     assert without.max_curvature > K  # the bound changed the path
@@ -213,7 +217,8 @@ def test_a_u_turn_meets_the_bound(K):
 def test_a_turning_radius_the_corridor_cannot_admit_is_reported():
     pm = u_turn_map()
     seq = find_sequence(pm, (0.5, 0.5), (2.5, 0.5))
-    opts = PathOptions(max_curvature=0.5, time_limit=SLOW)  # a 2 m radius in 1 m corridors
+    # a 2 m radius in 1 m corridors
+    opts = PathOptions(max_curvature=0.5, time_limit=SLOW, curvature_budget=ALL)
     path = plan_path(pm, seq, None, opts)
     assert not path.curvature_ok and path.max_curvature > 0.5
     assert "max curvature 0.5 1/m (turning radius 2 m) not met" in path.curvature_reason
@@ -243,7 +248,9 @@ def test_guillotine_corridors_meet_the_bound_when_they_say_so():
             seq = find_sequence(pm, pts[2 * i], pts[2 * i + 1])
             if seq.q < 2:
                 continue
-            path = plan_path(pm, seq, None, PathOptions(max_curvature=5.0, time_limit=SLOW))
+            path = plan_path(
+                pm, seq, None, PathOptions(max_curvature=5.0, time_limit=SLOW, curvature_budget=ALL)
+            )
             assert path.max_curvature == path.certificate.max_curvature
             if path.curvature_ok:
                 check_bounded(path, 5.0)
@@ -257,7 +264,9 @@ def test_guillotine_corridors_meet_the_bound_when_they_say_so():
 def test_other_methods_and_headings_with_a_bound(method):
     pm = u_turn_map()
     seq = find_sequence(pm, (0.5, 0.5), (2.5, 0.5))
-    opts = PathOptions(method=method, max_curvature=2.0, start_heading=0.3, time_limit=SLOW)
+    opts = PathOptions(
+        method=method, max_curvature=2.0, start_heading=0.3, time_limit=SLOW, curvature_budget=ALL
+    )
     path = plan_path(pm, seq, None, opts)
     assert path.max_curvature == path.certificate.max_curvature
     if path.curvature_ok:
@@ -278,7 +287,7 @@ def test_degree_one_says_why():
 def test_the_issue_pair_has_no_near_reversal(intervals):
     grid, pm = real_map("aws_small_house")
     seq = find_sequence(pm, *ISSUE_PAIR)
-    opts = PathOptions(time_limit=SLOW, intervals=intervals)
+    opts = PathOptions(time_limit=SLOW, curvature_budget=ALL, intervals=intervals)
     K = resolve_max_curvature(None, pm.safety_offset)
     assert K == pytest.approx(1.0 / pm.safety_offset)
     # the issue's path: the paper's layout without a bound nearly reverses
@@ -290,6 +299,19 @@ def test_the_issue_pair_has_no_near_reversal(intervals):
     assert path.max_heading_change <= 0.05 * K + 1e-9  # at most 14.3 degrees in 5 cm
     assert path.min_clearance >= pm.safety_offset - grid.resolution - 1e-9
     assert path.length <= 1.02 * seq.length
+
+
+def test_the_curvature_budget_stops_the_attempts_after_the_first_repair():
+    pm = u_turn_map()
+    seq = find_sequence(pm, (0.5, 0.5), (2.5, 0.5))
+    every = PathOptions(max_curvature=0.5, time_limit=SLOW, curvature_budget=ALL)
+    path = plan_path(pm, seq, None, every)
+    assert len(path.record.curvature_attempts) > 1
+    assert not any("budget" in n for n in path.record.curvature_notes)
+    path = plan_path(pm, seq, None, dataclasses.replace(every, curvature_budget=0.0))
+    assert len(path.record.curvature_attempts) == 1  # the first repair only
+    assert not path.curvature_ok and "time budget is spent" in path.curvature_reason
+    assert path.certificate.containment_violation <= 1e-9
 
 
 def test_the_result_mapping_has_the_curvature_fields():
@@ -351,7 +373,9 @@ def curvature_problems():
 
     pp.solve_problem = record
     try:
-        path = plan_path(pm, seq, None, PathOptions(max_curvature=2.0, time_limit=SLOW))
+        path = plan_path(
+            pm, seq, None, PathOptions(max_curvature=2.0, time_limit=SLOW, curvature_budget=ALL)
+        )
     finally:
         pp.solve_problem = original
     assert seen and path.curvature_ok

@@ -35,7 +35,10 @@ tries, until one meets it:
    corridor crosses briefly, so that the curve can slow down into it; skipped for
    ``bezier_min``), then its repair as in 1.
 
-The first path that meets the bound is returned, certified against it; when none does, the
+After the first repair, the attempts go on only while the query has taken less than
+``1 + PathOptions.curvature_budget`` times as long as it had when the bound was first checked
+(default 3; they rarely succeed and each costs several first solves). The first path that
+meets the bound is returned, certified against it; when none does, the
 certified path of least curvature, with ``curvature_ok`` False and ``curvature_reason``
 saying what was tried (a dropped bound never drops a heading or changes the method: those
 fall-backs come first). A path without rows that meets the bound is the optimum of the bounded
@@ -376,6 +379,8 @@ class _Run:
         self.safety_offset = o_p
         self.watch = watch
         self.deadline = deadline
+        self.t0 = time.perf_counter()
+        self.curvature_deadline = math.inf
         self.extra = None
         if options.intervals == "length" and corridor.q > 1:
             d = options.degree
@@ -502,6 +507,10 @@ class _Run:
             self.curvature_notes.append("degree 1: its corners cannot be bounded")
             return found
         self.best = found
+        now = time.perf_counter()
+        # after the first repair the attempts (homotopy steps, graded intervals) rarely
+        # succeed (3 of 80 random pairs on three maps) and each costs several first solves
+        self.curvature_deadline = now + self.options.curvature_budget * (now - self.t0)
         if self._bent_at_legs(found):
             # the honoured heading legs themselves bend too much: one repair, no more (the
             # legs' rows fix the first and last control points' directions and lengths, and
@@ -511,6 +520,8 @@ class _Run:
         got = self._repair(found, last=False)
         if got is not None:
             return self._use(got)
+        if not self._curvature_time():
+            return self._least()
         method, legs = found.method, found.problem.heading_legs
         q = self.corridor.q
         extra = None
@@ -527,8 +538,20 @@ class _Run:
             self.best = got
         if self._meets(got):
             return self._use(got)
+        if not self._curvature_time():
+            return self._least()
         fixed = self._repair(got, last=True)
         return self._least() if fixed is None else self._use(fixed)
+
+    def _curvature_time(self) -> bool:
+        """Time is left for another curvature attempt (``PathOptions.curvature_budget``);
+        noted when not."""
+        if time.perf_counter() < self.curvature_deadline:
+            return True
+        note = "curvature attempts stopped: their time budget is spent"
+        if note not in self.curvature_notes:
+            self.curvature_notes.append(note)
+        return False
 
     def _bent_at_legs(self, found: _Found) -> bool:
         """An interval above the bound touches the departure points of an honoured heading."""
@@ -574,6 +597,8 @@ class _Run:
         ratio = base.curvature / self.kappa
         current = base
         for i in range(1, HOMOTOPY_STEPS + 1):
+            if not self._curvature_time():
+                return None
             target = self.kappa * ratio ** ((HOMOTOPY_STEPS - i) / HOMOTOPY_STEPS)
             final = i == HOMOTOPY_STEPS
             got = self._repair_to(current, target if not final else self.kappa, last and final)
