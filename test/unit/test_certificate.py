@@ -3,7 +3,7 @@ returned."""
 
 import numpy as np
 import pytest
-from path_cases import rung_map, sequence
+from path_cases import queries, rung_map, sequence
 
 from polytope_planner.errors import CertificateError
 from polytope_planner.path.certificate import certify_path
@@ -58,3 +58,38 @@ def test_certificate_catches_bad_paths():
     )
     with pytest.raises(CertificateError, match="outside polytopes"):
         certify_path(bad, 3, forged, slots, s, g)
+
+
+def test_clearance_tolerance_is_one_cell_on_contour_maps_and_1_mm_on_exact_maps():
+    import shapely
+
+    from polytope_planner.maps.builder import build_polytope_map
+    from polytope_planner.maps.mapgen import demo_map
+    from polytope_planner.options import MapBuildOptions
+    from polytope_planner.path.certificate import CLEARANCE_TOL
+    from polytope_planner.sequence import find_sequence
+    from polytope_planner.testing.exact_free_space import obstacle_squares
+
+    assert CLEARANCE_TOL == 1e-3
+    grid = demo_map()
+    s, g = (1.0, 1.0), (8.5, 6.4)
+    for mode, tol in (("contours", grid.resolution), ("exact", 1e-3)):
+        pm = build_polytope_map(grid, MapBuildOptions(safety_offset=0.2, free_space=mode))
+        path = plan_path(pm, find_sequence(pm, s, g), grid)
+        assert path.certificate.required_clearance == pytest.approx(0.2 - tol), mode
+        assert path.min_clearance >= 0.2 - tol - 1e-9
+    # exact map: the paths keep o_p from every obstacle square, measured with shapely on
+    # their dense samples (independent of grid.clearance and of the certificate)
+    squares = obstacle_squares(grid.occupied)
+    for seq in queries(pm, 6, 3):
+        got = plan_path(pm, seq, grid)
+        cells = grid.world_to_cells(got.points)
+        d = shapely.distance(squares, shapely.points(cells)) * grid.resolution
+        assert d.min() >= 0.2 - 1e-6
+    # a check that asks 2 mm more than the path has fails at 1 mm, passes at one cell
+    cor = build_corridor(pm, find_sequence(pm, s, g).indices)
+    args = (path.bezier_points, path.degree, cor, path.interval_slots, path.points[0])
+    more = path.min_clearance + 2e-3
+    with pytest.raises(CertificateError, match="tolerance 0.0010 m"):
+        certify_path(*args, path.points[-1], grid=grid, safety_offset=more, clearance_tol=1e-3)
+    certify_path(*args, path.points[-1], grid=grid, safety_offset=more)

@@ -11,8 +11,11 @@ and the goal (within 1e-9 m):
    ``S_k ∪ S_{k+1}`` within ``union_tol``. This follows from 1. because ``X_k ⊂ S_k ∪ S_{k+1}``;
    it is checked anyway, as an independent guard on the geometry.
 3. **clearance** (when a grid is given): the same samples, spaced at most half a cell apart,
-   have ``grid.clearance >= safety_offset - resolution`` (the polytopes keep ``o_p`` from the
-   obstacles of the grid, up to one cell of rasterisation).
+   have ``grid.clearance >= safety_offset - clearance_tol``: the exact distance to the
+   obstacle cell squares. On a polytope map of the exact free space (``free_space: exact``)
+   the polytopes keep ``o_p`` itself and ``clearance_tol`` is :data:`CLEARANCE_TOL` (1 mm); on
+   a contour map (``free_space: contours``) they keep it up to one cell of rasterisation and
+   ``clearance_tol`` is one cell.
 4. **headings** (when given): the curve's end tangents, along ``b_1 - b_0`` and
    ``b_nbar - b_{nbar-1}`` (the derivative at the ends), point along the honoured start /
    goal headings within ``heading_tol`` (1e-6 rad), with non-zero legs.
@@ -46,6 +49,7 @@ from .bspline import bernstein_matrix
 from .corridor import ConvexSet, Corridor
 
 __all__ = [
+    "CLEARANCE_TOL",
     "CONTAINMENT_TOL",
     "CURVATURE_TOL",
     "HEADING_TOL",
@@ -62,6 +66,9 @@ __all__ = [
 CONTAINMENT_TOL = 1e-9
 #: (m) check 2: a curve sample may be this far outside ``S_k ∪ S_{k+1}``
 UNION_TOL = 1e-7
+#: (m) check 3 on a polytope map of the exact free space: a sample may be this much closer
+#: than ``o_p`` to an obstacle cell square
+CLEARANCE_TOL = 1e-3
 #: (rad) check 4: an end tangent may be this far from its heading
 HEADING_TOL = 1e-6
 #: check 5: relative excess of the certified curvature over the claimed bound
@@ -148,6 +155,7 @@ def certify_path(
     heading_tol: float = HEADING_TOL,
     max_curvature: Optional[float] = None,
     curvature_tol: float = CURVATURE_TOL,
+    clearance_tol: Optional[float] = None,
 ) -> Tuple[Certificate, np.ndarray]:
     """Certify a path or raise :class:`CertificateError`.
 
@@ -159,8 +167,10 @@ def certify_path(
     slots : ``(m,)``: the sequence position whose extended polytope holds each interval.
     start, goal : the path's required end points.
     grid : the occupancy grid (its ``clearance`` and ``resolution``); None skips check 3.
-    safety_offset : ``o_p`` (m) the clearance must reach, less one cell; None or inf: the
-        clearance is measured only.
+    safety_offset : ``o_p`` (m) the clearance must reach, less ``clearance_tol``; None or
+        inf: the clearance is measured only.
+    clearance_tol : (m) check 3's tolerance: :data:`CLEARANCE_TOL` for a polytope map of the
+        exact free space; None: one cell (a contour map).
     tol, union_tol, heading_tol : tolerances of checks 1, 2 and 4.
     start_heading, goal_heading : (rad) headings the path claims to honour; None skips them.
     max_curvature : (1/m) a curvature bound the path claims to meet (check 5); None or inf
@@ -200,7 +210,8 @@ def certify_path(
     clear = np.zeros(0)
     if grid is not None:
         checks.append("clearance")
-        clear, min_clear, required = _check_clearance(pts, grid, res, safety_offset)
+        tol3 = res if clearance_tol is None else float(clearance_tol)
+        clear, min_clear, required = _check_clearance(pts, grid, tol3, safety_offset)
     cert = Certificate(
         containment_violation=cont,
         union_violation=union,
@@ -426,17 +437,17 @@ def _check_union(pts, interval, corridor: Corridor, slots: np.ndarray, union_tol
     return union
 
 
-def _check_clearance(pts, grid, res: float, safety_offset):
+def _check_clearance(pts, grid, tol: float, safety_offset):
     """3. ``(clearance of each sample, its minimum, the required clearance or nan)``."""
     clear = np.asarray(grid.clearance(pts), dtype=float)
     min_clear = float(clear.min())
     required = math.nan
     if safety_offset is not None and math.isfinite(float(safety_offset)):
-        required = float(safety_offset) - res
+        required = float(safety_offset) - tol
         if min_clear < required - 1e-9:
             i = int(np.argmin(clear))
             raise CertificateError(
-                "curve sample %s has clearance %.4f m < safety offset %.4f m - one cell "
-                "%.4f m" % (pts[i], min_clear, float(safety_offset), res)
+                "curve sample %s has clearance %.4f m < safety offset %.4f m - tolerance "
+                "%.4f m" % (pts[i], min_clear, float(safety_offset), tol)
             )
     return clear, min_clear, required

@@ -74,7 +74,13 @@ from ..errors import CertificateError, InvalidParameterError, InvalidPointError
 from ..options import INTERVALS, METHODS, SOLVERS, PathOptions, point
 from ..timing import Stopwatch
 from .bspline import bezier_arc_length, clamped_uniform_knots
-from .certificate import CURVATURE_TOL, Certificate, certify_path, interval_curvature
+from .certificate import (
+    CLEARANCE_TOL,
+    CURVATURE_TOL,
+    Certificate,
+    certify_path,
+    interval_curvature,
+)
 from .corridor import ConvexSetCache, Corridor, build_corridor
 from .curvature import CurvatureReference, reference_from_solution, resolve_max_curvature
 from .fallback import (
@@ -269,6 +275,8 @@ def plan_path(
     corridor = build_corridor(pmap, query.indices, query.portals, sets)
     watch.lap("corridor")
     run = _Run(corridor, query, grid, options, pmap.safety_offset, watch, deadline)
+    if (pmap.params or {}).get("free_space") == "exact":
+        run.clearance_tol = CLEARANCE_TOL  # the polytopes keep o_p itself
     order = attempt_order(options)
     found = None
     for i, (method, headings) in enumerate(order):
@@ -380,6 +388,7 @@ class _Run:
         self.watch = watch
         self.deadline = deadline
         self.t0 = time.perf_counter()
+        self.clearance_tol: Optional[float] = None  # certificate: one cell
         self.curvature_deadline = math.inf
         self.extra = None
         if options.intervals == "length" and corridor.q > 1:
@@ -671,7 +680,7 @@ class _Run:
         cert, _ = certify_path(
             Pb, problem.degree, self.corridor, problem.slots, problem.start, problem.goal,
             grid=self.grid, safety_offset=self.safety_offset, start_heading=hs,
-            goal_heading=hg, max_curvature=claim,
+            goal_heading=hg, max_curvature=claim, clearance_tol=self.clearance_tol,
         )  # fmt: skip
         if problem.degree == 1:  # the corners between the straight intervals
             from .certificate import max_curvature
