@@ -30,6 +30,7 @@ tol: 1.0e-09                # solver tolerance (IPOPT tol)
 margin: 1.0e-07             # half-spaces tightened by this against solver round-off, m
 heading_min_length: 0.25    # length of the first / last leg along a heading (about the turning radius), m
 intervals: length           # Bezier intervals: a fixed number per polytope, or in proportion to length (paper | length)
+weighting: route            # int |z'|^2 per interval weighted by the inverse of its share of the route (closer to the shortest path), or uniform (the paper's objective) (route | uniform)
 smoothing: 0.1              # curvature regulariser length l (0: the paper's objective), m
 # max_curvature:            # curvature bound, 1 / turning radius (None: 1 / safety_offset; inf: no bound), 1/m
 curvature_budget: 3.0       # curvature attempts after the first repair stop once the query has taken (1 + this) times as long as before them (inf: every attempt)

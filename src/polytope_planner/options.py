@@ -30,6 +30,7 @@ __all__ = [
     "DECOMPOSITIONS",
     "GOAL_OTHER_REGION",
     "INTERVALS",
+    "WEIGHTINGS",
     "FREE_SPACES",
     "JOIN_STYLES",
     "MAX_DEGREE",
@@ -71,6 +72,8 @@ METHODS = ("bezier_guarantee", "bezier_min", "bspline_guarantee")
 SOLVERS = ("ipopt", "ipm", "highs", "pyomo_ipopt", "pyomo_highs")
 #: ``PathOptions.intervals``
 INTERVALS = ("paper", "length")
+#: ``PathOptions.weighting``
+WEIGHTINGS = ("route", "uniform")
 #: ``PathOptions.degree`` range
 MIN_DEGREE, MAX_DEGREE = 1, 5
 
@@ -447,6 +450,14 @@ class PathOptions:
         _choice_of(INTERVALS),
         "Bezier intervals: a fixed number per polytope, or in proportion to length",
         choices=INTERVALS,
+        cli=False,
+    )
+    weighting: str = option(
+        "route",
+        _choice_of(WEIGHTINGS),
+        "int |z'|^2 per interval weighted by the inverse of its share of the route (closer to"
+        " the shortest path), or uniform (the paper's objective)",
+        choices=WEIGHTINGS,
         cli=False,
     )
     smoothing: float = option(

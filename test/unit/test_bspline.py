@@ -156,3 +156,27 @@ def test_arc_length_matches_dense_polyline(d, extra, seed):
     chord = np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
     assert L >= chord * (1 - 1e-9)
     assert L == pytest.approx(chord, rel=2e-4)
+
+
+@pytest.mark.parametrize("d", [1, 2, 3, 5])
+def test_weighted_cost_is_the_weighted_sum_of_the_interval_integrals(d):
+    from polytope_planner.path.bspline import weighted_cost_matrix
+
+    rng = np.random.default_rng(d)
+    n = d + 6
+    m = n - d
+    P = rng.normal(size=(n, 2))
+    w = rng.uniform(0.2, 3.0, m)
+    np.testing.assert_allclose(weighted_cost_matrix(n, d, np.ones(m)), bs.cost_matrix(n, d))
+    # dense midpoint quadrature of |z'|^2 on each interval, independently of the Gram matrix
+    total = 0.0
+    for j in range(m):
+        t = (j + (np.arange(4000) + 0.5) / 4000) / m
+        dz = bs.evaluate(P, d, t, der=1)
+        total += w[j] * np.mean(np.sum(dz**2, axis=1)) / m
+    got = float(np.einsum("ic,ij,jc->", P, weighted_cost_matrix(n, d, w), P))
+    assert got == pytest.approx(total, rel=1e-6)
+    with pytest.raises(InvalidParameterError):
+        weighted_cost_matrix(n, d, np.ones(m - 1))
+    with pytest.raises(InvalidParameterError):
+        weighted_cost_matrix(n, d, -np.ones(m))

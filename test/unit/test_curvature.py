@@ -373,9 +373,10 @@ def curvature_problems():
 
     pp.solve_problem = record
     try:
-        path = plan_path(
-            pm, seq, None, PathOptions(max_curvature=2.0, time_limit=SLOW, curvature_budget=ALL)
+        opts = PathOptions(
+            max_curvature=2.0, time_limit=SLOW, curvature_budget=ALL, weighting="uniform"
         )
+        path = plan_path(pm, seq, None, opts)
     finally:
         pp.solve_problem = original
     assert seen and path.curvature_ok

@@ -139,7 +139,7 @@ def test_smoothing_trades_a_little_length_for_curvature(d):
     seq = sequence(pm, range(8), s, g)
     out = {}
     for sm in (0.0, 0.1, 0.5):
-        opts = PathOptions(degree=d, smoothing=sm)
+        opts = PathOptions(degree=d, smoothing=sm, weighting="uniform")  # cost = objective
         path = plan_path(pm, seq, options=opts)
         check_path(path, seq, opts)
         P = path.control_points

@@ -39,6 +39,7 @@ __all__ = [
     "bezier_derivative_evaluate",
     "derivative_gram_matrix",
     "cost_matrix",
+    "weighted_cost_matrix",
     "smoothness_matrix",
     "bezier_arc_length",
 ]
@@ -224,6 +225,23 @@ def _gauss_legendre(k: int) -> Tuple[np.ndarray, np.ndarray]:
     return 0.5 * (x + 1.0), 0.5 * w
 
 
+def _gram(n: int, d: int, interval_weights=None) -> np.ndarray:
+    """``sum_j w_j int_{interval j} B_{i,d-1} B_{k,d-1} dt`` (all ``w_j = 1`` without
+    weights); arguments validated."""
+    m = n - d
+    x, w = _gauss_legendre(d)
+    t = ((np.arange(m)[:, None] + x[None, :]) / m).ravel()
+    wt = np.tile(w / m, m)
+    if interval_weights is not None:
+        wt = wt * np.repeat(interval_weights, d)
+    spans, N = basis_functions(t, n - 1, d - 1)
+    G = np.zeros((n - 1, n - 1))
+    cols = spans[:, None] - (d - 1) + np.arange(d)[None, :]
+    contrib = wt[:, None, None] * N[:, :, None] * N[:, None, :]
+    np.add.at(G, (cols[:, :, None], cols[:, None, :]), contrib)
+    return G
+
+
 @lru_cache(maxsize=512)
 def derivative_gram_matrix(n: int, d: int) -> np.ndarray:
     """Gram matrix ``G_ij = int_0^1 B_{i,d-1} B_{j,d-1} dt`` of the derivative basis.
@@ -234,17 +252,23 @@ def derivative_gram_matrix(n: int, d: int) -> np.ndarray:
     """
     d = options.degree(d)
     n = validate_count(n, d)
-    m = n - d
-    x, w = _gauss_legendre(d)
-    t = ((np.arange(m)[:, None] + x[None, :]) / m).ravel()
-    wt = np.tile(w / m, m)
-    spans, N = basis_functions(t, n - 1, d - 1)
-    G = np.zeros((n - 1, n - 1))
-    cols = spans[:, None] - (d - 1) + np.arange(d)[None, :]
-    contrib = wt[:, None, None] * N[:, :, None] * N[:, None, :]
-    np.add.at(G, (cols[:, :, None], cols[:, None, :]), contrib)
+    G = _gram(n, d)
     G.setflags(write=False)
     return G
+
+
+def weighted_cost_matrix(n: int, d: int, weights) -> np.ndarray:
+    """``H_w`` with ``sum_j w_j int_{interval j} |z'(t)|^2 dt = sum_c P_c^T H_w P_c``: the cost
+    of :func:`cost_matrix` with interval ``j`` weighted by ``weights[j]`` (``m = n - d``
+    positive weights; all ones give :func:`cost_matrix`)."""
+    d = options.degree(d)
+    n = validate_count(n, d)
+    wj = np.asarray(weights, dtype=float).reshape(-1)
+    if wj.size != n - d or not np.all(np.isfinite(wj)) or np.any(wj <= 0):
+        raise InvalidParameterError("interval weights: need %d positive numbers" % (n - d))
+    D = _difference_matrix(n, d)
+    H = D.T @ _gram(n, d, wj) @ D
+    return 0.5 * (H + H.T)
 
 
 @lru_cache(maxsize=512)

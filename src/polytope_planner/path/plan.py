@@ -417,7 +417,7 @@ class _Run:
         return legs
 
     def _build(
-        self, method: str, legs, extra=None, curvature=None, hold=None, x_guess=None
+        self, method: str, legs, extra=None, curvature=None, hold=None, x_guess=None, weighting=None
     ) -> PathProblem:
         o = self.options
         spec = ProblemSpec(
@@ -425,6 +425,7 @@ class _Run:
             method=method,
             margin=o.margin,
             smoothing=o.smoothing,
+            weighting=o.weighting if weighting is None else weighting,
             extra=extra,
             heading_legs=legs,
             curvature=curvature,
@@ -447,6 +448,7 @@ class _Run:
         kind: str = "",
         hold=None,
         x_guess=None,
+        weighting=None,
     ) -> Optional[_Found]:
         """Build, solve and certify ``method`` with ``legs`` within ``share`` of the time
         left; the certified solution, or None (the outcome is recorded either way). ``extra``
@@ -457,7 +459,7 @@ class _Run:
         extra = None if extra is None else tuple(int(e) for e in extra)
         headings = any(active_legs(legs))
         record = self._record if not kind else self._record_curvature
-        problem = self._build(method, legs, extra, curvature, hold, x_guess)
+        problem = self._build(method, legs, extra, curvature, hold, x_guess, weighting)
         if not kind:
             self.problem = problem
         lost = tuple(
@@ -540,7 +542,9 @@ class _Run:
             extra = (2 * d,)
         if extra is None or extra == found.extra:
             return self._least()
-        got = self.attempt(method, legs, 0.5, extra=extra, kind=GRADED)
+        # graded intervals already give short ones where the curve slows down: the paper's
+        # uniform weights (route weights would slow it down twice)
+        got = self.attempt(method, legs, 0.5, extra=extra, kind=GRADED, weighting="uniform")
         if got is None:
             return self._least()
         if got.curvature < self.best.curvature:
@@ -641,6 +645,7 @@ class _Run:
         got = self.attempt(
             base.method, base.problem.heading_legs, 1.0 if last else 0.5, extra=base.extra,
             curvature=ref, kind=CURVATURE_ROWS, hold=hold, x_guess=base.P,
+            weighting=base.problem.weighting,
         )  # fmt: skip
         if got is not None and got.curvature < self.best.curvature:
             self.best = got

@@ -43,10 +43,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import InvalidParameterError, InvalidPointError
-from ..options import DEFAULT_MARGIN, METHODS, choice, degree, number, point
+from ..options import DEFAULT_MARGIN, METHODS, WEIGHTINGS, choice, degree, number, point
 from ..timing import Stopwatch
 from .bezier_matrix import conversion_blocks, to_bezier
-from .bspline import cost_matrix, smoothness_matrix
+from .bspline import cost_matrix, smoothness_matrix, weighted_cost_matrix
 from .corridor import ConvexSet, Corridor, portal_crossings
 from .curvature import CurvatureReference, CurvatureRows, curvature_rows
 from .headings import (
@@ -63,7 +63,15 @@ __all__ = [
     "ProblemSpec",
     "algebraic_control_points",
     "build_problem",
+    "route_weights",
+    "ROUTE_WEIGHT_FLOOR",
 ]
+
+#: ``weighting: route``: an interval's share of the route counts as at least this fraction of
+#: the mean share (its weight at most 1 / this). Lower floors shorten the paths a little more
+#: but make more of them miss the curvature bound (20 pairs each on tb3_world,
+#: aws_small_house, aws_bookstore: 0.1 shortest, 0.6 as many bounded paths as no weights)
+ROUTE_WEIGHT_FLOOR = 0.6
 
 
 @dataclass(frozen=True)
@@ -78,6 +86,8 @@ class ProblemSpec:
     smoothing : (m, >= 0) the objective becomes ``int |z'|^2 + (smoothing / L_0)^2
         int |z''|^2`` (``L_0``: length of the polyline start, portal crossings, goal);
         :meth:`PathProblem.cost` stays ``int |z'|^2``. 0 is the paper's objective.
+    weighting : ``"uniform"`` (the paper's ``int |z'|^2``) or ``"route"`` (guarantee methods,
+        ``q >= 2``): interval ``j``'s ``int |z'|^2`` weighted by :func:`route_weights`.
     extra : (guarantee methods, ``q >= 2``) extra control points per polytope
         (:func:`~polytope_planner.path.layout.control_layout`), e.g. from
         :func:`~polytope_planner.path.layout.extra_points_by_length`; None is the paper's
@@ -102,6 +112,7 @@ class ProblemSpec:
     method: str = "bezier_guarantee"
     margin: float = DEFAULT_MARGIN
     smoothing: float = 0.0
+    weighting: str = "uniform"
     extra: Optional[Tuple[int, ...]] = None
     heading_legs: Tuple[Optional[HeadingLeg], Optional[HeadingLeg]] = (None, None)
     curvature: Optional[CurvatureReference] = None
@@ -112,6 +123,7 @@ class ProblemSpec:
         choice(self.method, "method", METHODS)
         object.__setattr__(self, "margin", number(self.margin, "margin", lo=0.0))
         object.__setattr__(self, "smoothing", number(self.smoothing, "smoothing", lo=0.0))
+        choice(self.weighting, "weighting", WEIGHTINGS)
         if self.curvature is not None:
             if not isinstance(self.curvature, CurvatureReference):
                 raise InvalidParameterError("curvature must be a CurvatureReference or None")
@@ -155,8 +167,9 @@ class PathProblem:
     solver's start then. ``heading_legs``: the imposed
     :class:`~polytope_planner.path.headings.HeadingLeg` pair (None entries: no heading; a leg
     without room among the control points is dropped, its ``length`` None).
-    ``smoothing_weight`` and ``H_objective``: the regulariser's weight and ``H + weight H2``
-    (the objective's matrix; ``H`` alone is the cost's). ``curvature``: the curvature rows
+    ``smoothing_weight`` and ``H_objective``: the regulariser's weight and ``H_w + weight H2``
+    (the objective's matrix, ``H_w`` the cost weighted by ``weighting``; ``H`` alone is the
+    cost's). ``curvature``: the curvature rows
     (:class:`~polytope_planner.path.curvature.CurvatureRows`, None without a bound), the last
     rows of ``A_in`` / ``b_in`` (not tightened); ``max_curvature``: the bound they meet (1/m,
     inf without). ``timings_ms``: the build steps ``cost``, ``constraints``, ``start_point``
@@ -195,6 +208,7 @@ class PathProblem:
     ineq_tight: Optional[np.ndarray] = None
     smoothing_weight: float = 0.0
     H_objective: Optional[np.ndarray] = None
+    weighting: str = "uniform"
     curvature: Optional[CurvatureRows] = None
     max_curvature: float = math.inf
     free: Optional[np.ndarray] = None
@@ -446,6 +460,7 @@ def algebraic_control_points(
     polyline=None,
     lam: float = 0.25,
     extra: Optional[Sequence[int]] = None,
+    inside: bool = True,
 ) -> np.ndarray:
     """The feasible point (25): ``P_1 = P_s``, ``P_n = P_f`` and ``d`` points in each ``T_k``.
 
@@ -455,6 +470,8 @@ def algebraic_control_points(
     (relative) interior of ``T_k``. Any such choice is a valid path (proof of Prop. 1). The
     ``extra[k]`` points of ``S_k`` (:func:`control_layout`) are spread on the segment
     ``x_{k-1} -> x_k`` (inside ``S_k``), pulled by ``lam / 2`` toward its vertex mean.
+    A point that round-off puts outside its set is replaced by the set's vertex mean unless
+    ``inside`` is False (the route of :func:`route_weights`, which need not be feasible).
     """
     q = corridor.q
     e = [0] * q if extra is None else list(extra)
@@ -468,12 +485,12 @@ def algebraic_control_points(
             for f in np.arange(1, e[k] + 1) / (e[k] + 1):
                 p = ends[k] + f * (ends[k + 1] - ends[k])
                 p = p + 0.5 * lam * (c - p)
-                pts.append(p if S.violation(p)[0] <= 0.0 else c)
+                pts.append(p if not inside or S.violation(p)[0] <= 0.0 else c)
         if k < q - 1:
             T = corridor.transitions[k]
             c = T.interior_point
             y = x[k] + lam * (c - x[k])
-            if T.violation(y)[0] > 0.0:  # crossing not on T_k's boundary (round-off): use c
+            if inside and T.violation(y)[0] > 0.0:  # off T_k by round-off: use c
                 y = c
             pts.extend([y] * d)
     pts.append(np.asarray(goal, dtype=float))
@@ -554,7 +571,10 @@ def build_problem(
     # their origin do not lose the cost and the rows to cancellation.
     origin = P_s.copy()
     free, held = _held(shape.n, spec.hold, P_s, P_f, origin)
-    objective = _objective(corridor, P_s, P_f, origin, shape.n, spec, polyline, free, held)
+    weights = None
+    if spec.weighting == "route" and corridor.q > 1 and spec.method != "bezier_min":
+        weights = route_weights(corridor, P_s, P_f, shape, spec, polyline)
+    objective = _objective(corridor, P_s, P_f, origin, shape.n, spec, polyline, free, held, weights)
     watch.lap("cost")
     rows = _constraints(corridor, P_s, P_f, origin, shape, blocks, spec, free, held)
     bend = None
@@ -587,6 +607,7 @@ def build_problem(
         heading_legs=shape.legs,
         curvature=bend,
         max_curvature=spec.curvature.kappa if bend is not None else math.inf,
+        weighting=spec.weighting,
         free=free,
         held=held,
         timings_ms=watch.timings(),
@@ -655,12 +676,33 @@ def _held(n: int, hold, P_s, P_f, origin) -> Tuple[np.ndarray, np.ndarray]:
     return np.flatnonzero(~keep), held
 
 
-def _objective(corridor, P_s, P_f, origin, n: int, spec: ProblemSpec, polyline, free, held) -> Dict:
+def route_weights(corridor, P_s, P_f, shape, spec, polyline) -> np.ndarray:
+    """``(m,)`` the interval weights of ``weighting: route``: ``mean(tau) / tau_j`` with
+    ``tau_j`` the length of interval ``j``'s Bézier control polygon on the layout's route
+    (the algebraic point (25) with ``lam = 0``: the points of ``T_k`` at the polyline's
+    crossing ``x_k``, the extra points on the polyline), at least
+    :data:`ROUTE_WEIGHT_FLOOR` of the mean."""
+    d = spec.degree
+    P0 = algebraic_control_points(
+        corridor, d, P_s, P_f, polyline, lam=0.0, extra=layout_extra(shape.layout), inside=False
+    )
+    set_departure_points(P0, P_s, P_f, shape.legs)
+    Pb = to_bezier(P0 - P_s, d)  # local frame: maps far from their origin
+    m = (Pb.shape[0] - 1) // d
+    seg = np.linalg.norm(np.diff(Pb, axis=0), axis=1).reshape(m, d).sum(axis=1)
+    floor = ROUTE_WEIGHT_FLOOR * max(seg.mean(), 1e-12)
+    tau = np.maximum(seg, floor)
+    return tau.mean() / tau
+
+
+def _objective(
+    corridor, P_s, P_f, origin, n: int, spec: ProblemSpec, polyline, free, held, weights=None
+) -> Dict:
     """The objective's fields of :class:`PathProblem` (over the free control points, in the
     local frame)."""
     d = spec.degree
     H = cost_matrix(n, d)
-    H_obj = H
+    H_obj = H if weights is None else weighted_cost_matrix(n, d, weights)
     weight = 0.0
     if spec.smoothing > 0 and d >= 2:
         # weight (l / L0)^2 with L0 the corridor's shortest length: the rounding radius of a
@@ -668,7 +710,7 @@ def _objective(corridor, P_s, P_f, origin, n: int, spec: ProblemSpec, polyline, 
         ends = np.vstack([P_s, portal_crossings(corridor, polyline), P_f])
         L0 = float(np.linalg.norm(np.diff(ends, axis=0), axis=1).sum())
         weight = (float(spec.smoothing) / max(L0, 1e-9)) ** 2
-        H_obj = H + weight * smoothness_matrix(n, d)
+        H_obj = H_obj + weight * smoothness_matrix(n, d)
     # sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c), B the held points
     B = np.setdiff1d(np.arange(n), free)
     HII = H_obj[np.ix_(free, free)]
