@@ -127,3 +127,69 @@ def test_a_45_degree_staircase_becomes_the_line_through_its_outer_corners():
     # every vertex of the simplified free ring is a vertex of the original
     orig = {tuple(p) for r in cr.rings for p in r.tolist()}
     assert all(tuple(p) in orig for p in free[0].tolist())
+
+
+@pytest.mark.parametrize("loss", [0.1, 0.4])
+def test_the_loss_bounded_simplification_still_only_grows_the_obstacles(loss):
+    from polytope_planner.maps.cracks import simplify_rings
+
+    rng = np.random.default_rng(3)
+    for occ in _random_masks(100, 13):
+        cr = crack_rings(occ)
+        protect = [rng.random(len(r)) < 0.1 for r in cr.rings]
+        out = simplify_rings(cr.rings, 1.5, push=0.5, protect=protect, radius=4.0, loss=loss)
+        for r0, r1, ccw, pr in zip(cr.rings, out, cr.ccw, protect):
+            if len(r1) < 3:
+                assert not ccw
+                continue
+            p0, p1 = shapely.Polygon(r0), shapely.Polygon(r1)
+            if not p0.is_valid:
+                continue
+            inner, outer = (p0, p1) if ccw else (p1, p0)
+            assert shapely.covers(shapely.buffer(outer, 1e-7), inner)
+            if len(r0) > 4 and r1 is not r0:  # simplified: the protected vertices kept
+                kept = {tuple(p) for p in r1.tolist()}
+                for p in r0[pr].tolist():
+                    assert tuple(p) in kept or p1.exterior.distance(shapely.Point(p)) < 1e-7
+
+
+def _wall_with_a_step():
+    occ = np.zeros((20, 60), bool)
+    occ[12:, :] = True
+    occ[11, 30:] = True  # a one-cell step: a concave corner at (30, 12)
+    return occ
+
+
+def test_a_wall_step_is_kept_when_the_eroded_loss_is_bounded():
+    from polytope_planner.maps.cracks import simplify_rings
+
+    occ = _wall_with_a_step()
+    cr = crack_rings(occ)
+    plain = simplify_rings(cr.rings, 1.5, push=0.5)
+    bounded = simplify_rings(cr.rings, 1.5, push=0.5, radius=4.0, loss=0.15)
+    for rings, want in [(plain, False), (bounded, True)]:
+        verts = {tuple(p) for r in rings for p in r.tolist()}
+        assert ((30.0, 12.0) in verts) is want  # the plain RDP cuts the step by a chord
+
+
+def test_a_45_degree_staircase_is_one_line_with_the_loss_bound_too():
+    from polytope_planner.maps.cracks import simplify_rings
+
+    occ = np.zeros((24, 24), bool)
+    for k in range(22):
+        occ[k, : k + 1] = True
+    cr = crack_rings(occ)
+    rings = simplify_rings(cr.rings, 1.5, push=0.5, radius=4.0, loss=0.1)
+    free = [r for r, c in zip(rings, cr.ccw) if not c]
+    assert len(free) == 1 and len(free[0]) < 10  # 44 staircase corners -> a line
+
+
+def test_rings_through_many_pinches_split_into_simple_rings():
+    rng = np.random.default_rng(2)
+    occ = rng.random((80, 80)) < 0.45  # many diagonal contacts
+    cr = crack_rings(occ)
+    for r in cr.rings:
+        key = {tuple(p) for p in r.tolist()}
+        assert len(key) == len(r)  # no vertex twice
+    free = free_polygons(occ)
+    assert shapely.symmetric_difference(shapely.union_all(free), _boxes(~occ)).area < 1e-9

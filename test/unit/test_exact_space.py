@@ -111,3 +111,125 @@ def test_the_polytope_map_of_the_exact_free_space_meets_every_invariant(seed):
     assert pmap.params["free_space"] == "exact"
     worst = check_all(pmap, grid, opts)  # convex, disjoint, portals, regions, clearance
     assert worst >= 0.2 / grid.resolution - 2e-5
+
+
+# ---------------------------------------------------------------------- coverage and passages
+def _measure(grid, offset=0.2):
+    """The regions' union checked against the independent bracket of the exact eroded free
+    space: (coverage low bound, passages lost with gaps of 1 mm allowed)."""
+    free = _check(grid, offset)
+    union = shapely.union_all(free.regions)
+    efs = E.exact_free_space(grid, offset)
+    lo, _ = E.coverage(union, efs)
+    lost = E.passages(union, efs, 0.001 / grid.resolution, min_area=4.0)
+    return lo, lost
+
+
+def _neck_grid(dx=8, dy=1):
+    """Two wall blocks across a 70 x 45 map, the corner of one ``(dx, dy)`` cells from the
+    facing corner of the other: the only way between the map's halves (at 0.05 m cells and
+    o_p = 0.2 m, (8, 1) leaves a passage of sqrt(65) - 8 = 0.062 cells = 3.1 mm)."""
+    occ = np.zeros((45, 70), bool)
+    occ[20:22, :30] = True  # corner (30, 22): its top right
+    occ[22 + dy : 24 + dy, 30 + dx :] = True  # corner (30 + dx, 22 + dy): bottom left
+    return GridMap(occ, np.zeros_like(occ), 0.05)
+
+
+def test_a_corner_corner_neck_of_3_mm_stays_open():
+    grid = _neck_grid()
+    lo, lost = _measure(grid)
+    assert lost.checked == 1  # the exact eroded free space is one piece ...
+    assert lost.split == 0 and lost.holes_lost == 0  # ... and so are the regions
+    assert lo > 0.995
+
+
+def test_the_neck_is_found_with_its_direction():
+    from polytope_planner.maps.cracks import crack_rings
+    from polytope_planner.maps.exact_space import necks
+
+    grid = _neck_grid()
+    cr = crack_rings(grid.occupied)
+    nk = necks(cr.rings, 4.0, 10.0, grid.occupied)
+    v = np.concatenate(cr.rings)
+    got = {(tuple(v[c].tolist()), round(a, 6)) for c, a in zip(nk.corner, nk.angle)}
+    ang = math.atan2(1, 8)
+    assert ((30.0, 22.0), round(ang, 6)) in got
+    assert ((38.0, 23.0), round(ang - math.pi, 6)) in got
+    # both corners and their ring neighbours are protected from the simplification
+    prot = np.concatenate(nk.protect)
+    for p in [(30.0, 22.0), (38.0, 23.0)]:
+        assert prot[np.all(v == p, axis=1)].all()
+    # with a reach below the corners' distance sqrt(65): no neck
+    wide = necks(cr.rings, 4.0, 8.05, grid.occupied)
+    assert len(wide.corner) == 0 and not np.concatenate(wide.protect).any()
+
+
+def test_a_closed_neck_stays_closed():
+    # corners 8 cells apart at o_p = 4 cells: the exact space is closed there (two pieces)
+    grid = _neck_grid(dx=8, dy=0)
+    lo, lost = _measure(grid)
+    assert lost.checked == 2 and lost.split == 0
+    assert lo > 0.995
+
+
+def test_a_room_pinched_to_the_outside_keeps_its_own_region():
+    # a room whose wall touches a free cell outside at a corner only (8-connected free space
+    # through a pinch): its obstacles are those inside it, not the wall's outer ring
+    occ = np.zeros((60, 60), bool)
+    occ[10:40, 10:40] = True
+    occ[12:38, 12:38] = False  # the room
+    # free cells in the wall on its diagonal: the room touches the outside at corners only
+    occ[10, 10] = occ[11, 11] = False
+    occ[25, 25] = True  # a pillar in the room
+    occ[:, 0] = True
+    grid = GridMap(occ, np.zeros_like(occ), 0.05)
+    lo, lost = _measure(grid)
+    assert lost.checked == 2 and lost.split == 0 and lost.holes_lost == 0
+    assert lo > 0.995
+
+
+def test_a_long_wall_with_a_step_is_not_cut_by_the_simplification():
+    occ = np.zeros((40, 80), bool)
+    occ[30:, :] = True
+    occ[29, 40:] = True  # a one-cell step half way
+    occ[:, 0] = occ[:, -1] = True
+    lo, lost = _measure(GridMap(occ, np.zeros_like(occ), 0.05))
+    assert lo > 0.998 and lost.split == 0
+
+
+@pytest.mark.parametrize("kind", ["house", "office"])
+def test_generated_slam_maps_are_covered_with_every_passage(kind):
+    from polytope_planner.maps.slamgen import slam_like_map
+
+    grid = slam_like_map(kind, seed=0)
+    if kind == "office":  # a corner of it (the full map takes a few seconds)
+        grid = GridMap(grid.occupied[:240, :360], grid.unknown[:240, :360], grid.resolution)
+    lo, lost = _measure(grid)
+    assert lo >= 0.995, lo
+    assert lost.split == 0 and lost.holes_lost == 0, lost
+
+
+def test_a_shared_map_with_a_pocket_behind_a_neck_keeps_it():
+    from conftest import shared_map_path
+
+    from polytope_planner.maps.gridmap import load_map_yaml
+
+    # aws_small_house: a pocket of 0.27 m^2 behind a 3 mm neck between two pillars' arcs
+    lo, lost = _measure(load_map_yaml(shared_map_path("aws_small_house")))
+    assert lo >= 0.995, lo
+    assert lost.split == 0 and lost.holes_lost == 0, lost
+
+
+def test_no_free_region_gives_the_same_message_in_both_modes():
+    from polytope_planner.errors import OffsetTooLargeError
+    from polytope_planner.maps.free_space import eroded_regions
+
+    occ = np.zeros((12, 12), bool)
+    occ[:, 0] = occ[:, -1] = occ[0, :] = occ[-1, :] = True
+    grid = GridMap(occ, np.zeros_like(occ), 0.05)
+    msgs = []
+    for f, mode in [(eroded_regions, "contours"), (exact_regions, "exact")]:
+        with pytest.raises(OffsetTooLargeError) as err:
+            f(grid, MapBuildOptions(safety_offset=0.5, free_space=mode))
+        msgs.append(str(err.value))
+    assert msgs[0] == msgs[1] and "safety_offset 0.5 m" in msgs[0]

@@ -22,7 +22,8 @@ are counter-clockwise around an obstacle and clockwise around free space.
 1
 """
 
-from typing import List, NamedTuple, Sequence
+import math
+from typing import List, NamedTuple, Optional, Sequence
 
 import cv2
 import numpy as np
@@ -134,12 +135,30 @@ def crack_rings(obst: np.ndarray) -> CrackRings:
     bounds = np.concatenate(([0], np.cumsum(counts)))
     xy = np.column_stack([cx, cy])
     rings = [xy[a:b] for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist())]
-    rings = [piece for r in rings for piece in _split_at_pinches(r)]
     pv = end[pinch]
     pinch_xy = np.unique((pv % stride - 1) + 1j * (pv // stride - 1))
-    first = np.array([r[0] for r in rings])
-    second = np.array([r[1] for r in rings])
-    area2 = np.array([_area2(r) for r in rings])
+    if len(pinch_xy):  # only a ring through a pinch vertex can pass a vertex twice
+        at_pinch = _member(cx + 1j * cy, pinch_xy)
+        split = np.bincount(rid[at_pinch], minlength=len(rings)) > 1
+        if split.any():
+            rings = [
+                piece
+                for r, sp in zip(rings, split.tolist())
+                for piece in (_split_at_pinches(r) if sp else [r])
+            ]
+    lens = np.array([len(r) for r in rings])
+    allv = np.concatenate(rings)
+    first_i = np.cumsum(lens) - lens
+    nxt_i = np.arange(len(allv)) + 1
+    nxt_i[first_i + lens - 1] = first_i
+    ring_of = np.repeat(np.arange(len(rings)), lens)
+    area2 = np.bincount(
+        ring_of,
+        weights=allv[:, 0] * allv[nxt_i, 1] - allv[nxt_i, 0] * allv[:, 1],
+        minlength=len(rings),
+    )
+    first = allv[first_i]
+    second = allv[first_i + 1]
     # the cells on either side of each ring's first edge: obstacle left, free right
     step = second - first
     ed = np.where(step[:, 0] > 0, 0, np.where(step[:, 1] > 0, 1, np.where(step[:, 0] < 0, 2, 3)))
@@ -156,28 +175,50 @@ def crack_rings(obst: np.ndarray) -> CrackRings:
     free = free_lab[rrow + 1, rcol + 1].astype(np.int64)
     pinched = np.zeros(len(rings), dtype=bool)
     if len(pinch_xy):
-        allv = np.concatenate(rings)
-        rid = np.repeat(np.arange(len(rings)), [len(r) for r in rings])
-        hit = np.isin(allv[:, 0] + 1j * allv[:, 1], pinch_xy)
-        pinched[np.unique(rid[hit])] = True
+        hit = _member(allv[:, 0] + 1j * allv[:, 1], pinch_xy)
+        pinched[ring_of[hit]] = True
     return CrackRings(rings, area2 > 0, obstacle, free, pinched)
 
 
+def _member(keys: np.ndarray, sorted_keys: np.ndarray) -> np.ndarray:
+    """``np.isin(keys, sorted_keys)`` for a sorted, non-empty array (complex keys)."""
+    pos = np.minimum(sorted_keys.searchsorted(keys), len(sorted_keys) - 1)
+    return sorted_keys[pos] == keys
+
+
 def _split_at_pinches(ring: np.ndarray) -> List[np.ndarray]:
-    """A ring that passes a pinch vertex twice, cut there into simple rings (each keeps the
-    obstacle on its left: the loop of a pocket comes out clockwise, a hole)."""
+    """A ring that passes a vertex twice (a pinch), cut there into simple rings (each keeps
+    the obstacle on its left: the loop of a pocket comes out clockwise, a hole). One pass
+    over the repeated vertices: the ring between two of them is a chunk; a chunk that starts
+    where an earlier chunk of the current path starts closes a loop."""
     key = np.ascontiguousarray(ring).view(np.complex128).ravel()
-    if len(np.unique(key)) == len(key):
+    order = np.argsort(key, kind="stable")
+    same = key[order[1:]] == key[order[:-1]]
+    if not same.any():
         return [ring]
-    seen = {}
-    for i, k in enumerate(key.tolist()):
-        if k in seen:
-            j = seen[k]
-            loop = ring[j:i]
-            rest = np.concatenate([ring[:j], ring[i:]])
-            return _split_at_pinches(_corners_only(loop)) + _split_at_pinches(_corners_only(rest))
-        seen[k] = i
-    return [ring]  # pragma: no cover - a duplicate is always found above
+    rep = np.zeros(len(key), dtype=bool)
+    rep[order[1:][same]] = rep[order[:-1][same]] = True
+    cut = np.nonzero(rep)[0]
+    # rotate so that the ring starts at a repeated vertex: every chunk starts at one
+    ring = np.roll(ring, -int(cut[0]), axis=0)
+    key = np.roll(key, -int(cut[0]))
+    cut = (cut - cut[0]).tolist() + [len(key)]
+    out: List[np.ndarray] = []
+    path: List[int] = []  # chunk numbers
+    start_of: dict = {}  # vertex key -> its position in path
+    for m in range(len(cut) - 1):
+        k = key[cut[m]]
+        j = start_of.get(k)
+        if j is not None:
+            loop = np.concatenate([ring[cut[c] : cut[c + 1]] for c in path[j:]])
+            out.append(_corners_only(loop))
+            for c in path[j:]:
+                start_of.pop(key[cut[c]], None)
+            del path[j:]
+        start_of[k] = len(path)
+        path.append(m)
+    out.append(_corners_only(np.concatenate([ring[cut[c] : cut[c + 1]] for c in path])))
+    return [r for r in out if len(r) >= 3]
 
 
 def _corners_only(ring: np.ndarray) -> np.ndarray:
@@ -264,7 +305,13 @@ def _repaired(polys, check) -> np.ndarray:
 
 
 def simplify_rings(
-    rings: Sequence[np.ndarray], eps: float, tol: float = 1e-9, push: float = 0.0
+    rings: Sequence[np.ndarray],
+    eps: float,
+    tol: float = 1e-9,
+    push: float = 0.0,
+    protect: Optional[Sequence[np.ndarray]] = None,
+    radius: float = 0.0,
+    loss: float = math.inf,
 ) -> List[np.ndarray]:
     """Ramer-Douglas-Peucker on closed rings, one-sided: every ring only grows its obstacle.
 
@@ -280,6 +327,15 @@ def simplify_rings(
     recursion, vectorised by rounds). Rings of 3 vertices or fewer are kept as they are; a
     ring that the result would not enclose (a chord cutting across another part of a thin,
     bent ring) is kept too.
+
+    ``protect`` (per ring, a boolean per vertex) marks vertices that are always kept where
+    they are (the narrow passages of the free space): the chords next to them are not
+    pushed. With ``radius > 0`` a chord is also split where the
+    free space eroded by ``radius`` would lose more than ``loss`` (cells) by it: the chord's
+    offset is compared with the discs of radius ``radius`` around the skipped vertices and
+    the midpoints of the skipped edges (:func:`_eroded_loss`), so a staircase (outer corners
+    a cell or two apart) still becomes one line, but a long wall with a one-cell step or a
+    shallow staircase (runs longer than about ``sqrt(2 radius loss)``) is kept.
     """
     out = [np.asarray(r, dtype=float) for r in rings]
     todo = [k for k, r in enumerate(out) if len(r) > 4]
@@ -295,6 +351,10 @@ def simplify_rings(
     first = offs[:-1]
     keep = np.zeros(len(xy), dtype=bool)
     keep[first] = keep[first + lens // 2] = True
+    guard = np.zeros(len(xy), dtype=bool)
+    if protect is not None:
+        guard = np.concatenate([np.asarray(protect[k], dtype=bool) for k in todo])
+        keep |= guard
     key = np.stack([ring_of.astype(float), xy[:, 0], xy[:, 1]], axis=1)
     order = np.lexsort((key[:, 2], key[:, 1], key[:, 0]))
     same = np.all(key[order[1:]] == key[order[:-1]], axis=1)
@@ -333,7 +393,21 @@ def simplify_rings(
         # distance to the chord segment (not its line) bounds the loss by eps
         t = np.clip((q[:, 0] * d[:, 0] + q[:, 1] * d[:, 1]) / (L * L), 0.0, 1.0)
         off = np.hypot(q[:, 0] - t * d[:, 0], q[:, 1] - t * d[:, 1])
-        viol = np.maximum(right - max(tol, push), off - eps)
+        # no push next to a protected vertex: it stays where it is
+        ia = rbase + (a - rbase) % rlen
+        ib = rbase + (b - rbase) % rlen
+        slack = np.where(guard[ia] | guard[ib], tol, max(tol, push))
+        v_push = right - slack[span]
+        viol = np.maximum(v_push, off - eps)
+        if radius > 0 and math.isfinite(loss):
+            along = (q[:, 0] * d[:, 0] + q[:, 1] * d[:, 1]) / L
+            lost = _eroded_loss(span, along, right, L, radius)
+            worst = np.full(len(a), -np.inf)
+            np.maximum.at(worst, span, viol)
+            # split where the plain rule would (the vertex farthest out, else the farthest
+            # in), and a span that only loses too much at its worst loss
+            only_loss = (worst <= 0)[span]
+            viol = np.where(only_loss, lost - loss, viol)
         worst = np.full(len(a), -np.inf)
         np.maximum.at(worst, span, viol)
         bad = worst > 0
@@ -381,6 +455,43 @@ def simplify_rings(
         if fine[j]:
             out[k] = simple[j]
     return out
+
+
+def _eroded_loss(span, along, right, L, r) -> np.ndarray:
+    """Per skipped vertex (grouped by ``span``, in ring order): an estimate of how far the
+    chord's offset by ``r`` lies inside the offset of the skipped part of the ring, at the
+    vertex and at the midpoints of its two edges (cells).
+
+    In chord coordinates (``along`` the chord, depth ``h`` into the obstacle after the chord
+    is pushed out past the vertices ``right`` of it), the offset of the ring at ``t`` is the
+    envelope of the discs around its points: the loss is ``min_s h(s) + r - sqrt(r^2 -
+    (t - s)^2)``, here over the vertex, its neighbours (the chord's ends for the first and
+    last) and the edge midpoints nearby.
+    """
+    n_span = int(span[-1]) + 1 if len(span) else 0
+    shift = np.zeros(n_span)
+    np.maximum.at(shift, span, right)
+    h = shift[span] - right  # depth into the obstacle, >= 0
+    first = np.concatenate(([True], span[1:] != span[:-1]))
+    last = np.concatenate((span[1:] != span[:-1], [True]))
+    # the neighbours in ring order, the chord's ends (depth = shift) at the span's ends
+    tp = np.where(first, 0.0, np.roll(along, 1))
+    hp = np.where(first, shift[span], np.roll(h, 1))
+    tn = np.where(last, L[span], np.roll(along, -1))
+    hn = np.where(last, shift[span], np.roll(h, -1))
+    r2 = r * r
+
+    def disc(tc, hc, t):
+        x2 = (t - tc) ** 2
+        return np.where(x2 < r2, hc + r - np.sqrt(np.maximum(r2 - x2, 0.0)), np.inf)
+
+    at_v = np.minimum(h, np.minimum(disc(tp, hp, along), disc(tn, hn, along)))
+    # the edge into the vertex and the edge out of it
+    tm, hm = 0.5 * (tp + along), 0.5 * (hp + h)
+    m_in = np.minimum.reduce([hm, disc(tp, hp, tm), disc(along, h, tm), disc(tn, hn, tm)])
+    tm, hm = 0.5 * (along + tn), 0.5 * (h + hn)
+    m_out = np.minimum.reduce([hm, disc(along, h, tm), disc(tn, hn, tm), disc(tp, hp, tm)])
+    return np.maximum.reduce([at_v, m_in, m_out])
 
 
 def _crossing_spans(cand, a, b, n, rlen, rbase, xy, etree, ring_of, edge_pos) -> np.ndarray:

@@ -5,70 +5,406 @@ exactly), grown by a disc of radius ``r = o_p``; everything outside the map is a
 The result is inside that exact eroded free space (every point at least ``r`` from every
 obstacle square, up to floating point) and close to it:
 
-1. *contours*: the crack rings of the obstacle mask (obstacle on the left);
+1. *contours*: the crack rings of the obstacle mask (obstacle on the left), and the *necks*
+   of the free space (:func:`necks`): pairs of obstacle features (corner-corner,
+   corner-edge) that face each other a little more than ``2 r`` apart, where the eroded free
+   space is a narrow passage;
 2. *rdp*: one-sided Ramer-Douglas-Peucker (:func:`~polytope_planner.maps.cracks.
    simplify_rings`): chords may only move into the free space, by at most ``eps``; a
-   staircase becomes the line through its outer corners;
-3. *offset*: the free regions' outer rings shrunk and the obstacle rings grown by ``r`` with
-   bevel joins, so that every straight side is offset exactly;
-4. *caps*: at each convex obstacle corner (a left turn of a ring) the bevel cuts the disc;
-   a fan of tangents of the circle (the arc approximated from outside, at most ``arc_tol``
-   beyond it) covers it;
-5. *difference* and *clean* as in :mod:`~polytope_planner.maps.free_space`.
+   staircase becomes the line through its outer corners. The tolerance adapts: the vertices
+   at necks are kept (no simplification there), and a chord whose offset would lose more than
+   ``LOSS_CELLS`` of the eroded free space (a long wall with a one-cell step, a shallow
+   staircase, a concave corner) is split;
+3. *polygons*: at each convex obstacle corner (a left turn of a ring) a tiny fan of
+   tangents of a circle of radius ``FAN_CELLS`` (:func:`_fanned`); at a neck one tangent is
+   perpendicular to the neck, so that the passage keeps its exact width there;
+4. *offset*: the free regions' outer rings shrunk and the obstacle rings grown by ``r`` with
+   mitre joins: every straight side is offset exactly, and each fan becomes the cap of its
+   corner, the tangents of the circle of radius ``r + FAN_CELLS`` (the arc approximated from
+   outside, at most ``arc_tol`` beyond it, as :func:`caps`);
+5. *difference*: each free region (a clockwise ring) minus the grown obstacles inside it,
+   and *clean* as in :mod:`~polytope_planner.maps.free_space`.
 
 Cell units, as :func:`~polytope_planner.maps.free_space.eroded_regions` (same result type).
 """
 
 import math
-from typing import Optional
+from typing import List, NamedTuple, Optional, Sequence
 
 import numpy as np
 import shapely
 
-from ..errors import OffsetTooLargeError
 from ..options import MapBuildOptions
 from ..timing import Stopwatch
 from .cracks import crack_rings, simplify_rings
-from .free_space import CellFreeSpace, _clean, _threshold, disjoint_subset_union
+from .free_space import CellFreeSpace, _clean, _threshold, no_region_error, subtract_owned
 from .gridmap import GridMap
 
-__all__ = ["exact_regions", "caps"]
+__all__ = ["Necks", "exact_regions", "caps", "loss_bound", "necks"]
 
 #: one-sided simplification: chords move at most this far into the free space (cells); 1.5
 #: cells turn staircases of any slope into lines through their outer corners
 SIMPLIFY_CELLS = 1.5
 #: chords may pass this far outside skipped vertices and are then moved out (cells)
 PUSH_CELLS = 0.5
+#: a chord may lose at most this much of the eroded free space (cells, estimated): this share
+#: of the map's mean free width (eroded free area / obstacle boundary length), within
+#: ``[LOSS_MIN_CELLS, SIMPLIFY_CELLS]``; narrow maps keep their walls' details, open ones
+#: (whose walls hold little of the area) simplify more
+LOSS_SHARE = 0.02
+LOSS_MIN_CELLS = 0.1
+#: the radius of the tiny tangent fans put at convex corners before the mitre offset (cells)
+FAN_CELLS = 1e-4
+#: mitre limit of the offsets (the fans' corners turn by less than 30 degrees)
+MITRE_LIMIT = 10.0
+#: angles (radians) within this of a cone's edge count as inside it
+_ANGLE_TOL = 1e-9
+
+
+class Necks(NamedTuple):
+    """The necks of a set of rings (see :func:`necks`)."""
+
+    protect: List[np.ndarray]  # per ring: a boolean per vertex, kept by the simplification
+    corner: np.ndarray  # (k,) global vertex index (rings stacked) of a convex corner ...
+    angle: np.ndarray  # (k,) ... and the direction (radians) of the neck from it
+
+
+def _ring_frames(rings: Sequence[np.ndarray]):
+    """Stacked vertices of ``rings`` with, per vertex, the previous and next vertex index,
+    the right normals of the edges into and out of it and its turn (> 0: left)."""
+    lens = np.array([len(r) for r in rings], dtype=np.int64)
+    v = np.concatenate(rings).astype(float)
+    start = np.repeat(np.cumsum(lens) - lens, lens)
+    pos = np.arange(len(v)) - start
+    ln = np.repeat(lens, lens)
+    prv = start + (pos - 1) % ln
+    nxt = start + (pos + 1) % ln
+    e_in = v - v[prv]
+    e_out = v[nxt] - v
+    turn = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
+    return v, prv, nxt, e_in, e_out, turn
+
+
+def _unit_normals(e):
+    n = np.column_stack([e[:, 1], -e[:, 0]])
+    return n / np.maximum(np.hypot(n[:, 0], n[:, 1]), 1e-300)[:, None]
+
+
+def _obstacle_ahead(obst: np.ndarray, p: np.ndarray, bis: np.ndarray, reach: float):
+    """Per convex corner ``p`` (lattice points) with its cone's bisector ``bis`` (a diagonal):
+    whether an obstacle cell (or the outside) lies in the square of side ``reach`` + 1 in
+    front of it, the cells along its two sides included but not its own corner cell."""
+    h, w = obst.shape
+    k = int(math.ceil(reach)) + 1
+    pad = np.ones((h + 2 * k, w + 2 * k), dtype=np.int32)
+    pad[k:-k, k:-k] = obst
+    S = np.zeros((pad.shape[0] + 1, pad.shape[1] + 1), dtype=np.int64)
+    S[1:, 1:] = pad.cumsum(0).cumsum(1)
+    sx = np.where(bis[:, 0] > 0, 1, -1)
+    sy = np.where(bis[:, 1] > 0, 1, -1)
+    px = np.rint(p[:, 0]).astype(np.int64) + k
+    py = np.rint(p[:, 1]).astype(np.int64) + k
+
+    def box(x0, x1, y0, y1):  # cells [x0, x1) x [y0, y1) of pad, any order of the ends
+        xa, xb = np.minimum(x0, x1), np.maximum(x0, x1)
+        ya, yb = np.minimum(y0, y1), np.maximum(y0, y1)
+        xa, xb = np.clip(xa, 0, pad.shape[1]), np.clip(xb, 0, pad.shape[1])
+        ya, yb = np.clip(ya, 0, pad.shape[0]), np.clip(yb, 0, pad.shape[0])
+        return S[yb, xb] - S[ya, xb] - S[yb, xa] + S[ya, xa]
+
+    # the quadrant's cells start at the corner (x >= px for sx > 0, x < px for sx < 0)
+    qx0 = np.where(sx > 0, px, px)
+    qx1 = px + sx * k
+    qy0 = py
+    qy1 = py + sy * k
+    # one more column (row) on the far side of each side line
+    ex = np.where(sx > 0, px - 1, px + 1)
+    ey = np.where(sy > 0, py - 1, py + 1)
+    n = box(qx0, qx1, qy0, qy1) + box(ex, qx0, qy0, qy1) + box(qx0, qx1, ey, qy0)
+    return n > 0
+
+
+def necks(
+    rings: Sequence[np.ndarray], r: float, reach: float, obst: Optional[np.ndarray] = None
+) -> Necks:
+    """The narrow passages of the free space around ``rings`` (obstacle on the left).
+
+    A neck is a pair of obstacle features that face each other across the free space at a
+    distance ``d`` with ``2 r < d < reach``: a vertex ``p`` and the nearest point ``q`` of an
+    edge, where the direction ``u`` from ``p`` to ``q`` is in ``p``'s cone (between the
+    normals of its two edges) and either ``q`` is inside the edge with ``p`` straight in front
+    of it, or ``q`` is a vertex whose cone holds ``-u``. These are where the eroded free
+    space is at most ``reach - 2 r`` wide. The vertices of both features and their ring
+    neighbours are protected; at a convex corner whose neck is oblique, the neck's direction
+    is returned (the caps put a tangent there).
+
+    Only convex corners can face a feature that way; with the obstacle mask ``obst`` (rows,
+    cols; the rings' grid) only those with an obstacle cell in the square of side ``reach``
+    in front of them (an integral image) are looked at.
+    """
+    n_rings = len(rings)
+    lens = [len(x) for x in rings]
+    protect = [np.zeros(n, dtype=bool) for n in lens]
+    none = Necks(protect, np.zeros(0, dtype=np.int64), np.zeros(0))
+    ok = [n >= 3 for n in lens]
+    if not any(ok) or reach <= 2 * r:
+        return none
+    v, prv, nxt, e_in, e_out, turn = _ring_frames(rings)
+    n_in, n_out = _unit_normals(e_in), _unit_normals(e_out)
+    bis = n_in + n_out
+    bis /= np.maximum(np.hypot(bis[:, 0], bis[:, 1]), 1e-300)[:, None]
+    cos_half = np.einsum("ij,ij->i", bis, n_in) - _ANGLE_TOL
+    cand = np.nonzero(turn > 0)[0]
+    if obst is not None and len(cand):
+        cand = cand[_obstacle_ahead(obst, v[cand], bis[cand], reach)]
+    if len(cand) == 0:
+        return none
+    edges = shapely.linestrings(np.stack([v, v[nxt]], axis=1))
+    tree = shapely.STRtree(edges)
+    pi, ei = tree.query(shapely.points(v[cand]), predicate="dwithin", distance=reach)
+    pi = cand[pi]
+    own = (ei == pi) | (ei == prv[pi])
+    pi, ei = pi[~own], ei[~own]
+    if len(pi) == 0:
+        return none
+    p = v[pi]
+    a = v[ei]
+    ab = v[nxt[ei]] - a
+    s = np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    s = np.clip(s, 0.0, 1.0)
+    q = a + s[:, None] * ab
+    pq = q - p
+    d = np.hypot(pq[:, 0], pq[:, 1])
+    near = (d > 2 * r) & (d < reach)
+    pi, ei, s, pq, d = pi[near], ei[near], s[near], pq[near], d[near]
+    u = pq / d[:, None]
+    facing = np.einsum("ij,ij->i", u, bis[pi]) >= cos_half[pi]
+    inner = (s > 1e-9) & (s < 1 - 1e-9)
+    # inside the edge: p straight in front of it (u against the edge's normal)
+    front = -np.einsum("ij,ij->i", u, n_out[ei]) >= 1 - 1e-9
+    qv = np.where(s >= 0.5, nxt[ei], ei)
+    back = -np.einsum("ij,ij->i", u, bis[qv]) >= cos_half[qv]
+    hit = facing & np.where(inner, front, back)
+    pi, ei, qv, u, inner = pi[hit], ei[hit], qv[hit], u[hit], inner[hit]
+    mark = np.zeros(len(v), dtype=bool)
+    mark[pi] = True
+    mark[ei[inner]] = mark[nxt[ei[inner]]] = True
+    mark[qv[~inner]] = True
+    grown = mark.copy()
+    grown[prv[mark]] = True
+    grown[nxt[mark]] = True
+    offs = np.concatenate(([0], np.cumsum(lens)))
+    protect = [grown[offs[k] : offs[k + 1]] for k in range(n_rings)]
+    # oblique necks at convex corners: a tangent perpendicular to the neck
+    ob = ~inner
+    corner = np.concatenate([pi[ob], qv[ob]])
+    ang = np.concatenate([np.arctan2(u[ob, 1], u[ob, 0]), np.arctan2(-u[ob, 1], -u[ob, 0])])
+    convex = turn[corner] > 0
+    corner, ang = corner[convex], ang[convex]
+    return Necks(protect, corner, ang)
+
+
+def _key(ring, xy, shape):
+    """Packed integer keys of ``(ring, lattice point)`` of a grid of ``shape`` (rows, cols);
+    -1 where a point is off the lattice."""
+    h, w = shape
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    ix = np.rint(xy).astype(np.int64)
+    on = np.all(ix == xy, axis=1)
+    key = (np.asarray(ring, dtype=np.int64) * (w + 3) + ix[:, 0] + 1) * (h + 3) + ix[:, 1] + 1
+    return np.where(on, key, -1)
+
+
+def _key_ring(key, shape):
+    h, w = shape
+    return key // (h + 3) // (w + 3)
+
+
+def _fans(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), scale=None):
+    """The tangent fans of the convex corners (left turns) of ``rings``: per corner the
+    points ``v + r n1``, the vertices of the tangents of the circle of radius ``r`` around
+    ``v`` (at most ``arc_tol`` beyond it) and ``v + r n2``. ``neck_dirs`` (packed corner key,
+    see :func:`_key`, -> directions in radians) adds a tangent at each given direction.
+
+    Returns ``(points, corner, ring, centre, ring_convex)``: the points (k, 2) with the
+    number of their corner (in ring order), per corner its ring and position, and per ring
+    whether every turn is a left turn (a convex ring)."""
+    lens = np.array([len(x) for x in rings], dtype=np.int64)
+    n_r = len(rings)
+    ok = lens >= 3
+    empty = (np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 2)))
+    none = np.zeros(0, np.int64)
+    if not ok.any():
+        return empty + (np.zeros(n_r, dtype=bool), none)
+    use = np.nonzero(ok)[0]
+    v, _, _, e_in, e_out, turn = _ring_frames([rings[k] for k in use.tolist()])
+    ring_of = np.repeat(use, lens[use])
+    convex_ring = np.zeros(n_r, dtype=bool)
+    n_left = np.bincount(ring_of, weights=(turn > 0).astype(float), minlength=n_r)
+    convex_ring[use] = n_left[use] == lens[use]
+    k = np.nonzero(turn > 0)[0]
+    if len(k) == 0:
+        return empty + (convex_ring, none)
+    step = 2.0 * math.acos(r / (r + arc_tol)) if r > 0 else math.pi
+    a1 = np.arctan2(e_in[k, 1], e_in[k, 0]) - math.pi / 2  # right normal, incoming
+    a2 = np.arctan2(e_out[k, 1], e_out[k, 0]) - math.pi / 2
+    sweep = np.mod(a2 - a1, 2 * math.pi)  # ccw from n1 to n2 (a left turn)
+    # sub-sweeps: a corner's sweep cut at its neck directions, each split into m equal
+    # tangent segments (a tangent at every cut)
+    lo = np.zeros(len(k))
+    hi = sweep.copy()
+    sub_corner = np.arange(len(k))
+    if neck_dirs:
+        keys = _key(ring_of[k], v[k], shape)
+        dk = np.array(sorted(neck_dirs), dtype=np.int64)
+        pos = np.minimum(np.searchsorted(dk, keys), len(dk) - 1)
+        hit = np.nonzero(dk[pos] == keys)[0]
+        if len(hit):
+            extra_lo: List[float] = []
+            extra_hi: List[float] = []
+            extra_c: List[int] = []
+            for c in hit.tolist():
+                cuts = sorted((y - a1[c]) % (2 * math.pi) for y in neck_dirs[int(keys[c])])
+                cuts = [x for x in cuts if 1e-9 < x < sweep[c] - 1e-9]
+                bounds = [0.0] + cuts + [float(sweep[c])]
+                extra_lo += bounds[:-1]
+                extra_hi += bounds[1:]
+                extra_c += [c] * (len(bounds) - 1)
+            plain = np.ones(len(k), dtype=bool)
+            plain[hit] = False
+            lo = np.concatenate([lo[plain], extra_lo])
+            hi = np.concatenate([hi[plain], extra_hi])
+            sub_corner = np.concatenate([np.nonzero(plain)[0], np.array(extra_c, np.int64)])
+            order = np.lexsort((lo, sub_corner))
+            lo, hi, sub_corner = lo[order], hi[order], sub_corner[order]
+    m = np.maximum(1, np.ceil((hi - lo) / step - 1e-12)).astype(np.int64)
+    half = (hi - lo) / (2 * m)
+    rr = r if scale is None else scale
+    R = rr / np.cos(half)
+    sid = np.repeat(np.arange(len(m)), m)
+    j = np.arange(len(sid)) - np.repeat(np.cumsum(m) - m, m)
+    ang_arc = a1[sub_corner][sid] + lo[sid] + (2 * j + 1) * half[sid]
+    rad_arc = R[sid]
+    c_arc = sub_corner[sid]
+    # the two end points of every corner (on the offset edges), before and after its arc
+    nc = len(k)
+    ang = np.concatenate([a1, ang_arc, a1 + sweep])
+    rad = np.concatenate([np.full(nc, rr), rad_arc, np.full(nc, rr)])
+    cid = np.concatenate([np.arange(nc), c_arc, np.arange(nc)])
+    rank = np.concatenate([np.zeros(nc), 1 + np.arange(len(c_arc)), np.full(nc, 2 + len(c_arc))])
+    order = np.lexsort((rank, cid))
+    ang, rad, cid = ang[order], rad[order], cid[order]
+    pts = v[k][cid] + rad[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
+    return pts, cid, ring_of[k], v[k], convex_ring, k
+
+
+def _fanned(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0)):
+    """``rings`` with each convex corner (left turn) replaced by its tangent fan scaled to
+    the radius ``FAN_CELLS`` (:func:`_fans`): the ring moves out of its obstacle by at most
+    ``FAN_CELLS / cos(half step)``, and its mitre offset by ``r`` has, at that corner, the
+    tangents of the circle of radius ``r + FAN_CELLS`` in the fan's directions (the offsets
+    of the fan's tiny edges), within ``arc_tol`` of it: a cap built by the buffer itself."""
+    lens = np.array([len(x) for x in rings], dtype=np.int64)
+    pts, cid, _, _, _, k = _fans(rings, r, arc_tol, neck_dirs, shape, scale=FAN_CELLS)
+    use = np.nonzero(lens >= 3)[0]
+    out = [np.asarray(x, dtype=float) for x in rings]
+    if len(k) == 0:
+        return out
+    v = np.concatenate([out[j] for j in use.tolist()])
+    ring_of = np.repeat(use, lens[use])
+    plain = np.ones(len(v), dtype=bool)
+    plain[k] = False
+    # the plain vertices, then each corner's fan in its place
+    vid = np.concatenate([np.nonzero(plain)[0], k[cid]])
+    rank = np.concatenate([np.zeros(int(plain.sum())), 1 + np.arange(len(cid))])
+    xy = np.concatenate([v[plain], pts])
+    order = np.lexsort((rank, vid))
+    xy, rid = xy[order], ring_of[vid[order]]
+    bounds = np.concatenate(([0], np.cumsum(np.bincount(rid, minlength=len(rings)))))
+    for j in use.tolist():
+        out[j] = xy[bounds[j] : bounds[j + 1]]
+    return out
+
+
+def _cap_polygons(rings, r: float, arc_tol: float):
+    """The cap polygons of the convex corners of ``rings`` (see :func:`caps`) and the ring
+    of each."""
+    pts, cid, c_ring, centre, _, _ = _fans(rings, r, arc_tol)
+    n_cap = len(c_ring)
+    if n_cap == 0:
+        return np.zeros(0, dtype=object), np.zeros(0, dtype=np.int64)
+    # a cap: its centre, then its fan
+    cc = np.concatenate([np.arange(n_cap), cid])
+    cp = np.concatenate([centre, pts])
+    order = np.argsort(cc, kind="stable")  # per cap the centre first
+    polys = shapely.polygons(shapely.linearrings(cp[order], indices=cc[order]))
+    return polys, c_ring
 
 
 def caps(rings, r: float, arc_tol: float):
     """Per ring, the cap polygons of its convex obstacle corners (left turns): the region
     between the bevel chord and the tangents of the circle of radius ``r`` around the
     corner, with segments short enough that they stay within ``arc_tol`` of the circle."""
-    step = 2.0 * math.acos(r / (r + arc_tol)) if r > 0 else math.pi
-    out = []
-    for ring in rings:
-        v = np.asarray(ring, dtype=float)
-        if len(v) < 3:
-            out.append([])
-            continue
-        e_in = v - np.roll(v, 1, axis=0)
-        e_out = np.roll(v, -1, axis=0) - v
-        turn = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-        polys = []
-        for k in np.nonzero(turn > 0)[0].tolist():
-            a1 = math.atan2(e_in[k, 1], e_in[k, 0]) - math.pi / 2  # right normal, incoming
-            a2 = math.atan2(e_out[k, 1], e_out[k, 0]) - math.pi / 2
-            sweep = (a2 - a1) % (2 * math.pi)  # ccw from n1 to n2 (a left turn)
-            m = max(1, int(math.ceil(sweep / step)))
-            half = sweep / (2 * m)
-            R = r / math.cos(half)
-            ang = a1 + (2 * np.arange(m) + 1) * half
-            pts = [v[k], v[k] + r * np.array([math.cos(a1), math.sin(a1)])]
-            pts += list(v[k] + R * np.column_stack([np.cos(ang), np.sin(ang)]))
-            pts.append(v[k] + r * np.array([math.cos(a2), math.sin(a2)]))
-            polys.append(shapely.Polygon(pts))
-        out.append(polys)
+    polys, owner = _cap_polygons(rings, r, arc_tol)
+    out: List[list] = [[] for _ in rings]
+    for p, o in zip(polys.tolist(), owner.tolist()):
+        out[o].append(p)
+    return out
+
+
+def loss_bound(rings, n_free: int, r: float) -> float:
+    """The largest loss of the eroded free space a chord may cause (cells): ``LOSS_SHARE``
+    of the mean free width ``(n_free - r P) / P``, ``P`` the length of the crack ``rings``,
+    within ``[LOSS_MIN_CELLS, SIMPLIFY_CELLS]``."""
+    perimeter = float(sum(np.abs(np.diff(x, axis=0, append=x[:1])).sum() for x in rings))
+    if perimeter <= 0:
+        return SIMPLIFY_CELLS
+    width = max(n_free - r * perimeter, 0.0) / perimeter
+    return float(min(max(LOSS_SHARE * width, LOSS_MIN_CELLS), SIMPLIFY_CELLS))
+
+
+def _shell_of(cr, shell_ring: np.ndarray) -> np.ndarray:
+    """Per ring of ``cr``: the candidate shell (an index into ``shell_ring``, the clockwise
+    rings kept as free regions) that it bounds or lies in, -1 for none. A shell's own ring
+    belongs to it; an obstacle ring to the innermost clockwise ring around it among those of
+    its free region (regions that touch at a pinch share a label but not their obstacles)."""
+    n = len(cr.rings)
+    out = np.full(n, -1, dtype=np.int64)
+    out[shell_ring] = np.arange(len(shell_ring))
+    cw = np.nonzero(~cr.ccw)[0]
+    obst = np.nonzero(cr.ccw)[0]
+    if len(obst) == 0:
+        return out
+    is_shell = np.full(n, -1, dtype=np.int64)
+    is_shell[shell_ring] = np.arange(len(shell_ring))
+    # clockwise rings per free label
+    lab = cr.free
+    n_cw = np.bincount(lab[cw], minlength=int(lab.max()) + 1)
+    only = np.zeros(len(n_cw), dtype=np.int64) - 1
+    single = cw[n_cw[lab[cw]] == 1]
+    only[lab[single]] = single
+    simple = n_cw[lab[obst]] == 1
+    out[obst[simple]] = is_shell[only[lab[obst[simple]]]]
+    hard = obst[~simple]
+    if len(hard):
+        # a point in the free cell right of each ring's first edge
+        first = np.array([cr.rings[k][0] for k in hard.tolist()])
+        second = np.array([cr.rings[k][1] for k in hard.tolist()])
+        e = second - first
+        e /= np.hypot(e[:, 0], e[:, 1])[:, None]
+        pt = 0.5 * (first + second) + 0.25 * np.column_stack([e[:, 1], -e[:, 0]])
+        multi = cw[n_cw[lab[cw]] > 1]
+        polys = shapely.polygons([shapely.linearrings(cr.rings[c][::-1]) for c in multi.tolist()])
+        tree = shapely.STRtree(polys)
+        pi, si = tree.query(shapely.points(pt), predicate="within")
+        same = lab[multi[si]] == lab[hard[pi]]
+        pi, si = pi[same], si[same]
+        best = np.full(len(hard), -1, dtype=np.int64)
+        if len(pi):  # the innermost: the smallest containing ring
+            area = shapely.area(polys)[si]
+            order = np.lexsort((-area, pi))  # per point, largest first: the last one wins
+            best[pi[order]] = multi[si[order]]
+        out[hard] = np.where(best >= 0, is_shell[np.maximum(best, 0)], -1)
     return out
 
 
@@ -86,58 +422,62 @@ def exact_regions(
     padded, n_free = _threshold(grid, prm["unknown_as_obstacle"])
     watch.lap("threshold")
     cr = crack_rings(padded[1:-1, 1:-1].astype(bool))
+    obst_mask = padded[1:-1, 1:-1].astype(bool)
+    reach = 2 * r + 2 * arc_tol + SIMPLIFY_CELLS + PUSH_CELLS + 1e-6
+    nk = necks(cr.rings, r, reach, obst_mask)
     watch.lap("contours")
-    rings = simplify_rings(cr.rings, SIMPLIFY_CELLS, push=PUSH_CELLS)
+    loss = loss_bound(cr.rings, n_free, r)
+    rings = simplify_rings(
+        cr.rings, SIMPLIFY_CELLS, push=PUSH_CELLS, protect=nk.protect, radius=r, loss=loss
+    )
     watch.lap("rdp")
-    shells, shell_reg, obst, obst_reg = [], [], [], []
-    for ring, ccw, reg in zip(rings, cr.ccw.tolist(), cr.free.tolist()):
-        if len(ring) < 3:
-            continue
-        if ccw:
-            obst.append(ring)
-            obst_reg.append(reg)
-        else:
-            lo, hi = ring.min(axis=0), ring.max(axis=0)
-            if (hi - lo).min() > 2 * r:
-                shells.append(ring[::-1])
-                shell_reg.append(reg)
+    big = np.array(
+        [
+            (not c) and len(x) >= 3 and float((x.max(axis=0) - x.min(axis=0)).min()) > 2 * r
+            for x, c in zip(rings, cr.ccw.tolist())
+        ],
+        dtype=bool,
+    )
+    shell_ring = np.nonzero(big)[0]
     regions = np.zeros(0, dtype=object)
-    if shells:
-        shell_p = np.array([shapely.Polygon(s) for s in shells], dtype=object)
-        obst_p = np.array([shapely.Polygon(o) for o in obst], dtype=object)
-        shell_reg = np.array(shell_reg)
-        obst_reg = np.array(obst_reg, dtype=np.int64)
+    if len(shell_ring):
+        owner = _shell_of(cr, shell_ring)
+        shape = obst_mask.shape
+        live = [x if o >= 0 and len(x) >= 3 else x[:0] for x, o in zip(rings, owner.tolist())]
+        # every convex corner gets a tiny tangent fan (with a tangent across each neck: the
+        # protected vertices are kept, so they are found by their coordinates); the mitre
+        # offsets turn the fans into the caps
+        neck_dirs = _neck_corners(cr.rings, nk, shape)
+        fan = _fanned(live, r, arc_tol, neck_dirs, shape)
+        obst = np.nonzero(cr.ccw & (owner >= 0) & np.array([len(x) >= 3 for x in rings]))[0]
+        shell_p = np.array([shapely.Polygon(fan[k][::-1]) for k in shell_ring], dtype=object)
+        obst_p = np.array([shapely.Polygon(fan[k]) for k in obst], dtype=object)
         watch.lap("polygons")
-        shrunk = shapely.buffer(shell_p, -r, join_style="bevel")
-        grown = shapely.buffer(obst_p, r, join_style="bevel")
-        cap = caps(rings, r, arc_tol)
-        cap_geoms = np.array([c for cs in cap for c in cs], dtype=object)
-        cap_reg = np.array(
-            [reg for cs, reg in zip(cap, cr.free.tolist()) for _ in cs], dtype=np.int64
-        )
+        kw = dict(join_style="mitre", mitre_limit=MITRE_LIMIT)
+        shrunk = shapely.buffer(shell_p, -r, **kw)
+        cuts = shapely.buffer(obst_p, r, **kw)
+        cut_shell = owner[obst]
         watch.lap("offset")
-        out = []
-        for k, sh in enumerate(shrunk):
-            if sh.is_empty:
-                continue
-            cut = [grown[obst_reg == shell_reg[k]], cap_geoms[cap_reg == shell_reg[k]]]
-            cut = np.concatenate([c for c in cut if len(c)]) if any(len(c) for c in cut) else []
-            if len(cut):
-                tree = shapely.STRtree(cut)
-                near = tree.query(sh, predicate="intersects")
-                if len(near):
-                    sh = shapely.difference(sh, disjoint_subset_union(cut[near]))
-            out.append(sh)
-        regions = np.array(out, dtype=object)
-        parts = shapely.get_parts(regions)
+        out = subtract_owned(shrunk, np.arange(len(shrunk)), cuts, cut_shell)
+        parts = shapely.get_parts(out[~shapely.is_empty(out)])
         regions = parts[shapely.get_type_id(parts) == 3]
         watch.lap("difference")
         regions = _clean(regions, min_region)
     watch.lap("clean")
     if len(regions) == 0:
-        raise OffsetTooLargeError(
-            "safety_offset %.4g m leaves no free region of at least %.4g m^2 "
-            "(resolution %.4g m, %d free cells)"
-            % (prm["safety_offset"], prm["min_region_area"], grid.resolution, n_free)
-        )
+        raise no_region_error(prm, grid, n_free)
     return CellFreeSpace(regions, n_free, 0, sum(len(x) for x in rings))
+
+
+def _neck_corners(orig, nk: Necks, shape) -> dict:
+    """Packed ``(ring, vertex)`` key (:func:`_key`) -> neck directions, for the neck corners
+    of ``nk`` (vertex indices into the stacked ``orig`` rings)."""
+    if len(nk.corner) == 0:
+        return {}
+    lens = np.array([len(x) for x in orig], dtype=np.int64)
+    ring_of = np.repeat(np.arange(len(orig)), lens)
+    keys = _key(ring_of[nk.corner], np.concatenate(orig)[nk.corner], shape)
+    out: dict = {}
+    for c, a in zip(keys.tolist(), nk.angle.tolist()):
+        out.setdefault(int(c), set()).add(round(a, 12))
+    return out

@@ -450,19 +450,7 @@ def _difference(outline: _Outline, off: _Offset) -> np.ndarray:
     """
     shrunk, grown = off.shrunk, off.grown
     sh_reg = outline.workspace_region
-    eroded = shrunk.copy()
-    if len(grown) and len(shrunk):
-        tree = shapely.STRtree(grown)
-        si, gi = tree.query(shrunk, predicate="intersects")
-        same = outline.obstacle_region[gi] == sh_reg[si]
-        si, gi = si[same], gi[same]
-        if len(si):
-            order = np.argsort(si, kind="stable")
-            si, gi = si[order], gi[order]
-            cuts = np.nonzero(np.concatenate(([True], si[1:] != si[:-1])))[0]
-            parts_idx = si[cuts]
-            obst = [_union(grown[g]) for g in np.split(gi, cuts[1:])]
-            eroded[parts_idx] = shapely.difference(shrunk[parts_idx], np.array(obst, dtype=object))
+    eroded = subtract_owned(shrunk, sh_reg, grown, outline.obstacle_region)
     band = off.band[sh_reg]
     sel = np.nonzero(shapely.is_geometry(band) & ~shapely.is_empty(eroded))[0]
     if len(sel):
@@ -546,12 +534,38 @@ def eroded_regions(
         regions = _clean(regions, cp.min_region_cells)
     watch.lap("clean")
     if len(regions) == 0:
-        raise OffsetTooLargeError(
-            "safety_offset %.4g m leaves no free region of at least %.4g m^2 "
-            "(resolution %.4g m, %d free cells)"
-            % (prm["safety_offset"], prm["min_region_area"], grid.resolution, n_free)
-        )
+        raise no_region_error(prm, grid, n_free)
     return CellFreeSpace(regions, n_free, rings.n_dropped, rings.n_vertices)
+
+
+def subtract_owned(shells, shell_owner, cuts, cut_owner):
+    """Each of ``shells`` minus the union of the ``cuts`` that intersect it and have the
+    same owner (``shell_owner[i] == cut_owner[j]``); a copy, the shells without a cut as
+    they are."""
+    out = shells.copy()
+    if len(cuts) and len(shells):
+        tree = shapely.STRtree(cuts)
+        si, ci = tree.query(shells, predicate="intersects")
+        same = np.asarray(cut_owner)[ci] == np.asarray(shell_owner)[si]
+        si, ci = si[same], ci[same]
+        if len(si):
+            order = np.argsort(si, kind="stable")
+            si, ci = si[order], ci[order]
+            brk = np.nonzero(np.concatenate(([True], si[1:] != si[:-1])))[0]
+            hit = si[brk]
+            united = [_union(cuts[g]) for g in np.split(ci, brk[1:])]
+            out[hit] = shapely.difference(shells[hit], np.array(united, dtype=object))
+    return out
+
+
+def no_region_error(prm: Dict, grid: GridMap, n_free: int) -> OffsetTooLargeError:
+    """The error of a safety offset that leaves no region (``prm``: the resolved options);
+    both free-space modes raise it."""
+    return OffsetTooLargeError(
+        "safety_offset %.4g m leaves no free region of at least %.4g m^2 "
+        "(resolution %.4g m, %d free cells)"
+        % (prm["safety_offset"], prm["min_region_area"], grid.resolution, n_free)
+    )
 
 
 def eroded_free_space(grid: GridMap, options: Optional[MapBuildOptions] = None) -> List:
