@@ -5,8 +5,10 @@ only discourage cusps (``intervals: length``, ``smoothing``).
 Per shared map: the start/goal pairs of `bench_path_planner.py` (drawn uniformly by area in
 the primary region, seed `1000 + map index`; pairs in a single polytope are skipped), each
 planned by `PolytopePlanner` (with the grid: clearance certificate) in every configuration;
-`before` is the previous default (no bound: `max_curvature: .inf`; `intervals: paper`,
-`smoothing: 0.1`), `bound` the new default (`1 / safety_offset`, 5 1/m at the maps' 0.2 m).
+`before` is the paper's layout and objective with the default smoothing (no bound:
+`max_curvature: .inf`; `intervals: paper`, `weighting: uniform`, `smoothing: 0.1`), `bound` the
+default (`1 / safety_offset`, 5 1/m at the maps' 0.2 m; `intervals: length`, `weighting:
+route`, `curvature_budget: 3`).
 Reported per configuration:
 
 - *turn*: the largest heading change within 0.05 m of arc (degrees; `max_heading_change`),
@@ -48,13 +50,17 @@ INF = float("inf")
 #: label -> PathOptions overrides
 CONFIGS = OrderedDict(
     [
-        ("before (no bound)", dict(max_curvature=INF)),
-        ("intervals: length", dict(max_curvature=INF, intervals="length")),
-        ("smoothing 0.3", dict(max_curvature=INF, smoothing=0.3)),
-        ("smoothing 1.0", dict(max_curvature=INF, smoothing=1.0)),
-        ("length + smoothing 0.3", dict(max_curvature=INF, intervals="length", smoothing=0.3)),
+        ("before (no bound)", dict(max_curvature=INF, intervals="paper", weighting="uniform")),
+        ("intervals: length", dict(max_curvature=INF, weighting="uniform")),
+        ("length + route weights", dict(max_curvature=INF)),
+        (
+            "smoothing 0.3",
+            dict(max_curvature=INF, intervals="paper", weighting="uniform", smoothing=0.3),
+        ),
+        ("length + smoothing 0.3", dict(max_curvature=INF, weighting="uniform", smoothing=0.3)),
+        ("bound, paper layout", dict(intervals="paper", weighting="uniform")),
         ("bound (default)", dict()),
-        ("bound, time limit 5 s", dict(time_limit=5.0)),
+        ("bound, every attempt, 5 s", dict(curvature_budget=INF, time_limit=5.0)),
     ]
 )
 BEFORE = "before (no bound)"

@@ -473,6 +473,14 @@ class PathOptions:
         "curvature bound, 1 / turning radius (None: 1 / safety_offset; inf: no bound)",
         "1/m",
     )
+    curvature_solver: str = option(
+        "ipm",
+        _solver,
+        "QP back-end of the curvature attempts (repairs without a known feasible point, graded"
+        " intervals)",
+        choices=SOLVERS,
+        cli=False,
+    )
     curvature_budget: float = option(
         3.0,
         _num(lo=0.0, allow_inf=True),

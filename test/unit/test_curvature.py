@@ -314,6 +314,20 @@ def test_the_curvature_budget_stops_the_attempts_after_the_first_repair():
     assert path.certificate.containment_violation <= 1e-9
 
 
+@pytest.mark.parametrize("solver", ["ipm", "ipopt"])
+def test_curvature_attempts_use_the_curvature_solver(solver):
+    pm = u_turn_map()
+    seq = find_sequence(pm, (0.5, 0.5), (2.5, 0.5))
+    opts = PathOptions(
+        max_curvature=2.0, time_limit=SLOW, curvature_budget=ALL, curvature_solver=solver
+    )
+    path = plan_path(pm, seq, None, opts)
+    check_bounded(path, 2.0)
+    assert path.record.attempts[0].solver == "ipopt"  # the path itself: ``solver``
+    tried = [a for a in path.record.curvature_attempts if a.solver is not None]
+    assert tried and all(a.solver == solver for a in tried)
+
+
 def test_the_result_mapping_has_the_curvature_fields():
     from polytope_planner.results import query_to_dict
 

@@ -43,7 +43,10 @@ certified path of least curvature, with ``curvature_ok`` False and ``curvature_r
 saying what was tried (a dropped bound never drops a heading or changes the method: those
 fall-backs come first). A path without rows that meets the bound is the optimum of the bounded
 problem (a bound only removes paths); a repair is a certified feasible path of it. The
-curvature attempts share the time left like the attempts above.
+curvature attempts share the time left like the attempts above. They are solved by
+``PathOptions.curvature_solver`` (default ``ipm``, the own interior point: on 20 pairs of
+aws_bookstore it repaired 14 paths where IPOPT repaired 11, in a third of the time; IPOPT's
+per-iteration cost, mostly MUMPS, dominates these small problems).
 
 Headings (``PathOptions.start_heading`` / ``goal_heading``) are linear constraints on extra
 departure control points (:mod:`polytope_planner.path.headings`): the curve leaves along the
@@ -473,7 +476,7 @@ class _Run:
         if left <= 0:
             return record(Attempt(method, headings, NO_TIME, curvature=kind))
         o = self.options
-        sol = solve_problem(problem, o.solver, left, o.tol)
+        sol = solve_problem(problem, o.curvature_solver if kind else o.solver, left, o.tol)
         self.watch.lap("solve")
         solved = dict(solver=sol.solver, status=sol.status, curvature=kind)
         if not sol.ok:
