@@ -85,6 +85,33 @@ def wedge_map(L=10.0):
     return pm, sequence(pm, (0, 1, 2), (-0.5, 0.0), (L + 0.5, 0.0))
 
 
+def fan_map(K=8, depth=1.0):
+    """A straight corridor through a fan of ``K`` thin triangles around the apex (0, 0) (as
+    around a rounded obstacle corner), between two quadrilaterals; every portal is a full
+    edge of both neighbours. The straight line y = -0.1 crosses the fan where it is
+    narrowest."""
+    A = np.array([0.0, 0.0])
+    B = [np.array([-depth + 2 * depth * i / K, -depth]) for i in range(K + 1)]
+    polys = [Polytope.from_vertices([(-3.0, -depth), B[0], A, (-3.0, 0.0)])]
+    polys += [Polytope.from_vertices([A, B[i], B[i + 1]]) for i in range(K)]
+    polys.append(Polytope.from_vertices([B[K], (3.0, -depth), (3.0, 0.0), A]))
+
+    def edge(poly, u, v):
+        V = poly.vertices
+        for e in range(len(V)):
+            w = V[(e + 1) % len(V)]
+            if {tuple(V[e]), tuple(w)} == {tuple(u), tuple(v)}:
+                return e
+        raise ValueError("no such edge")
+
+    portals = [
+        Portal(i, i + 1, A, B[i], edge(polys[i], A, B[i]), edge(polys[i + 1], A, B[i]))
+        for i in range(K + 1)
+    ]
+    pm = PolytopeMap(polys, portals, safety_offset=0.1)
+    return pm, sequence(pm, range(len(polys)), (-2.5, -0.1), (2.5, -0.1))
+
+
 def check_path(path, seq, options):
     """What every returned path must satisfy."""
     d = path.degree

@@ -11,6 +11,7 @@ from path_cases import (
     GUARANTEED,
     check_path,
     failing_solver,
+    fan_map,
     is_convex_ccw,
     queries,
     real_map,
@@ -326,3 +327,24 @@ def test_a_heading_without_room_skips_its_attempt():
     path = plan_path(pm, seq, options=PathOptions(start_heading=math.pi))
     assert [(a.method, a.headings) for a in path.record.attempts] == [("bezier_guarantee", False)]
     assert not path.start_heading_honoured and "dropped" in path.fallback_reason
+
+
+def test_route_weights_keep_the_curve_on_the_short_way_through_a_fan():
+    pm, seq = fan_map()
+    got = {}
+    for w in ("uniform", "route"):
+        opts = PathOptions(weighting=w, max_curvature=float("inf"))
+        path = plan_path(pm, seq, options=opts)
+        check_path(path, seq, opts)
+        got[w] = path
+    # the straight line is 5 m long; uniform weights spread the intervals of the fan's
+    # transition zones by going down where the triangles are wider
+    assert got["uniform"].length > 5.25 and got["uniform"].points[:, 1].min() < -0.8
+    assert got["route"].length < 5.15 and got["route"].points[:, 1].min() > -0.6
+    # the reported cost is the unweighted int |z'|^2 for both
+    from polytope_planner.path.bspline import cost_matrix
+
+    for path in got.values():
+        P = path.control_points - path.control_points[0]
+        H = cost_matrix(P.shape[0], path.degree)
+        assert path.cost == pytest.approx(float(np.einsum("ic,ij,jc->", P, H, P)), rel=1e-9)
