@@ -233,3 +233,88 @@ def test_no_free_region_gives_the_same_message_in_both_modes():
             f(grid, MapBuildOptions(safety_offset=0.5, free_space=mode))
         msgs.append(str(err.value))
     assert msgs[0] == msgs[1] and "safety_offset 0.5 m" in msgs[0]
+
+
+# ------------------------------------------------- direct growth of convex obstacles, tiling
+def test_convex_rings_are_the_obstacles_that_turn_left_everywhere():
+    from polytope_planner.maps.exact_space import _convex_rings
+
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    ell = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]])
+    got = _convex_rings([square, square[::-1], ell, square[:0]])
+    assert got.tolist() == [True, False, False, False]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_convex_obstacle_grown_directly_keeps_r_and_covers_its_exact_offset(seed):
+    from shapely.geometry.polygon import orient
+
+    from polytope_planner.maps.exact_space import FAN_CELLS, grown_convex
+
+    rng = np.random.default_rng(seed)
+    r, tol = float(rng.uniform(1.0, 5.0)), float(rng.uniform(0.01, 0.1))
+    rings = []
+    for _ in range(5):  # rectangles and a random convex polygon (ccw: obstacle inside)
+        x, y = rng.uniform(0, 50, 2)
+        w, h = rng.integers(1, 4, 2)
+        rings.append(np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]], dtype=float))
+    pts = rng.uniform(0, 10, (12, 2)) + 60
+    hull = orient(shapely.MultiPoint(pts).convex_hull, 1.0)  # ccw
+    rings.append(np.asarray(hull.exterior.coords)[:-1])
+    polys = grown_convex(rings + [rings[0][:0]], r, tol)
+    assert len(polys) == len(rings)
+    for ring, got in zip(rings, polys):
+        obst = shapely.Polygon(ring)
+        assert got.is_valid
+        # every boundary point at least r from the obstacle (the exact offset is inside) ...
+        b = got.exterior
+        pts = shapely.line_interpolate_point(b, np.linspace(0, 1, 2000), normalized=True)
+        d = shapely.distance(obst, pts)
+        assert d.min() >= r - 1e-9
+        assert shapely.buffer(got, 1e-9).covers(shapely.buffer(obst, r, quad_segs=64))
+        # ... and at most the arc tolerance beyond it (scaled by (r + FAN) / r)
+        assert d.max() <= (r + FAN_CELLS) * (1 + tol / r) + 1e-9
+        # the mitre offset of the fanned ring gives the same polygon
+        from polytope_planner.maps.exact_space import MITRE_LIMIT, _fanned
+
+        ref = shapely.buffer(
+            shapely.Polygon(_fanned([ring], r, tol)[0]),
+            r,
+            join_style="mitre",
+            mitre_limit=MITRE_LIMIT,
+        )
+        assert shapely.symmetric_difference(ref, got).area <= 1e-6 * got.area
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_shell_shrunk_tile_by_tile_is_the_shell_shrunk_at_once(seed):
+    from polytope_planner.maps import exact_space as X
+    from polytope_planner.maps.cracks import crack_rings
+
+    rng = np.random.default_rng(seed)
+    occ = rng.random((90, 120)) < 0.3
+    occ = np.asarray(cv2_open(occ))
+    cr = crack_rings(occ)
+    k = int(np.argmax([len(x) if not c else 0 for x, c in zip(cr.rings, cr.ccw)]))
+    r = 2.0
+    fan = X._fanned([cr.rings[k]], r, 0.04)[0]
+    shell = shapely.Polygon(fan[::-1])
+    kw = dict(join_style="mitre", mitre_limit=X.MITRE_LIMIT)
+    ref = shapely.buffer(shell, -r, **kw)
+    assert ref.area > 100
+    for n in (len(fan), 9 * X.TILE_VERTICES, 49 * X.TILE_VERTICES):  # 1, 3 x 3, 7 x 7 tiles
+        got = X.eroded_tiles(shell, r, n, kw)
+        assert got.is_valid
+        assert shapely.symmetric_difference(ref, got).area <= 1e-6 * max(ref.area, 1.0)
+        # independently: the tiles' result keeps r from the outside of the shell
+        pts = shapely.get_coordinates(shapely.boundary(got))
+        assert shapely.distance(shell.exterior, shapely.points(pts)).min() >= r - 1e-6
+
+
+def cv2_open(occ):
+    """Blobs of obstacle (a few cells wide) in a walled map: a shell with many corners."""
+    import cv2
+
+    m = cv2.morphologyEx(occ.astype(np.uint8), cv2.MORPH_OPEN, np.ones((2, 2), np.uint8))
+    m[:, 0] = m[:, -1] = m[0, :] = m[-1, :] = 1
+    return m.astype(bool)

@@ -21,7 +21,9 @@ obstacle square, up to floating point) and close to it:
 4. *offset*: the free regions' outer rings shrunk and the obstacle rings grown by ``r`` with
    mitre joins: every straight side is offset exactly, and each fan becomes the cap of its
    corner, the tangents of the circle of radius ``r + FAN_CELLS`` (the arc approximated from
-   outside, at most ``arc_tol`` beyond it, as :func:`caps`);
+   outside, at most ``arc_tol`` beyond it, as :func:`caps`); a convex obstacle ring (a
+   cell, a rectangle) is grown without an offset (:func:`grown_convex`: its fan of that
+   radius), and a shell of many vertices is shrunk tile by tile (:func:`eroded_tiles`);
 5. *difference*: each free region (a clockwise ring) minus the grown obstacles inside it,
    and *clean* as in :mod:`~polytope_planner.maps.free_space`.
 
@@ -57,6 +59,9 @@ LOSS_MIN_CELLS = 0.1
 FAN_CELLS = 1e-4
 #: mitre limit of the offsets (the fans' corners turn by less than 30 degrees)
 MITRE_LIMIT = 10.0
+#: shells with more vertices (fans included) than this are shrunk tile by tile
+#: (:func:`eroded_tiles`), tiles of about this many vertices
+TILE_VERTICES = 2500
 #: angles (radians) within this of a cone's edge count as inside it
 _ANGLE_TOL = 1e-9
 
@@ -395,8 +400,9 @@ def _shell_of(cr, shell_ring: np.ndarray) -> np.ndarray:
         pt = 0.5 * (first + second) + 0.25 * np.column_stack([e[:, 1], -e[:, 0]])
         multi = cw[n_cw[lab[cw]] > 1]
         polys = shapely.polygons([shapely.linearrings(cr.rings[c][::-1]) for c in multi.tolist()])
-        tree = shapely.STRtree(polys)
-        pi, si = tree.query(shapely.points(pt), predicate="within")
+        # the rings' polygons are the queries (prepared: fast with shapely 2.0 too)
+        tree = shapely.STRtree(shapely.points(pt))
+        si, pi = tree.query(polys, predicate="contains")
         same = lab[multi[si]] == lab[hard[pi]]
         pi, si = pi[same], si[same]
         best = np.full(len(hard), -1, dtype=np.int64)
@@ -448,15 +454,31 @@ def exact_regions(
         # protected vertices are kept, so they are found by their coordinates); the mitre
         # offsets turn the fans into the caps
         neck_dirs = _neck_corners(cr.rings, nk, shape)
-        fan = _fanned(live, r, arc_tol, neck_dirs, shape)
         obst = np.nonzero(cr.ccw & (owner >= 0) & np.array([len(x) >= 3 for x in rings]))[0]
+        # convex obstacles (a cell, a rectangle) are grown directly: their offset is their
+        # fan of radius r + FAN_CELLS (what the mitre offset of the fanned ring gives)
+        convex = np.zeros(len(rings), dtype=bool)
+        convex[obst] = _convex_rings([live[k] for k in obst.tolist()])
+        direct = convex[obst]
+        fan = _fanned(
+            [x[:0] if c else x for x, c in zip(live, convex)], r, arc_tol, neck_dirs, shape
+        )
         shell_p = np.array([shapely.Polygon(fan[k][::-1]) for k in shell_ring], dtype=object)
-        obst_p = np.array([shapely.Polygon(fan[k]) for k in obst], dtype=object)
+        obst_p = np.array([shapely.Polygon(fan[k]) for k in obst[~direct]], dtype=object)
+        cuts = np.empty(len(obst), dtype=object)
+        cuts[direct] = grown_convex(
+            [x if c else x[:0] for x, c in zip(live, convex)], r, arc_tol, neck_dirs, shape
+        )
         watch.lap("polygons")
         kw = dict(join_style="mitre", mitre_limit=MITRE_LIMIT)
-        shrunk = shapely.buffer(shell_p, -r, **kw)
-        cuts = shapely.buffer(obst_p, r, **kw)
+        cuts[~direct] = shapely.buffer(obst_p, r, **kw)
         cut_shell = owner[obst]
+        n_fan = shapely.get_num_coordinates(shell_p)
+        tiled = n_fan > TILE_VERTICES
+        shrunk = np.empty(len(shell_p), dtype=object)
+        shrunk[~tiled] = shapely.buffer(shell_p[~tiled], -r, **kw)
+        for k in np.nonzero(tiled)[0].tolist():
+            shrunk[k] = eroded_tiles(shell_p[k], r, int(n_fan[k]), kw)
         watch.lap("offset")
         out = subtract_owned(shrunk, np.arange(len(shrunk)), cuts, cut_shell)
         parts = shapely.get_parts(out[~shapely.is_empty(out)])
@@ -469,6 +491,56 @@ def exact_regions(
     return CellFreeSpace(regions, n_free, 0, sum(len(x) for x in rings))
 
 
+def _convex_rings(rings) -> np.ndarray:
+    """Per ring (obstacle on the left): whether it has at least 3 vertices and turns left at
+    every vertex (a convex obstacle)."""
+    out = np.zeros(len(rings), dtype=bool)
+    use = [k for k, x in enumerate(rings) if len(x) >= 3]
+    if not use:
+        return out
+    lens = np.array([len(rings[k]) for k in use], dtype=np.int64)
+    _, _, _, _, _, turn = _ring_frames([rings[k] for k in use])
+    n_left = np.bincount(np.repeat(np.arange(len(use)), lens), weights=turn > 0)
+    out[use] = n_left == lens
+    return out
+
+
+def grown_convex(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0)) -> np.ndarray:
+    """The convex ``rings`` (obstacle on the left; empty ones are skipped) grown by ``r``:
+    per ring a polygon, its straight sides offset by ``r + FAN_CELLS`` joined by the tangents
+    of the circles of that radius around its corners (:func:`_fans`, with the neck tangents
+    of ``neck_dirs``), at most ``arc_tol`` (scaled) beyond them: the mitre offset by ``r``
+    of the ring fanned by :func:`_fanned`, built without an offset."""
+    pts, cid, c_ring, _, _, _ = _fans(rings, r, arc_tol, neck_dirs, shape, scale=r + FAN_CELLS)
+    if len(pts) == 0:
+        return np.zeros(0, dtype=object)
+    # corners come ring by ring, in ring order: number the rings 0, 1, ...
+    _, ring = np.unique(c_ring[cid], return_inverse=True)
+    return shapely.polygons(shapely.linearrings(pts, indices=ring.ravel()))
+
+
+def eroded_tiles(shell, r: float, n_vertices: int, kw: dict):
+    """``shell`` (a polygon of many vertices) shrunk by ``r`` (``shapely.buffer`` with
+    ``kw``), tile by tile: GEOS's offset of one large polygon costs several times more per
+    vertex than that of a few smaller ones. Square tiles of about ``TILE_VERTICES`` vertices
+    each cover the shell's bounds; each tile's part of the result is the offset of the shell
+    clipped to the tile grown by ``r + 1`` (a disc of radius ``r`` around a point of the tile
+    lies in that, so the part is exact in the tile; clipping adds only convex corners, which
+    a mitre offset shrinks exactly), clipped to the tile; the result is their union."""
+    x0, y0, x1, y1 = shell.bounds
+    k = max(1, int(math.ceil(math.sqrt(n_vertices / TILE_VERTICES))))
+    xs = np.linspace(x0 - 1.0, x1 + 1.0, k + 1)
+    ys = np.linspace(y0 - 1.0, y1 + 1.0, k + 1)
+    ix, iy = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
+    ix, iy = ix.ravel(), iy.ravel()
+    rect = np.column_stack([xs[ix], ys[iy], xs[ix + 1], ys[iy + 1]]).tolist()
+    m = r + 1.0
+    pieces = [shapely.clip_by_rect(shell, a - m, b - m, c + m, d + m) for a, b, c, d in rect]
+    eroded = shapely.buffer(np.array(pieces, dtype=object), -r, **kw)
+    parts = [shapely.clip_by_rect(g, *b) for g, b in zip(eroded.tolist(), rect)]
+    return shapely.union_all(np.array(parts, dtype=object))
+
+
 def _neck_corners(orig, nk: Necks, shape) -> dict:
     """Packed ``(ring, vertex)`` key (:func:`_key`) -> neck directions, for the neck corners
     of ``nk`` (vertex indices into the stacked ``orig`` rings)."""
@@ -477,7 +549,13 @@ def _neck_corners(orig, nk: Necks, shape) -> dict:
     lens = np.array([len(x) for x in orig], dtype=np.int64)
     ring_of = np.repeat(np.arange(len(orig)), lens)
     keys = _key(ring_of[nk.corner], np.concatenate(orig)[nk.corner], shape)
+    # each (corner, direction) once (a corner faces many edge points in one direction)
+    ang = np.round(nk.angle, 12)
+    order = np.lexsort((ang, keys))
+    keys, ang = keys[order], ang[order]
+    new = np.ones(len(keys), dtype=bool)
+    new[1:] = (keys[1:] != keys[:-1]) | (ang[1:] != ang[:-1])
     out: dict = {}
-    for c, a in zip(keys.tolist(), nk.angle.tolist()):
-        out.setdefault(int(c), set()).add(round(a, 12))
+    for c, a in zip(keys[new].tolist(), ang[new].tolist()):
+        out.setdefault(c, set()).add(a)
     return out
