@@ -138,3 +138,60 @@ def test_ipopt_callbacks_are_not_logged_at_info(caplog):
     with caplog.at_level(logging.DEBUG):
         assert solve_problem(problem, "ipopt").ok
     assert not [r for r in caplog.records if r.name.startswith("cyipopt")]
+
+
+def test_ipopt_callback_arrays_equal_the_scipy_forms():
+    """The Jacobian / Hessian patterns read off the CSR arrays are scipy's coo / tril."""
+    import scipy.sparse as sp
+
+    from polytope_planner.path.solvers import ipopt
+
+    pm = step_map([(0.0, 2.0), (0.5, 1.5), (0.0, 3.0), (1.0, 2.5)], [0.0, 2.0, 3.0, 5.0, 6.0])
+    seq = sequence(pm, (0, 1, 2, 3), (0.3, 0.2), (5.7, 2.3))
+    problem = build_problem(build_corridor(pm, seq.indices), seq.start, seq.goal, ProblemSpec(3))
+    A = sp.vstack([problem.A_in, problem.A_eq], format="csr")
+    cb = ipopt._IpoptQP(sp.csr_matrix(problem.Q), problem.f, A)
+    rows, cols = cb.jacobianstructure()
+    J = sp.coo_matrix((cb.jacobian(None), (rows, cols)), shape=A.shape)
+    assert abs(J - A).max() == 0.0
+    low = sp.coo_matrix((cb.hessian(None, None, 2.0), cb.hessianstructure()), shape=A.shape[1:] * 2)
+    assert abs(low - 2.0 * sp.tril(problem.Q)).max() == 0.0
+    x = np.linspace(-1.0, 1.0, problem.Q.shape[0])
+    assert cb.objective(x) == pytest.approx(0.5 * x @ (problem.Q @ x) + problem.f @ x, rel=1e-12)
+    np.testing.assert_allclose(cb.gradient(x), problem.Q @ x + problem.f, rtol=1e-12)
+    np.testing.assert_allclose(cb.constraints(x), A @ x, rtol=1e-12)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_ipopt_warm_start_reaches_the_cold_start_and_pyomo_optimum(method):
+    """IPOPT warm started at the known point (the default options) and with Mehrotra's LP
+    cold start reach the same optimum as the Pyomo model, on rows and T-junction portals."""
+    from polytope_planner.path.solvers import initial_point, ipopt
+
+    cold = {
+        "least_square_init_primal": "yes",
+        "bound_push": 10.0,
+        "bound_frac": 0.2,
+        "bound_mult_init_val": 10.0,
+        "mumps_mem_percent": 1000,
+    }
+    pm = step_map([(0.0, 2.0), (0.5, 1.5), (0.0, 3.0), (1.0, 2.5)], [0.0, 2.0, 3.0, 5.0, 6.0])
+    seq = sequence(pm, (0, 1, 2, 3), (0.3, 0.2), (5.7, 2.3))
+    cases = [solver_case(method, 3), build_problem(
+        build_corridor(pm, seq.indices), seq.start, seq.goal, ProblemSpec(3, method)
+    )]  # fmt: skip
+    for problem in cases:
+        A_in0 = problem.A_in.copy()
+        warm = solve_problem(problem, "ipopt")
+        assert warm.ok and problem.max_violation(warm.x, tightened=True) <= 1e-8
+        assert (problem.A_in != A_in0).nnz == 0  # the inputs are not touched
+        opts = dict(ipopt.mehrotra_options(problem) or {}, **cold)
+        res = ipopt.solve_qp(
+            problem.Q, problem.f, problem.A_in, problem.b_in, problem.A_eq, problem.b_eq,
+            initial_point(problem), 10.0, 1e-9, options=opts,
+        )  # fmt: skip
+        assert res.ok
+        via_pyomo = solve_problem(problem, "pyomo_ipopt", time_limit=30.0)
+        assert via_pyomo.ok
+        for other in (res, via_pyomo):
+            assert problem.cost(warm.x) == pytest.approx(problem.cost(other.x), rel=1e-6)

@@ -5,6 +5,43 @@ Mehrotra's predictor-corrector when the problem has a known feasible point (the 
 methods, also with heading legs; ``q = 1``), warm started there; otherwise (``bezier_min``),
 which may be infeasible, it uses the default adaptive barrier because that detects
 infeasibility (Mehrotra's variant iterates on until the limit).
+
+Speed (measured on the path QPs of 20 plans each on tb3_world, 22 QPs of 6-66 variables and
+28-629 rows, and aws_bookstore, 27 QPs of 6-470 variables and 28-3389 rows; medians per solve,
+old and new alternated in one run on a shared 2-CPU machine, +-20 % noise):
+
+- where the time goes (``perf``): about half in MUMPS (one factorisation and two solves per
+  Mehrotra iteration, each MUMPS call also sizing its save/restore structure:
+  ``dmumps_compute_memory_save``, the libgfortran string compares and ``memcmp`` of the
+  profile), a fixed ~0.3 ms per iteration plus ~1.8 us per row; cyipopt's callbacks and
+  ``Problem`` construction ~5 %;
+- the warm start (:data:`IPOPT_OPTIONS`): ``mehrotra_algorithm`` switches IPOPT to an LP cold
+  start (least-squares primals, ``bound_push`` 10, ``bound_frac`` 0.2,
+  ``bound_mult_init_val`` 10) that discards the known interior point; IPOPT's standard
+  initialisation from ``x0`` (``least_square_init_primal no``, ``bound_push`` =
+  ``bound_frac`` = 1e-2, ``bound_mult_init_val`` 1) takes 7.7 instead of 10.4 iterations on
+  tb3_world and 9.8 instead of 12.7 on aws_bookstore, at the same optimum;
+- ``mumps_mem_percent`` 100 (IPOPT's default 1000 makes MUMPS allocate ten times its
+  estimate at every factorisation): -5 % on tb3_world, -1 % on aws_bookstore;
+- callbacks on arrays built once (CSR matrix-vector products, the Jacobian and Hessian
+  patterns read off the CSR arrays, no ``scipy.sparse.vstack`` / ``tril``): -3 % / -1 %;
+- together: tb3_world 11.7 -> 7.7 ms per solve (1.08 -> 0.98 ms per iteration), aws_bookstore
+  23.1 -> 17.5 ms.
+
+Tried and not kept (same runs): MUMPS ``mumps_permuting_scaling 0``, ``mumps_pivot_order`` 5
+or 7 (+30-45 %), ``mumps_pivtol`` 0 (+10 %), ``mumps_pivtol`` 1e-8, ``mumps_scaling 0``,
+``linear_system_scaling none``, ``nlp_scaling_method none``, ``max_soc 0``,
+``accept_every_trial_step``, ``fast_step_computation``, ``max_refinement_steps 0`` (all within
+the noise: each iteration already is one factorisation and two solves, no refinement, no
+inertia correction); the monotone barrier without Mehrotra (0.85 instead of 1.0 ms per
+iteration but 11-16 iterations); a primal-dual warm start (constraint multipliers
+``mu / slack``, ``warm_start_init_point``: 7.0 iterations on tb3_world but 11.7 on
+aws_bookstore); other ``bound_push`` / ``bound_frac`` / ``slack_bound_push`` /
+``bound_mult_init_val`` values (within the noise or worse); the Wolfe dual as the IPOPT
+problem (KKT of size ``2 N + m`` instead of ``N + 2 m``, multipliers warm started from the
+primal slacks: slower per iteration, and the primal recovered from the multipliers violates
+rows by up to 7e-8); presolving rows that cannot be active (outside the level set
+``cost <= cost(x0)``: only 0-5 % of the rows, x0 is far from the optimum).
 """
 
 import logging
@@ -25,7 +62,9 @@ _STATUS_INFEASIBLE = (2,)  # Infeasible_Problem_Detected
 #: IPOPT options of every solve (``tol`` and ``max_cpu_time`` come from the call). The QP is
 #: convex with a constant Hessian and Jacobian; Mehrotra's predictor-corrector, AMD ordering
 #: in MUMPS and no minimum iterative refinement suit it. ``bound_relax_factor = 0`` keeps
-#: IPOPT from relaxing the (already tightened) rows.
+#: IPOPT from relaxing the (already tightened) rows. The initialisation options are IPOPT's
+#: own defaults without ``mehrotra_algorithm`` (they change nothing for the adaptive barrier
+#: of :func:`mehrotra_options`); the figures are in the module docstring.
 IPOPT_OPTIONS = {
     "print_level": 0,
     "sb": "yes",
@@ -40,39 +79,48 @@ IPOPT_OPTIONS = {
     "min_refinement_steps": 0,
     "bound_relax_factor": 0.0,
     "max_iter": 3000,
+    # warm start at x0: IPOPT's standard initialisation, which mehrotra_algorithm replaces by
+    # its LP cold start (least-squares primals, bound_push 10, bound_frac 0.2,
+    # bound_mult_init_val 10) that throws the known interior point away
+    "least_square_init_primal": "no",
+    "bound_push": 1e-2,
+    "bound_frac": 1e-2,
+    "bound_mult_init_val": 1.0,
+    # MUMPS work space 100 % above its estimate instead of 1000 %
+    "mumps_mem_percent": 100,
 }
 
 
 class _IpoptQP:
-    """cyipopt callbacks of ``min 1/2 x^T Q x + f^T x`` s.t. ``A x`` in ``[cl, cu]``."""
+    """cyipopt callbacks of ``min 1/2 x^T Q x + f^T x`` s.t. ``A x`` in ``[cl, cu]``, with every
+    array built once (the Jacobian and Hessian values are constant)."""
 
     def __init__(self, Q, f, A):
-        self.Q = sp.csr_matrix(Q)
+        self.Q = Q
         self.f = f
-        self.A = sp.coo_matrix(A)
-        self.A_csr = sp.csr_matrix(A)
-        low = sp.tril(sp.coo_matrix(Q)).tocoo()
-        self._hrow, self._hcol, self._hval = low.row, low.col, low.data
-        self._jstruct = (self.A.row, self.A.col)
+        self.A = A
+        self._jstruct = _coo_pattern(A)
+        self._jval = A.data
+        self._hstruct, self._hval = _lower_triangle(Q)
         self.iterations = 0
 
     def objective(self, x):
-        return 0.5 * float(x @ (self.Q @ x)) + float(self.f @ x)
+        return float(x.dot(0.5 * self.Q.dot(x) + self.f))
 
     def gradient(self, x):
-        return self.Q @ x + self.f
+        return self.Q.dot(x) + self.f
 
     def constraints(self, x):
-        return self.A_csr @ x
+        return self.A.dot(x)
 
     def jacobianstructure(self):
         return self._jstruct
 
     def jacobian(self, x):
-        return self.A.data
+        return self._jval
 
     def hessianstructure(self):
-        return self._hrow, self._hcol
+        return self._hstruct
 
     def hessian(self, x, lagrange, obj_factor):
         return obj_factor * self._hval
@@ -80,6 +128,19 @@ class _IpoptQP:
     def intermediate(self, alg_mod, iter_count, *args):
         self.iterations = iter_count
         return True
+
+
+def _coo_pattern(M: sp.csr_matrix):
+    """(rows, columns) of the stored entries of the CSR matrix ``M``, in ``M.data`` order."""
+    rows = np.repeat(np.arange(M.shape[0], dtype=np.int32), np.diff(M.indptr))
+    return rows, M.indices.astype(np.int32, copy=False)
+
+
+def _lower_triangle(Q: sp.csr_matrix):
+    """((rows, columns), values) of the lower triangle of the symmetric CSR matrix ``Q``."""
+    rows, cols = _coo_pattern(Q)
+    low = cols <= rows
+    return (rows[low], cols[low]), Q.data[low]
 
 
 #: iteration limit of a problem with curvature rows (feasible ones take 10-30 iterations;
@@ -128,13 +189,14 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, label="ipopt", o
 
     watch = Stopwatch()
     N = Q.shape[0]
-    A = sp.vstack([A_in, A_eq], format="coo")
-    cl = np.concatenate([np.full(A_in.shape[0], -_INF), b_eq])
-    cu = np.concatenate([b_in, b_eq])
-    cb = _IpoptQP(Q, f, A)
+    Q = sp.csr_matrix(Q)
+    A = sp.csr_matrix(A_in) if A_eq.shape[0] == 0 else sp.vstack([A_in, A_eq], format="csr")
     if A.shape[0] == 0:  # unconstrained: IPOPT needs m >= 0 but be explicit
         x = np.asarray(sp.linalg.spsolve(sp.csc_matrix(Q), -f)).reshape(-1)
         return SolveResult(x, True, "unconstrained", False, 0, watch.elapsed(), label)
+    cl = np.concatenate([np.full(A_in.shape[0], -_INF), b_eq])
+    cu = np.concatenate([b_in, b_eq])
+    cb = _IpoptQP(Q, np.asarray(f, dtype=float), A)
     nlp = cyipopt.Problem(
         n=N,
         m=A.shape[0],
