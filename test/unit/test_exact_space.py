@@ -318,3 +318,93 @@ def cv2_open(occ):
     m = cv2.morphologyEx(occ.astype(np.uint8), cv2.MORPH_OPEN, np.ones((2, 2), np.uint8))
     m[:, 0] = m[:, -1] = m[0, :] = m[-1, :] = 1
     return m.astype(bool)
+
+
+def test_arc_segments_spend_the_budget_cheapest_first():
+    from polytope_planner.maps.exact_space import arc_loss, arc_segments
+
+    r, tol = 4.0, 0.08
+    # a unit square (4 right angles) and a long bar with 45-degree corners (an octagon)
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    octagon = np.array([[1, 0], [5, 0], [6, 1], [6, 2], [5, 3], [1, 3], [0, 2], [0, 1]], float)
+    rings = [square, octagon]
+    fine = arc_segments(rings, r, tol, 0.0)
+    assert fine[0].tolist() == [4] * 4 and fine[1].tolist() == [2] * 8
+    # the loss of a fan, independently: its tangent polygon minus the disc sector (shapely)
+    for m in (1, 2, 4):
+        a = math.pi / 2
+        ang = np.linspace(0, a, m + 1)
+        mid = 0.5 * (ang[1:] + ang[:-1])
+        R = r / math.cos(a / (2 * m))
+        pts = [(r, 0.0)] + [(R * math.cos(t), R * math.sin(t)) for t in mid] + [(0.0, r)]
+        fan = shapely.Polygon([(0.0, 0.0)] + pts)
+        sector = shapely.Point(0, 0).buffer(r, quad_segs=4096).intersection(shapely.box(0, 0, r, r))
+        assert abs(float(arc_loss(a, m, r)) - (fan.area - sector.area)) < 1e-3
+    sweep = np.array([math.pi / 2] * 4 + [math.pi / 4] * 8)
+    fine_m = np.concatenate(fine)
+    base = float(arc_loss(sweep, fine_m, r).sum())
+    prev = fine_m
+    for extra in (0.5, 2.0, 5.0, 50.0):
+        got = arc_segments(rings, r, tol, base + extra, coarse_tol=0.0824 * r)
+        m = np.concatenate(got)
+        assert (m <= fine_m).all() and (m >= 1).all() and (m <= prev).all()
+        assert float(arc_loss(sweep, m, r).sum()) <= base + extra + 1e-9
+        # never coarser than the coarse tolerance: a right angle in 2, 45 degrees in 1
+        assert (m[:4] >= 2).all()
+        prev = m
+    # the cheapest segments go first: a right angle's 4th (0.13 cells^2 at r = 4) before a
+    # 45-degree corner's 2nd (0.26) and a right angle's 3rd (0.39)
+    some = np.concatenate(arc_segments(rings, r, tol, base + 0.5, coarse_tol=0.0824 * r))
+    assert sorted(some[:4].tolist()) == [3, 3, 3, 4] and (some[4:] == 2).all()
+    for extra in (0.3, 1.0, 3.0, 7.0):
+        m = np.concatenate(arc_segments(rings, r, tol, base + extra, coarse_tol=0.0824 * r))
+        low = np.where(sweep > 1, 2, 1)
+        taken = m < fine_m
+        more = m > low
+        cost_taken = arc_loss(sweep, m, r) - arc_loss(sweep, m + 1, r)
+        cost_next = arc_loss(sweep, m - 1, r) - arc_loss(sweep, m, r)
+        if taken.any() and more.any():
+            assert cost_taken[taken].max() <= cost_next[more].min() + 1e-9
+    # corners at necks keep the tolerance
+    fixed = [np.ones(4, bool), np.zeros(8, bool)]
+    kept = arc_segments(rings, r, tol, base + 50.0, fixed, coarse_tol=0.0824 * r)
+    assert kept[0].tolist() == [4] * 4 and kept[1].tolist() == [1] * 8
+
+
+def _speckles(n=12, seed=3):
+    """A room with single-cell speckles, well apart (no necks between them)."""
+    occ = np.zeros((120, 160), bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    rng = np.random.default_rng(seed)
+    for k in range(n):
+        occ[20 + 25 * (k // 6) + rng.integers(0, 5), 15 + 22 * (k % 6) + rng.integers(0, 5)] = 1
+    return GridMap(occ, np.zeros_like(occ), 0.05)
+
+
+def test_isolated_speckles_are_grown_with_coarse_fans_that_keep_the_offset(monkeypatch):
+    from polytope_planner.maps import exact_space as X
+    from polytope_planner.maps.builder import build_polytope_map
+
+    grid = _speckles()
+    opts = MapBuildOptions(safety_offset=0.2, free_space="exact")
+    lo, lost = _measure(grid)  # clearance checked by _check, independently
+    assert lo >= 0.995 and lost.split == 0 and lost.holes_lost == 0, (lo, lost)
+    free = exact_regions(grid, opts)
+    holes = [len(h.coords) - 1 for p in free.regions for h in p.interiors]
+    assert len(holes) == 12 and max(holes) <= 8, holes  # octagons (right angles in 2)
+    coarse = len(build_polytope_map(grid, opts).polytopes)
+    monkeypatch.setattr(X, "ARC_SHARE", 0.0)  # arc_tolerance everywhere
+    holes = [len(h.coords) - 1 for p in exact_regions(grid, opts).regions for h in p.interiors]
+    assert min(holes) >= 16, holes
+    assert coarse < len(build_polytope_map(grid, opts).polytopes)
+
+
+@pytest.mark.parametrize("name", ["tb3_world", "aws_bookstore"])
+def test_shared_maps_with_coarse_fans_keep_coverage_and_passages(name):
+    from conftest import shared_map_path
+
+    from polytope_planner.maps.gridmap import load_map_yaml
+
+    lo, lost = _measure(load_map_yaml(shared_map_path(name)))
+    assert lo >= 0.995, lo
+    assert lost.split == 0 and lost.holes_lost == 0 and lost.largest_cut_off == 0, lost

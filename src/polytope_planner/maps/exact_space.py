@@ -17,7 +17,9 @@ obstacle square, up to floating point) and close to it:
    staircase, a concave corner) is split;
 3. *polygons*: at each convex obstacle corner (a left turn of a ring) a tiny fan of
    tangents of a circle of radius ``FAN_CELLS`` (:func:`_fanned`); at a neck one tangent is
-   perpendicular to the neck, so that the passage keeps its exact width there;
+   perpendicular to the neck, so that the passage keeps its exact width there; the number of
+   tangents per corner is what ``arc_tolerance`` asks for at the necks, and elsewhere as few
+   as a per-map loss budget allows (:func:`arc_segments`, ``ARC_SHARE``, ``COARSE_ARC``);
 4. *offset*: the free regions' outer rings shrunk and the obstacle rings grown by ``r`` with
    mitre joins: every straight side is offset exactly, and each fan becomes the cap of its
    corner, the tangents of the circle of radius ``r + FAN_CELLS`` (the arc approximated from
@@ -33,16 +35,26 @@ Cell units, as :func:`~polytope_planner.maps.free_space.eroded_regions` (same re
 import math
 from typing import List, NamedTuple, Optional, Sequence
 
+import cv2
 import numpy as np
 import shapely
 
 from ..options import MapBuildOptions
 from ..timing import Stopwatch
-from .cracks import crack_rings, simplify_rings
+from .cracks import _area2, crack_rings, simplify_rings
 from .free_space import CellFreeSpace, _clean, _threshold, no_region_error, subtract_owned
 from .gridmap import GridMap
 
-__all__ = ["Necks", "exact_regions", "caps", "loss_bound", "necks"]
+__all__ = [
+    "Necks",
+    "arc_loss",
+    "arc_segments",
+    "exact_regions",
+    "caps",
+    "free_area_estimate",
+    "loss_bound",
+    "necks",
+]
 
 #: one-sided simplification: chords move at most this far into the free space (cells); 1.5
 #: cells turn staircases of any slope into lines through their outer corners
@@ -55,6 +67,14 @@ PUSH_CELLS = 0.5
 #: (whose walls hold little of the area) simplify more
 LOSS_SHARE = 0.02
 LOSS_MIN_CELLS = 0.1
+#: the arcs may lose up to this share of the eroded free area (:func:`free_area_estimate`;
+#: the loss estimated as if no cap were covered, :func:`arc_loss`, about twice the true one),
+#: spent where it saves the most fan vertices (:func:`arc_segments`); where ``arc_tolerance``
+#: alone loses that much, nothing more. Every fan's corners stay within ``COARSE_ARC`` r of
+#: its arc (0.0824 r: a right angle in two segments, 45 degrees in one) and the corners at
+#: necks keep ``arc_tolerance``
+ARC_SHARE = 0.008
+COARSE_ARC = 0.0824
 #: the radius of the tiny tangent fans put at convex corners before the mitre offset (cells)
 FAN_CELLS = 1e-4
 #: mitre limit of the offsets (the fans' corners turn by less than 30 degrees)
@@ -225,11 +245,14 @@ def _key_ring(key, shape):
     return key // (h + 3) // (w + 3)
 
 
-def _fans(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), scale=None):
+def _fans(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), scale=None, segments=None):
     """The tangent fans of the convex corners (left turns) of ``rings``: per corner the
     points ``v + r n1``, the vertices of the tangents of the circle of radius ``r`` around
     ``v`` (at most ``arc_tol`` beyond it) and ``v + r n2``. ``neck_dirs`` (packed corner key,
     see :func:`_key`, -> directions in radians) adds a tangent at each given direction.
+    ``segments`` (per ring, an int per vertex, as :func:`arc_segments`) sets the number of
+    tangent segments of a corner without neck directions where it is > 0 (fewer than
+    ``arc_tol`` asks for: a coarser arc).
 
     Returns ``(points, corner, ring, centre, ring_convex)``: the points (k, 2) with the
     number of their corner (in ring order), per corner its ring and position, and per ring
@@ -283,6 +306,11 @@ def _fans(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), scale=N
             order = np.lexsort((lo, sub_corner))
             lo, hi, sub_corner = lo[order], hi[order], sub_corner[order]
     m = np.maximum(1, np.ceil((hi - lo) / step - 1e-12)).astype(np.int64)
+    if segments is not None:
+        seg = np.concatenate([np.asarray(segments[j], dtype=np.int64) for j in use.tolist()])
+        want = seg[k][sub_corner]
+        whole = np.bincount(sub_corner, minlength=len(k))[sub_corner] == 1
+        m = np.where(whole & (want > 0), np.minimum(m, np.maximum(want, 1)), m)
     half = (hi - lo) / (2 * m)
     rr = r if scale is None else scale
     R = rr / np.cos(half)
@@ -303,14 +331,16 @@ def _fans(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), scale=N
     return pts, cid, ring_of[k], v[k], convex_ring, k
 
 
-def _fanned(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0)):
+def _fanned(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), segments=None):
     """``rings`` with each convex corner (left turn) replaced by its tangent fan scaled to
     the radius ``FAN_CELLS`` (:func:`_fans`): the ring moves out of its obstacle by at most
     ``FAN_CELLS / cos(half step)``, and its mitre offset by ``r`` has, at that corner, the
     tangents of the circle of radius ``r + FAN_CELLS`` in the fan's directions (the offsets
     of the fan's tiny edges), within ``arc_tol`` of it: a cap built by the buffer itself."""
     lens = np.array([len(x) for x in rings], dtype=np.int64)
-    pts, cid, _, _, _, k = _fans(rings, r, arc_tol, neck_dirs, shape, scale=FAN_CELLS)
+    pts, cid, _, _, _, k = _fans(
+        rings, r, arc_tol, neck_dirs, shape, scale=FAN_CELLS, segments=segments
+    )
     use = np.nonzero(lens >= 3)[0]
     out = [np.asarray(x, dtype=float) for x in rings]
     if len(k) == 0:
@@ -329,6 +359,80 @@ def _fanned(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0)):
     for j in use.tolist():
         out[j] = xy[bounds[j] : bounds[j + 1]]
     return out
+
+
+def arc_loss(sweep, m, r: float):
+    """The area (cells) between an arc of radius ``r`` and angle ``sweep`` and its ``m``
+    tangents of equal angles (the fan of :func:`_fans`): ``r^2 (m tan(sweep / 2m) - sweep
+    / 2)``."""
+    sweep = np.asarray(sweep, dtype=float)
+    m = np.maximum(np.asarray(m, dtype=float), 1.0)
+    return r * r * (m * np.tan(sweep / (2.0 * m)) - 0.5 * sweep)
+
+
+def arc_segments(
+    rings, r: float, arc_tol: float, budget: float, fixed=None, coarse_tol: float = 0.0
+) -> List[np.ndarray]:
+    """Per ring (obstacle on the left), the number of tangent segments of each convex corner
+    (0 at the other vertices): at most what ``arc_tol`` asks for, fewer where that buys the
+    most vertices for the area.
+
+    A corner of sweep ``a`` needs ``m = ceil(a / step)`` segments to stay within ``arc_tol``
+    of its arc (``step = 2 acos(r / (r + arc_tol))``); each segment less loses
+    :func:`arc_loss` ``(a, m - 1) - arc_loss(a, m)`` more of the eroded free space (at most:
+    less where another grown obstacle covers the cap). The segments are taken away cheapest
+    first (a loss per segment that grows as ``m`` falls: a greedy allocation), until all the
+    corners' arcs lose ``budget`` (cells^2, estimated as if each cap were uncovered; nothing
+    is taken away where ``arc_tol`` alone loses that much), down to the ``m`` of the
+    tolerance ``coarse_tol`` (the fan's corners at most that far beyond the arc). Corners
+    marked in ``fixed`` (per ring, a boolean per vertex: the necks) keep ``arc_tol``.
+    """
+    out = [np.zeros(len(x), dtype=np.int64) for x in rings]
+    use = [j for j, x in enumerate(rings) if len(x) >= 3]
+    if not use or r <= 0:
+        return out
+    lens = np.array([len(rings[j]) for j in use], dtype=np.int64)
+    _, _, _, e_in, e_out, turn = _ring_frames([rings[j] for j in use])
+    a1 = np.arctan2(e_in[:, 1], e_in[:, 0])
+    a2 = np.arctan2(e_out[:, 1], e_out[:, 0])
+    sweep = np.where(turn > 0, np.mod(a2 - a1, 2 * math.pi), 0.0)
+    step = 2.0 * math.acos(r / (r + arc_tol))
+    fine = np.where(turn > 0, np.maximum(1, np.ceil(sweep / step - 1e-12)), 0).astype(np.int64)
+    m = fine.copy()
+    coarse = fine.copy()
+    if coarse_tol > arc_tol:
+        step_c = 2.0 * math.acos(r / (r + coarse_tol))
+        coarse = np.minimum(fine, np.maximum(1, np.ceil(sweep / step_c - 1e-12)))
+        coarse = np.where(turn > 0, coarse, 0).astype(np.int64)
+    if fixed is not None:
+        fx = np.concatenate([np.asarray(fixed[j], dtype=bool) for j in use])
+        coarse = np.where(fx, fine, coarse)
+    n_step = fine - coarse
+    budget -= float(arc_loss(sweep, fine, r)[turn > 0].sum())
+    if n_step.sum() > 0 and budget > 0:
+        c = np.repeat(np.arange(len(fine)), n_step)
+        # the steps of each corner: from m = fine down to coarse + 1
+        j = np.arange(len(c)) - np.repeat(np.cumsum(n_step) - n_step, n_step)
+        mm = fine[c] - j
+        cost = arc_loss(sweep[c], mm - 1, r) - arc_loss(sweep[c], mm, r)
+        order = np.lexsort((-mm, cost))  # cheapest first; per corner its larger m first
+        taken = np.cumsum(cost[order]) <= budget
+        np.subtract.at(m, c[order[taken]], 1)
+    offs = np.concatenate(([0], np.cumsum(lens)))
+    for i, jr in enumerate(use):
+        out[jr] = m[offs[i] : offs[i + 1]]
+    return out
+
+
+def free_area_estimate(padded: np.ndarray, r: float) -> float:
+    """The area (cells) of the free space eroded by ``r``, estimated from below: the free
+    cells of the padded mask (1: obstacle) with no obstacle cell's centre within
+    ``ceil(r + 0.5)`` of their centre (an erosion by a disc of cells, a few ms on 4 M
+    cells)."""
+    free = (padded == 0).astype(np.uint8)
+    k = int(math.ceil(r + 0.5))
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1))
+    return float(np.count_nonzero(cv2.erode(free, disc, borderValue=0)))
 
 
 def _cap_polygons(rings, r: float, arc_tol: float):
@@ -428,6 +532,11 @@ def exact_regions(
     padded, n_free = _threshold(grid, prm["unknown_as_obstacle"])
     watch.lap("threshold")
     cr = crack_rings(padded[1:-1, 1:-1].astype(bool))
+    # obstacles smaller than min_obstacle_area (their outer ring's area, cells^2) are ignored
+    min_obstacle = prm["min_obstacle_area"] / grid.resolution**2
+    tiny = np.zeros(len(cr.rings), dtype=bool)
+    if min_obstacle > 0:
+        tiny = cr.ccw & np.array([0.5 * abs(_area2(x)) < min_obstacle for x in cr.rings])
     obst_mask = padded[1:-1, 1:-1].astype(bool)
     reach = 2 * r + 2 * arc_tol + SIMPLIFY_CELLS + PUSH_CELLS + 1e-6
     nk = necks(cr.rings, r, reach, obst_mask)
@@ -454,20 +563,38 @@ def exact_regions(
         # protected vertices are kept, so they are found by their coordinates); the mitre
         # offsets turn the fans into the caps
         neck_dirs = _neck_corners(cr.rings, nk, shape)
-        obst = np.nonzero(cr.ccw & (owner >= 0) & np.array([len(x) >= 3 for x in rings]))[0]
+        segments = arc_segments(
+            live,
+            r,
+            arc_tol,
+            ARC_SHARE * free_area_estimate(padded, r),
+            _at_necks(cr.rings, nk, live, neck_dirs, shape),
+            COARSE_ARC * r,
+        )
+        obst = np.nonzero(cr.ccw & ~tiny & (owner >= 0) & np.array([len(x) >= 3 for x in rings]))[0]
         # convex obstacles (a cell, a rectangle) are grown directly: their offset is their
         # fan of radius r + FAN_CELLS (what the mitre offset of the fanned ring gives)
         convex = np.zeros(len(rings), dtype=bool)
         convex[obst] = _convex_rings([live[k] for k in obst.tolist()])
         direct = convex[obst]
         fan = _fanned(
-            [x[:0] if c else x for x, c in zip(live, convex)], r, arc_tol, neck_dirs, shape
+            [x[:0] if c else x for x, c in zip(live, convex)],
+            r,
+            arc_tol,
+            neck_dirs,
+            shape,
+            segments,
         )
         shell_p = np.array([shapely.Polygon(fan[k][::-1]) for k in shell_ring], dtype=object)
         obst_p = np.array([shapely.Polygon(fan[k]) for k in obst[~direct]], dtype=object)
         cuts = np.empty(len(obst), dtype=object)
         cuts[direct] = grown_convex(
-            [x if c else x[:0] for x, c in zip(live, convex)], r, arc_tol, neck_dirs, shape
+            [x if c else x[:0] for x, c in zip(live, convex)],
+            r,
+            arc_tol,
+            neck_dirs,
+            shape,
+            segments,
         )
         watch.lap("polygons")
         kw = dict(join_style="mitre", mitre_limit=MITRE_LIMIT)
@@ -488,7 +615,7 @@ def exact_regions(
     watch.lap("clean")
     if len(regions) == 0:
         raise no_region_error(prm, grid, n_free)
-    return CellFreeSpace(regions, n_free, 0, sum(len(x) for x in rings))
+    return CellFreeSpace(regions, n_free, int(tiny.sum()), sum(len(x) for x in rings))
 
 
 def _convex_rings(rings) -> np.ndarray:
@@ -505,13 +632,17 @@ def _convex_rings(rings) -> np.ndarray:
     return out
 
 
-def grown_convex(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0)) -> np.ndarray:
+def grown_convex(
+    rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), segments=None
+) -> np.ndarray:
     """The convex ``rings`` (obstacle on the left; empty ones are skipped) grown by ``r``:
     per ring a polygon, its straight sides offset by ``r + FAN_CELLS`` joined by the tangents
     of the circles of that radius around its corners (:func:`_fans`, with the neck tangents
     of ``neck_dirs``), at most ``arc_tol`` (scaled) beyond them: the mitre offset by ``r``
     of the ring fanned by :func:`_fanned`, built without an offset."""
-    pts, cid, c_ring, _, _, _ = _fans(rings, r, arc_tol, neck_dirs, shape, scale=r + FAN_CELLS)
+    pts, cid, c_ring, _, _, _ = _fans(
+        rings, r, arc_tol, neck_dirs, shape, scale=r + FAN_CELLS, segments=segments
+    )
     if len(pts) == 0:
         return np.zeros(0, dtype=object)
     # corners come ring by ring, in ring order: number the rings 0, 1, ...
@@ -559,3 +690,27 @@ def _neck_corners(orig, nk: Necks, shape) -> dict:
     for c, a in zip(keys[new].tolist(), ang[new].tolist()):
         out.setdefault(c, set()).add(a)
     return out
+
+
+def _at_necks(orig, nk: Necks, rings, neck_dirs: dict, shape) -> List[np.ndarray]:
+    """Per ring of ``rings`` (the simplified ``orig``), a boolean per vertex: a protected
+    vertex of ``nk`` or a neck corner (found by their coordinates)."""
+    lens = np.array([len(x) for x in orig], dtype=np.int64)
+    out = [np.zeros(len(x), dtype=bool) for x in rings]
+    if len(lens) == 0 or lens.sum() == 0:
+        return out
+    ring_of = np.repeat(np.arange(len(orig)), lens)
+    prot = np.concatenate(nk.protect) if len(nk.protect) else np.zeros(0, dtype=bool)
+    keys = _key(ring_of[prot], np.concatenate(orig)[prot], shape)
+    keys = np.unique(np.concatenate([keys, np.array(sorted(neck_dirs), dtype=np.int64)]))
+    keys = keys[keys >= 0]
+    if len(keys) == 0:
+        return out
+    n = np.array([len(x) for x in rings], dtype=np.int64)
+    if n.sum() == 0:
+        return out
+    kj = _key(np.repeat(np.arange(len(rings)), n), np.concatenate(rings), shape)
+    pos = np.minimum(np.searchsorted(keys, kj), len(keys) - 1)
+    hit = (keys[pos] == kj) & (kj >= 0)
+    offs = np.concatenate(([0], np.cumsum(n)))
+    return [hit[offs[j] : offs[j + 1]] for j in range(len(rings))]
