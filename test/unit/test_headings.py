@@ -21,7 +21,7 @@ from path_cases import (
 )
 
 from polytope_planner.errors import CertificateError, InvalidParameterError
-from polytope_planner.maps.polytope_map import Polytope, PolytopeMap
+from polytope_planner.maps.polytope_map import Polytope, PolytopeMap, Portal
 from polytope_planner.options import METHODS
 from polytope_planner.path import plan as pp
 from polytope_planner.path.certificate import certify_path
@@ -392,3 +392,20 @@ def test_random_headings_always_give_a_certified_path(q, seed, d, method, hs, hg
     assert path.method != "algebraic", path.fallback_reason
     if method != "bezier_min":  # kept legs never make the guarantee methods fail
         assert path.method == method and "with headings" not in (path.fallback_reason or "")
+
+
+def test_headings_along_a_short_route_do_not_run_past_the_goal():
+    """A 0.4 m route with headings along it: the legs are shortened to the route, and the
+    curve goes straight (no smoothing term that keeps the legs' speed and overshoots)."""
+    S1 = Polytope.from_vertices([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)])
+    S2 = Polytope.from_vertices([(1.0, 0.0), (3.0, 0.0), (3.0, 1.0), (1.0, 1.0)])
+    pm = PolytopeMap([S1, S2], [Portal(0, 1, np.array([1.0, 0.0]), np.array([1.0, 1.0]), 1, 3)])
+    seq = sequence(pm, (0, 1), (0.9, 0.5), (1.3, 0.5))
+    for method in ("bezier_guarantee", "bspline_guarantee"):
+        opts = PathOptions(method=method, start_heading=0.0, goal_heading=0.0)
+        path = plan_path(pm, seq, options=opts)
+        check_path(path, seq, opts)
+        assert path.start_heading_honoured and path.goal_heading_honoured
+        assert path.length <= 0.4 * (1 + 1e-6)
+        assert np.all(np.diff(path.points[:, 0]) >= -1e-9)  # never backwards
+        assert "of the route" in path.heading_reason  # the legs say why they are shorter

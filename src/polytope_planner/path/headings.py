@@ -66,6 +66,9 @@ HEADING_TURN_RATIO = 2.0
 HEADING_TURN_FRACTION = 0.25
 #: ``gamma_min / alpha_min``: the run beyond ``P_2`` is as long as the leg
 RUN_RATIO = 1.0
+#: a heading along the route takes at most this fraction of the route's length for its leg
+#: and run (``P_3``), so that the two ends' straight runs never overshoot each other
+ROUTE_FRACTION = 0.4
 
 #: heading rows: ``(support, weights, inequalities [(a, b)], equalities [(a, b)])``
 HeadingRow = Tuple[List[int], List[float], list, list]
@@ -245,15 +248,47 @@ def plan_heading_legs(
             raise InvalidParameterError("heading leg length must be > 0, got %r" % (want,))
         route = _route_direction(corridor, start, goal, polyline, end)
         S = heading_set(corridor, method, end)
-        out.append(_plan_leg(S, end, h, np.asarray(point, dtype=float), want, route, margin))
+        # the first (last) transition zone's control points follow the legs: P_3 should not
+        # pass its far side, or the curve runs ahead and comes back
+        T = None
+        if corridor.q > 1:
+            T = corridor.transitions[0 if end == "start" else -1]
+        leg = _plan_leg(
+            S, end, h, np.asarray(point, dtype=float), want, route, margin,
+            ROUTE_FRACTION * _route_length(start, goal, polyline), T,
+        )  # fmt: skip
+        out.append(leg)
     return out[0], out[1]
 
 
+def _route_length(start, goal, polyline) -> float:
+    """Length of the corridor's shortest path (the segment start-goal without one)."""
+    P = np.asarray(polyline, dtype=float) if polyline is not None else None
+    if P is None or P.ndim != 2 or len(P) < 2:
+        P = np.array([start, goal], dtype=float)
+    return float(np.linalg.norm(np.diff(P, axis=0), axis=1).sum())
+
+
 def _plan_leg(
-    S: ConvexSet, end: str, h: float, point: np.ndarray, want: float, route, margin: float
+    S: ConvexSet,
+    end: str,
+    h: float,
+    point: np.ndarray,
+    want: float,
+    route,
+    margin: float,
+    reach: float = math.inf,
+    zone: Optional[ConvexSet] = None,
 ) -> HeadingLeg:
-    """The :class:`HeadingLeg` of heading ``h`` at ``point`` (``end``), its points in ``S``."""
+    """The :class:`HeadingLeg` of heading ``h`` at ``point`` (``end``), its points in ``S``;
+    a heading along the route puts ``P_3`` at most ``reach`` (m) from ``point``, and, where
+    the heading's ray crosses ``zone`` (the adjacent transition zone), no farther than
+    :data:`HEADING_ROOM_FRACTION` of the way to its far side."""
     v = HeadingLeg(end, h, None, want, 0.0).departure
+    if zone is not None:
+        z_lo, z_hi = heading_room(zone, point, v, 0.0)
+        if z_hi >= z_lo and 0.0 < z_hi < math.inf:
+            reach = min(reach, HEADING_ROOM_FRACTION * z_hi)
     away = float(v @ route) < 0.0
     side = 1.0 if float(v[0] * route[1] - v[1] * route[0]) >= 0.0 else -1.0
     lo, hi = heading_room(S, point, v, margin)
@@ -265,6 +300,10 @@ def _plan_leg(
     alpha = _fit(want, lo / scale, hi / scale, floor=floor)
     kind = "%s heading %.4g rad" % (end, h)
     where = "after the start" if end == "start" else "before the goal"
+    short = None
+    if alpha is not None and not away and alpha * scale > reach:
+        short = max(floor, reach / scale)
+        alpha = min(alpha, short)
     if alpha is None:
         reason = "%s dropped: %.3g m of room %s along it, a leg needs %.3g m%s" % (
             kind, room, where, floor * scale / HEADING_ROOM_FRACTION,
@@ -272,7 +311,12 @@ def _plan_leg(
         )  # fmt: skip
         return HeadingLeg(end, h, None, want, room, 0.0, away, side, 0.0, reason)
     notes = []
-    if alpha < want:
+    if short is not None and alpha < want:
+        notes.append(
+            "leg %.3g m instead of %.3g m (%.3g m to the far side of the next transition "
+            "zone or 40 %% of the route)" % (alpha, want, reach)
+        )
+    elif alpha < want:
         notes.append(
             "leg %.3g m instead of %.3g m (%.3g m of room %s)" % (alpha, want, room, where)
         )

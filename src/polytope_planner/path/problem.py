@@ -85,7 +85,8 @@ class ProblemSpec:
     margin : (m) the containment rows are tightened by it.
     smoothing : (m, >= 0) the objective becomes ``int |z'|^2 + (smoothing / L_0)^2
         int |z''|^2`` (``L_0``: length of the polyline start, portal crossings, goal);
-        :meth:`PathProblem.cost` stays ``int |z'|^2``. 0 is the paper's objective.
+        :meth:`PathProblem.cost` stays ``int |z'|^2``. 0 is the paper's objective. Not
+        with heading legs (see :func:`_objective`).
     weighting : ``"uniform"`` (the paper's ``int |z'|^2``) or ``"route"`` (guarantee methods,
         ``q >= 2``): interval ``j``'s ``int |z'|^2`` weighted by :func:`route_weights`.
     extra : (guarantee methods, ``q >= 2``) extra control points per polytope
@@ -704,7 +705,10 @@ def _objective(
     H = cost_matrix(n, d)
     H_obj = H if weights is None else weighted_cost_matrix(n, d, weights)
     weight = 0.0
-    if spec.smoothing > 0 and d >= 2:
+    # not with heading legs: they make the curve leave (arrive) at a set speed, and
+    # int |z''|^2 then keeps that speed on a short route, running past the goal and back
+    legs = any(leg is not None and leg.kept for leg in spec.heading_legs)
+    if spec.smoothing > 0 and d >= 2 and not legs:
         # weight (l / L0)^2 with L0 the corridor's shortest length: the rounding radius of a
         # corner is then about proportional to ``smoothing`` whatever the path's length
         ends = np.vstack([P_s, portal_crossings(corridor, polyline), P_f])
