@@ -10,7 +10,7 @@ min_obstacle_area: 0.0      # obstacle components smaller than this are ignored 
 # min_region_area:          # eroded free regions smaller than this are dropped (None: 4 cells), m^2
 unknown_as_obstacle: true   # unknown cells are obstacles
 decomposition: hm           # convex partition: CDT + Hertel-Mehlhorn, or its triangles (hm | triangles)
-free_space: contours        # free space: cell-centre contours offset by o_p + half a cell, or every obstacle cell square grown by exactly o_p (conservative) (contours | exact)
+free_space: exact           # free space: cell-centre contours offset by o_p + half a cell, or every obstacle cell square grown by exactly o_p (conservative) (contours | exact)
 arc_tolerance: 0.004        # free_space exact: arcs around obstacle corners are approximated from outside, at most this far, m
 join_style: mitre           # joins of the offset (mitre | round)
 quad_segs: 4                # segments per quarter circle of round joins

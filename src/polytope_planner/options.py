@@ -284,7 +284,7 @@ class MapBuildOptions:
         choices=DECOMPOSITIONS,
     )
     free_space: str = option(
-        "contours",
+        "exact",
         _choice_of(FREE_SPACES),
         "free space: cell-centre contours offset by o_p + half a cell, or every obstacle cell"
         " square grown by exactly o_p (conservative)",

@@ -2,7 +2,7 @@
 
 The same polytope map and the same paths on Python 3.8 with Ubuntu 20.04's numpy 1.17 and
 shapely 2.0 (GEOS 3.11) as on Debian 12's Python 3.11 with the pinned requirements: polytope
-counts per map within 2 %, path lengths within 0.5 % (test_reference_results.py). The pairs are
+counts per map within 3 %, path lengths within 0.5 % (test_reference_results.py). The pairs are
 drawn from the grid alone (cells far from every obstacle, a seeded PCG64 generator, whose stream
 is the same on every numpy since 1.17), so they do not depend on the stack under test.
 
@@ -63,8 +63,9 @@ def compute():
         rows = []
         for s, g in pairs_for(grid, planner.config.map.safety_offset):
             try:
-                # the QP pipeline itself: the curvature attempts depend on the time left
-                path = planner.plan(s, g, max_curvature=float("inf")).path
+                # the QP pipeline itself: the curvature attempts depend on the time left, and
+                # so would the solve on a loaded machine (the algebraic point after 1 s)
+                path = planner.plan(s, g, max_curvature=float("inf"), time_limit=60.0).path
                 length = round(float(path.length), 6)
             except PolytopePlannerError:
                 length = None  # e.g. the two cells lie in different regions

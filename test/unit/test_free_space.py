@@ -37,13 +37,14 @@ def test_regions_by_decreasing_area_with_the_polytope_region_ids(demo):
 
 def test_cell_units_and_steps(demo):
     watch = Stopwatch()
-    free = eroded_regions(demo, MapBuildOptions(), watch)
+    contours = MapBuildOptions(free_space="contours")
+    free = eroded_regions(demo, contours, watch)
     steps = ["threshold", "contours", "rdp", "polygons", "offset", "difference", "clean"]
     assert list(watch.timings()) == steps + ["total"]
     assert free.n_free_cells == np.count_nonzero(~demo.occupied)
     assert free.n_dropped_obstacles == 0 and free.n_boundary_vertices > 0
     # the same polygons as in metres, scaled by the resolution (origin 0, yaw 0)
-    metres = eroded_free_space(demo)
+    metres = eroded_free_space(demo, contours)
     assert [p.area * 0.05**2 for p in free.regions] == pytest.approx([p.area for p in metres])
 
 
