@@ -9,6 +9,7 @@ from the core's own polytope map of the same grid.
 import dataclasses
 import io
 import math
+import os
 import sys
 import threading
 import time
@@ -22,7 +23,7 @@ from geometry_msgs.msg import PoseStamped, TransformStamped
 from jsk_recognition_msgs.msg import PolygonArray
 from nav_msgs.msg import OccupancyGrid, Path
 from nav_msgs.srv import GetPlan, GetPlanRequest
-from node_python import assert_node_python
+from node_python import NODE_PYTHON_ENV, assert_node_python
 from visualization_msgs.msg import MarkerArray
 
 from polytope_planner.maps.builder import build_polytope_map
@@ -145,9 +146,22 @@ class TestPlannerNodes(unittest.TestCase):
         # build time: the reference is the core's map with or without that robot position
         robot = None if got.params.get("robot") is None else tuple(got.params["robot"])
         ref = build_polytope_map(self.grid, dataclasses.replace(self.config.map, robot=robot))
-        self.assertEqual(got.primary_region, ref.primary_region)
         self.assertEqual(got.safety_offset, ref.safety_offset)
         self.assertEqual(got.safety_offset, self.config.map.safety_offset)
+        if os.environ.get(NODE_PYTHON_ENV):
+            # the node under another Python and GEOS: the exact free space's tangent fans
+            # come out of GEOS buffers, whose vertices differ a little between versions (as in
+            # test_reference_results.py): the same free space, a few polytopes more or less
+            self.assertLessEqual(abs(len(got) - len(ref)), 0.03 * len(ref) + 1)
+            area = [sum(p.area for p in m.polytopes) for m in (got, ref)]
+            self.assertAlmostEqual(area[0] / area[1], 1.0, delta=1e-3)
+            # the same primary region: the same area
+            prim = [
+                sum(p.area for p in m.polytopes if p.region == m.primary_region) for m in (got, ref)
+            ]
+            self.assertAlmostEqual(prim[0] / prim[1], 1.0, delta=1e-3)
+            return
+        self.assertEqual(got.primary_region, ref.primary_region)
         self.assertEqual(len(got), len(ref))
         self.assertEqual(len(got.portals), len(ref.portals))
         for a, b in zip(got.polytopes, ref.polytopes):
