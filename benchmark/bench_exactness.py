@@ -183,14 +183,14 @@ def table(rows, args):
             os.getloadavg()[0],
         ),  # fmt: skip
         "",
-        "Default options but ``free_space``. Coverage: area of the polytopes inside the exact"
-        " eroded free space over its area (low / high bound). Lost passages: components of the"
-        " exact space (shrunk by 0.5 mm, at least 4 cells) that the polytopes split or miss,"
-        " holes they merge away, and the largest piece cut off (m^2). Ratios median / p95 /"
-        " worst over the pairs planned without moving an end; heading change: the largest over"
-        " any 0.05 m of the path, median / worst (deg); clearance: the smallest exact clearance"
-        " of any path (m); above bound: paths whose certified curvature exceeds max_curvature"
-        " (the result says so).",
+        "Default options but ``free_space`` and ``--path``. Coverage: area of the polytopes "
+        "inside the exact eroded free space over its area (low / high bound). Lost passages: "
+        "components of the exact space (shrunk by 0.5 mm, at least 4 cells) that the polytopes "
+        "split or miss, holes they merge away, and the largest piece cut off (m^2). Ratios "
+        "median / p95 / worst over the pairs planned without moving an end; heading change: the"
+        " largest over any 0.05 m of the path, median / worst (deg); clearance: the smallest "
+        "exact clearance of any path (m); above bound: paths whose certified curvature exceeds "
+        "max_curvature (the result says so).",
         "",
         "| map | cells | polytopes | build ms | coverage | split / holes lost / largest cut"
         " off | corridor / optimum | path / optimum | heading change in 0.05 m | min clearance |"
