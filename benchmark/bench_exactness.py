@@ -10,10 +10,11 @@ slamgen`), at the safety offset ``--offset`` (0.2 m) and the default options:
   eroded free space (1 cm inside it), each planned with :class:`~polytope_planner.planner.
   PolytopePlanner` and measured against the exact shortest path
   (:class:`~polytope_planner.testing.exact_oracle.ExactOracle`: tangents and arcs around the
-  obstacle squares): the corridor (the sequence's shortest polyline) and the path length over
-  the optimum, the largest heading change of the path over any 0.05 m of it, its smallest
-  exact clearance, and how often the planner moved a start or goal (by more than 1 mm) or
-  failed.
+  obstacle squares, with clearance o_p + 0.5 mm so that gaps narrower than 1 mm, which a polytope
+  map may close, count as closed: :data:`GAP`): the corridor (the sequence's shortest
+  polyline) and the path length over the optimum, the largest heading change of the path
+  over any 0.05 m of it, its smallest exact clearance, and how often the planner moved a
+  start or goal (by more than 1 mm) or failed.
 
 Ratios are over the pairs that were planned without moving an end point.
 
@@ -45,6 +46,9 @@ from polytope_planner.testing.exact_oracle import ExactOracle  # noqa: E402
 from polytope_planner.testing.shared_maps import MAPS_DIR, SHARED_MAPS  # noqa: E402
 
 GENERATED = ["slam_office_0", "slam_house_0", "slam_warehouse_0"]
+#: (m) gaps narrower than this count as closed (the issue allows losing them): the oracle's
+#: paths keep ``offset + GAP / 2`` from the obstacles (their lengths change by < 1e-4 relative)
+GAP = 0.001
 #: the heading-change window (m) and the sampling step of the path (m)
 WINDOW = 0.05
 STEP = 0.0025
@@ -119,7 +123,7 @@ def bench_map(name, grid, args):
     cov = efs_mod.coverage(union, efs)
     min_region = 4.0  # cells^2: the builder's default min_region_area drops smaller regions
     lost = efs_mod.passages(union, efs, 0.001 / grid.resolution, min_area=min_region)
-    oracle = ExactOracle(grid, args.offset)
+    oracle = ExactOracle(grid, args.offset + 0.5 * GAP)
     corridor, path_r, turn, clear, query = [], [], [], [], []
     moved = failed = no_optimum = bent = 0
     for s, g in draw_pairs(grid, efs, args.pairs, args.seed):
