@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import shapely
 
-from polytope_planner.maps.exact_space import caps, exact_regions
+from polytope_planner.maps.exact_space import _fans, exact_regions
 from polytope_planner.maps.gridmap import GridMap
 from polytope_planner.maps.mapgen import demo_map, random_map
 from polytope_planner.options import MapBuildOptions
@@ -70,7 +70,9 @@ def test_pinches_and_speckle():
 def test_a_cap_covers_its_disc_sector_within_the_tolerance():
     ring = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0]])  # ccw: obstacle inside
     r, tol = 4.0, 0.08
-    cs = caps([ring], r, tol)[0]
+    # each corner's cap: the corner, then its tangent fan
+    pts, cid, _, centre, _, _ = _fans([ring], r, tol)
+    cs = [shapely.Polygon(np.vstack([centre[k], pts[cid == k]])) for k in range(len(centre))]
     assert len(cs) == 4
     corner = ring[2]
     sector = (

@@ -44,6 +44,7 @@ class CrackRings(NamedTuple):
     obstacle: np.ndarray  # (n,) the 4-connected obstacle component on the left (0: outside)
     free: np.ndarray  # (n,) the 8-connected free region on the right (1, 2, ...)
     pinched: np.ndarray  # (n,) the ring passes a pinch vertex (it may touch another ring)
+    area: np.ndarray  # (n,) signed area enclosed (cells^2; > 0: ccw)
 
 
 def _cycles(succ: np.ndarray):
@@ -95,7 +96,7 @@ def crack_rings(obst: np.ndarray) -> CrackRings:
     n = len(d)
     empty = np.zeros(0, dtype=np.int64)
     if n == 0:
-        return CrackRings([], np.zeros(0, bool), empty, empty, np.zeros(0, bool))
+        return CrackRings([], np.zeros(0, bool), empty, empty, np.zeros(0, bool), np.zeros(0))
     x1, y1 = x0 + _DX[d], y0 + _DY[d]
     # lattice vertex ids (x, y in -1 .. w + 1, -1 .. h + 1)
     stride = w + 3
@@ -177,7 +178,7 @@ def crack_rings(obst: np.ndarray) -> CrackRings:
     if len(pinch_xy):
         hit = _member(allv[:, 0] + 1j * allv[:, 1], pinch_xy)
         pinched[ring_of[hit]] = True
-    return CrackRings(rings, area2 > 0, obstacle, free, pinched)
+    return CrackRings(rings, area2 > 0, obstacle, free, pinched, 0.5 * area2)
 
 
 def _member(keys: np.ndarray, sorted_keys: np.ndarray) -> np.ndarray:

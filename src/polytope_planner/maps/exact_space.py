@@ -23,7 +23,7 @@ obstacle square, up to floating point) and close to it:
 4. *offset*: the free regions' outer rings shrunk and the obstacle rings grown by ``r`` with
    mitre joins: every straight side is offset exactly, and each fan becomes the cap of its
    corner, the tangents of the circle of radius ``r + FAN_CELLS`` (the arc approximated from
-   outside, at most ``arc_tol`` beyond it, as :func:`caps`); a convex obstacle ring (a
+   outside, at most ``arc_tol`` beyond it); a convex obstacle ring (a
    cell, a rectangle) is grown without an offset (:func:`grown_convex`: its fan of that
    radius), and a shell of many vertices is shrunk tile by tile (:func:`eroded_tiles`);
 5. *difference*: each free region (a clockwise ring) minus the grown obstacles inside it,
@@ -41,7 +41,7 @@ import shapely
 
 from ..options import MapBuildOptions
 from ..timing import Stopwatch
-from .cracks import _area2, crack_rings, simplify_rings
+from .cracks import crack_rings, simplify_rings
 from .free_space import CellFreeSpace, _clean, _threshold, no_region_error, subtract_owned
 from .gridmap import GridMap
 
@@ -50,7 +50,6 @@ __all__ = [
     "arc_loss",
     "arc_segments",
     "exact_regions",
-    "caps",
     "free_area_estimate",
     "loss_bound",
     "necks",
@@ -435,32 +434,6 @@ def free_area_estimate(padded: np.ndarray, r: float) -> float:
     return float(np.count_nonzero(cv2.erode(free, disc, borderValue=0)))
 
 
-def _cap_polygons(rings, r: float, arc_tol: float):
-    """The cap polygons of the convex corners of ``rings`` (see :func:`caps`) and the ring
-    of each."""
-    pts, cid, c_ring, centre, _, _ = _fans(rings, r, arc_tol)
-    n_cap = len(c_ring)
-    if n_cap == 0:
-        return np.zeros(0, dtype=object), np.zeros(0, dtype=np.int64)
-    # a cap: its centre, then its fan
-    cc = np.concatenate([np.arange(n_cap), cid])
-    cp = np.concatenate([centre, pts])
-    order = np.argsort(cc, kind="stable")  # per cap the centre first
-    polys = shapely.polygons(shapely.linearrings(cp[order], indices=cc[order]))
-    return polys, c_ring
-
-
-def caps(rings, r: float, arc_tol: float):
-    """Per ring, the cap polygons of its convex obstacle corners (left turns): the region
-    between the bevel chord and the tangents of the circle of radius ``r`` around the
-    corner, with segments short enough that they stay within ``arc_tol`` of the circle."""
-    polys, owner = _cap_polygons(rings, r, arc_tol)
-    out: List[list] = [[] for _ in rings]
-    for p, o in zip(polys.tolist(), owner.tolist()):
-        out[o].append(p)
-    return out
-
-
 def loss_bound(rings, n_free: int, r: float) -> float:
     """The largest loss of the eroded free space a chord may cause (cells): ``LOSS_SHARE``
     of the mean free width ``(n_free - r P) / P``, ``P`` the length of the crack ``rings``,
@@ -536,7 +509,7 @@ def exact_regions(
     min_obstacle = prm["min_obstacle_area"] / grid.resolution**2
     tiny = np.zeros(len(cr.rings), dtype=bool)
     if min_obstacle > 0:
-        tiny = cr.ccw & np.array([0.5 * abs(_area2(x)) < min_obstacle for x in cr.rings])
+        tiny = cr.ccw & (np.abs(cr.area) < min_obstacle)
     obst_mask = padded[1:-1, 1:-1].astype(bool)
     reach = 2 * r + 2 * arc_tol + SIMPLIFY_CELLS + PUSH_CELLS + 1e-6
     nk = necks(cr.rings, r, reach, obst_mask)

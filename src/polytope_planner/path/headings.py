@@ -36,6 +36,7 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..options import DEFAULT_MARGIN, HEADING_MIN_LENGTH
+from ..sequence.funnel import polyline_length
 from .corridor import ConvexSet, Corridor, portal_crossings
 
 __all__ = [
@@ -266,7 +267,7 @@ def _route_length(start, goal, polyline) -> float:
     P = np.asarray(polyline, dtype=float) if polyline is not None else None
     if P is None or P.ndim != 2 or len(P) < 2:
         P = np.array([start, goal], dtype=float)
-    return float(np.linalg.norm(np.diff(P, axis=0), axis=1).sum())
+    return polyline_length(P)
 
 
 def _plan_leg(

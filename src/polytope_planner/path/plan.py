@@ -277,9 +277,10 @@ def plan_path(
     query = _query(sequence)
     corridor = build_corridor(pmap, query.indices, query.portals, sets)
     watch.lap("corridor")
-    run = _Run(corridor, query, grid, options, pmap.safety_offset, watch, deadline)
-    if (pmap.params or {}).get("free_space") == "exact":
-        run.clearance_tol = CLEARANCE_TOL  # the polytopes keep o_p itself
+    # the certificate's clearance tolerance: on an exact map the polytopes keep o_p itself
+    exact = (pmap.params or {}).get("free_space") == "exact"
+    clearance_tol = CLEARANCE_TOL if exact else None  # None: one cell
+    run = _Run(corridor, query, grid, options, pmap.safety_offset, clearance_tol, watch, deadline)
     order = attempt_order(options)
     found = None
     for i, (method, headings) in enumerate(order):
@@ -385,13 +386,15 @@ def _query(sequence) -> _Query:
 class _Run:
     """One :func:`plan_path` call: the corridor, the deadline and the attempts so far."""
 
-    def __init__(self, corridor: Corridor, query: _Query, grid, options, o_p, watch, deadline):
+    def __init__(
+        self, corridor: Corridor, query: _Query, grid, options, o_p, clearance_tol, watch, deadline
+    ):
         self.corridor, self.query, self.grid, self.options = corridor, query, grid, options
         self.safety_offset = o_p
+        self.clearance_tol: Optional[float] = clearance_tol
         self.watch = watch
         self.deadline = deadline
         self.t0 = time.perf_counter()
-        self.clearance_tol: Optional[float] = None  # certificate: one cell
         self.curvature_deadline = math.inf
         self.extra = None
         if options.intervals == "length" and corridor.q > 1:

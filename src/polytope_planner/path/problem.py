@@ -35,7 +35,6 @@ curvature bound (linear cone and bend rows on each interval's hodograph,
 :mod:`polytope_planner.path.curvature`; they have no known feasible point).
 """
 
-import math
 from dataclasses import dataclass, field
 from typing import Dict, NamedTuple, Optional, Sequence, Tuple
 
@@ -172,8 +171,8 @@ class PathProblem:
     (the objective's matrix, ``H_w`` the cost weighted by ``weighting``; ``H`` alone is the
     cost's). ``curvature``: the curvature rows
     (:class:`~polytope_planner.path.curvature.CurvatureRows`, None without a bound), the last
-    rows of ``A_in`` / ``b_in`` (not tightened); ``max_curvature``: the bound they meet (1/m,
-    inf without). ``timings_ms``: the build steps ``cost``, ``constraints``, ``start_point``
+    rows of ``A_in`` / ``b_in`` (not tightened; ``curvature.bound``: the bound they meet).
+    ``timings_ms``: the build steps ``cost``, ``constraints``, ``start_point``
     and ``total``.
     """
 
@@ -211,7 +210,6 @@ class PathProblem:
     H_objective: Optional[np.ndarray] = None
     weighting: str = "uniform"
     curvature: Optional[CurvatureRows] = None
-    max_curvature: float = math.inf
     free: Optional[np.ndarray] = None
     held: Optional[np.ndarray] = None
     timings_ms: Dict[str, float] = field(default_factory=dict)
@@ -607,7 +605,6 @@ def build_problem(
         x_guess=x_guess,
         heading_legs=shape.legs,
         curvature=bend,
-        max_curvature=spec.curvature.kappa if bend is not None else math.inf,
         weighting=spec.weighting,
         free=free,
         held=held,
