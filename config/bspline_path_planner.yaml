@@ -23,7 +23,7 @@ zone_tol: 1.0e-09           # a point this close to a polytope's half-spaces is 
 # --- B-spline path (PathOptions)
 degree: 3                   # B-spline degree d
 method: bezier_guarantee    # how the control points are kept in the polytopes (bezier_guarantee | bezier_min | bspline_guarantee)
-solver: ipopt               # QP back-end (ipopt | ipm | highs | pyomo_ipopt | pyomo_highs)
+solver: ipopt               # QP back-end (ipopt | ipm | highs | piqp | pyomo_ipopt | pyomo_highs)
 sample_spacing: 0.05        # spacing of the returned path points along the curve, m
 time_limit: 1.0             # solver time limit; beyond it the algebraic feasible point is returned, s
 tol: 1.0e-09                # solver tolerance (IPOPT tol)
@@ -33,7 +33,7 @@ intervals: length           # Bezier intervals: a fixed number per polytope, or 
 weighting: route            # int |z'|^2 per interval weighted by the inverse of its share of the route (closer to the shortest path), or uniform (the paper's objective) (route | uniform)
 smoothing: 0.1              # curvature regulariser length l (0: the paper's objective), m
 # max_curvature:            # curvature bound, 1 / turning radius (None: 1 / safety_offset; inf: no bound), 1/m
-curvature_solver: ipm       # QP back-end of the curvature attempts (repairs without a known feasible point, graded intervals) (ipopt | ipm | highs | pyomo_ipopt | pyomo_highs)
+curvature_solver: ipm       # QP back-end of the curvature attempts (repairs without a known feasible point, graded intervals) (ipopt | ipm | highs | piqp | pyomo_ipopt | pyomo_highs)
 curvature_budget: 3.0       # curvature attempts after the first repair stop once the query has taken (1 + this) times as long as before them (inf: every attempt)
 # --- node
 global_frame: map           # frame of the published maps and plans when the grid has none

@@ -69,7 +69,7 @@ RULES = ("shortest", "midpoint")
 #: ``PathOptions.method``
 METHODS = ("bezier_guarantee", "bezier_min", "bspline_guarantee")
 #: ``PathOptions.solver``
-SOLVERS = ("ipopt", "ipm", "highs", "pyomo_ipopt", "pyomo_highs")
+SOLVERS = ("ipopt", "ipm", "highs", "piqp", "pyomo_ipopt", "pyomo_highs")
 #: ``PathOptions.intervals``
 INTERVALS = ("paper", "length")
 #: ``PathOptions.weighting``

@@ -411,7 +411,7 @@ def curvature_problems():
 
 
 @pytest.mark.parametrize("which", [0, 1])
-@pytest.mark.parametrize("solver", ["ipopt", "ipm", "highs", "pyomo_highs"])
+@pytest.mark.parametrize("solver", ["ipopt", "ipm", "highs", "piqp", "pyomo_highs"])
 def test_backends_match_the_pyomo_reference_with_curvature_rows(which, solver):
     reason = solvers.solver_unavailable(solver) or solvers.solver_unavailable("pyomo_ipopt")
     if reason:

@@ -320,7 +320,7 @@ def test_pyomo_model_with_heading_rows_equals_the_direct_matrices():
     np.testing.assert_allclose(qp["b_eq"], problem.b_eq, atol=1e-9)
     ref = solve_problem(problem, "ipopt")
     assert ref.ok
-    for solver in ("ipm", "highs", "pyomo_ipopt"):
+    for solver in ("ipm", "highs", "piqp", "pyomo_ipopt"):
         if solver_unavailable(solver):
             continue
         r = solve_problem(problem, solver, time_limit=30.0)  # the first use imports Pyomo

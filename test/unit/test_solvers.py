@@ -50,7 +50,7 @@ def skip_unless_available(solver):
         pytest.skip(reason)
 
 
-@pytest.mark.parametrize("solver", ["ipm", "highs", "pyomo_ipopt", "pyomo_highs"])
+@pytest.mark.parametrize("solver", ["ipm", "highs", "piqp", "pyomo_ipopt", "pyomo_highs"])
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("d", [2, 3])
 def test_solvers_agree(method, d, solver):

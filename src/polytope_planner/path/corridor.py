@@ -392,26 +392,26 @@ def portal_crossings(corridor: Corridor, polyline: Optional[np.ndarray]) -> np.n
     L = np.asarray(polyline, dtype=float).reshape(-1, 2)
     if L.shape[0] < 2:
         return out
-    p0, p1 = L[:-1], L[1:]
-    for k, seg in enumerate(corridor.portals):
-        a, b = seg
-        e = b - a
-        r = p1 - p0
-        den = r[:, 0] * e[1] - r[:, 1] * e[0]
-        w = a[None, :] - p0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (w[:, 0] * e[1] - w[:, 1] * e[0]) / den
-            s = (w[:, 0] * r[:, 1] - w[:, 1] * r[:, 0]) / den
-            ok = (np.abs(den) > 1e-15) & (t >= -1e-9) & (t <= 1 + 1e-9) & (s >= -1e-9)
-            ok &= s <= 1 + 1e-9
-        if ok.any():
-            i = int(np.flatnonzero(ok)[0])
-            out[k] = a + np.clip(s[i], 0.0, 1.0) * e
-        else:
-            # polyline vertex on the portal (funnel corner): nearest polyline vertex
-            proj = np.clip(((L - a) @ e) / max(e @ e, 1e-300), 0.0, 1.0)
-            dist = np.linalg.norm(L - (a + proj[:, None] * e), axis=1)
-            i = int(np.argmin(dist))
-            if dist[i] < 1e-6:
-                out[k] = a + proj[i] * e
+    # every portal (rows) against every polyline segment (columns), in one broadcast
+    seg = np.asarray(corridor.portals, dtype=float).reshape(-1, 2, 2)
+    a, e = seg[:, 0], seg[:, 1] - seg[:, 0]  # (K, 2)
+    p0, r = L[:-1], L[1:] - L[:-1]  # (S, 2)
+    den = r[None, :, 0] * e[:, None, 1] - r[None, :, 1] * e[:, None, 0]  # (K, S)
+    w = a[:, None, :] - p0[None, :, :]  # (K, S, 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (w[..., 0] * e[:, None, 1] - w[..., 1] * e[:, None, 0]) / den
+        s = (w[..., 0] * r[None, :, 1] - w[..., 1] * r[None, :, 0]) / den
+        ok = (np.abs(den) > 1e-15) & (t >= -1e-9) & (t <= 1 + 1e-9) & (s >= -1e-9)
+        ok &= s <= 1 + 1e-9
+    hit = ok.any(axis=1)
+    first = np.argmax(ok, axis=1)  # the first crossing segment of each portal
+    cross = s[np.arange(a.shape[0]), first]
+    out[hit] = a[hit] + np.clip(cross[hit], 0.0, 1.0)[:, None] * e[hit]
+    for k in np.flatnonzero(~hit).tolist():
+        # polyline vertex on the portal (funnel corner): nearest polyline vertex
+        proj = np.clip(((L - a[k]) @ e[k]) / max(e[k] @ e[k], 1e-300), 0.0, 1.0)
+        dist = np.linalg.norm(L - (a[k] + proj[:, None] * e[k]), axis=1)
+        i = int(np.argmin(dist))
+        if dist[i] < 1e-6:
+            out[k] = a[k] + proj[i] * e[k]
     return out

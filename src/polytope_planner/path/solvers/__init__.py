@@ -11,6 +11,8 @@ Every back-end solves the :class:`~polytope_planner.path.problem.PathProblem`
   the normal matrix (half-bandwidth ``2 d + 1``); no infeasibility detection (an infeasible
   ``bezier_min`` simply fails);
 - ``"highs"`` (:mod:`.highs`): highspy's active-set QP solver on the direct matrices;
+- ``"piqp"`` (:mod:`.piqp_solver`): PIQP's proximal interior point on the direct matrices,
+  the fastest here;
 - ``"pyomo_ipopt"`` / ``"pyomo_highs"`` (:mod:`.pyomo_model`): the same problem as a Pyomo
   model, handed to cyipopt through its standard representation, or to Pyomo's HiGHS
   interface.
@@ -32,6 +34,7 @@ from ...options import SOLVERS, choice
 
 __all__ = [
     "BACKENDS",
+    "SCREENED",
     "SOLVER_REQUIREMENTS",
     "SolveResult",
     "initial_point",
@@ -45,6 +48,7 @@ BACKENDS = {
     "ipopt": ("ipopt", "solve"),
     "ipm": ("ipm", "solve"),
     "highs": ("highs", "solve"),
+    "piqp": ("piqp_solver", "solve"),
     "pyomo_ipopt": ("pyomo_model", "solve_ipopt"),
     "pyomo_highs": ("pyomo_model", "solve_highs"),
 }
@@ -54,6 +58,7 @@ SOLVER_REQUIREMENTS = {
     "ipopt": (("cyipopt", "cyipopt", "1.1"),),
     "ipm": (),
     "highs": (("highspy", "highspy", "1.7"),),
+    "piqp": (("piqp", "piqp", "0.6.1"),),
     "pyomo_ipopt": (("pyomo", "pyomo", "6.4"), ("cyipopt", "cyipopt", "1.1")),
     "pyomo_highs": (("pyomo", "pyomo", "6.9.2"), ("highspy", "highspy", "1.7")),
 }
@@ -151,9 +156,21 @@ def initial_point(problem) -> np.ndarray:
     return problem.x_feasible if problem.x_feasible is not None else problem.x_guess
 
 
-def solve_problem(problem, solver: str = "ipopt", time_limit: float = 1.0, tol: float = 1e-9):
+#: the back-ends that solve screened relaxations (:mod:`.screening`); the Pyomo routes always
+#: solve the full model, the reference the others are tested against
+SCREENED = ("ipopt", "ipm", "highs", "piqp")
+
+
+def solve_problem(
+    problem,
+    solver: str = "ipopt",
+    time_limit: float = 1.0,
+    tol: float = 1e-9,
+    screen: bool = True,
+):
     """Solve ``problem`` with ``solver`` (one of :data:`~polytope_planner.options.SOLVERS`)
-    within ``time_limit`` seconds to tolerance ``tol``.
+    within ``time_limit`` seconds to tolerance ``tol``; ``screen``: on the rows that can bind
+    (:mod:`.screening`, the back-ends of :data:`SCREENED`), else on all rows.
 
     Returns a :class:`SolveResult`; never raises on solver failure (``ok`` is False then).
     A problem with nothing to constrain (``q = 1`` without headings) is its known straight
@@ -170,4 +187,8 @@ def solve_problem(problem, solver: str = "ipopt", time_limit: float = 1.0, tol: 
         return SolveResult(x0.copy(), True, "straight segment", False, 0, 0.0, "none")
     module, function = BACKENDS[solver]
     backend = getattr(importlib.import_module("." + module, __name__), function)
+    if screen and solver in SCREENED:
+        from .screening import solve_screened
+
+        return solve_screened(problem, backend, time_limit, tol)
     return backend(problem, time_limit, tol)

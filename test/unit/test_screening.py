@@ -1,0 +1,123 @@
+"""Row screening (solvers/screening.py): the relaxations give the full problem's optimum."""
+
+import functools
+
+import numpy as np
+import pytest
+from path_cases import queries, wedge_map
+from test_solvers import skip_unless_available
+
+from polytope_planner.maps.builder import build_polytope_map
+from polytope_planner.maps.mapgen import demo_map
+from polytope_planner.path import solvers
+from polytope_planner.path.corridor import build_corridor
+from polytope_planner.path.problem import ProblemSpec, build_problem
+from polytope_planner.path.solvers import screening, solve_problem
+
+
+@functools.lru_cache(maxsize=None)
+def demo_problems():
+    """Path QPs of seeded queries on the demo map (exact free space): 8 of them with at
+    least ``MIN_ROWS`` rows."""
+    pm = build_polytope_map(demo_map())
+    out = []
+    for seq in queries(pm, 40, seed=3, max_q=40):
+        corridor = build_corridor(pm, seq.indices)
+        problem = build_problem(corridor, seq.start, seq.goal, ProblemSpec(3), seq.polyline)
+        if problem.A_in.shape[0] >= screening.MIN_ROWS:
+            out.append(problem)
+        if len(out) == 8:
+            break
+    assert len(out) == 8
+    return tuple(out)
+
+
+def _agree(problem, full, screened, rel):
+    assert full.ok and screened.ok, (full.status, screened.status)
+    assert problem.cost(screened.x) == pytest.approx(problem.cost(full.x), rel=rel)
+    assert problem.max_violation(screened.x, tightened=True) <= 1e-8
+
+
+@pytest.mark.parametrize("solver, rel", [("ipopt", 1e-7), ("ipm", 1e-6), ("piqp", 1e-5)])
+def test_screened_solves_reach_the_full_optimum(solver, rel):
+    skip_unless_available(solver)
+    kept = []
+    for problem in demo_problems():
+        full = solve_problem(problem, solver, time_limit=10.0, screen=False)
+        got = solve_problem(problem, solver, time_limit=10.0)
+        _agree(problem, full, got, rel)
+        assert "screened:" in got.status
+        kept.append(int(got.status.split("screened: ")[1].split()[0]) / problem.A_in.shape[0])
+    assert np.median(kept) < 0.5  # the point of it: most rows never reach the solver
+
+
+def test_screened_ipopt_equals_the_pyomo_model():
+    problem = demo_problems()[0]
+    ref = solve_problem(problem, "pyomo_ipopt", time_limit=30.0)  # always the full model
+    _agree(problem, ref, solve_problem(problem, "ipopt"), 1e-6)
+
+
+def test_a_working_set_missing_the_binding_rows_grows_until_it_holds(monkeypatch):
+    """With no slack and the guess at the start, the first relaxation lacks the binding rows:
+    the violated ones join, and the last round's optimum is the full problem's."""
+    monkeypatch.setattr(screening, "SCREEN_SLACK", 0.0)
+    monkeypatch.setattr(screening, "MAX_ROUNDS", 20)
+    rounds = []
+    for problem in demo_problems()[:4]:
+        problem = _copy_with(problem, x_guess=problem.x_feasible)
+        full = solve_problem(problem, "ipopt", screen=False)
+        got = solve_problem(problem, "ipopt", time_limit=10.0)
+        _agree(problem, full, got, 1e-7)
+        rounds.append(int(got.status.split(", ")[-1].split()[0]))
+    assert max(rounds) >= 2
+
+
+def test_after_the_last_round_the_full_problem_is_solved(monkeypatch):
+    monkeypatch.setattr(screening, "SCREEN_SLACK", 0.0)
+    monkeypatch.setattr(screening, "MAX_ROUNDS", 1)
+    for problem in demo_problems():
+        problem = _copy_with(problem, x_guess=problem.x_feasible)
+        got = solve_problem(problem, "ipopt")
+        if "screened:" not in got.status:  # one round was not enough
+            _agree(problem, solve_problem(problem, "ipopt", screen=False), got, 1e-9)
+            return
+    pytest.fail("every problem settled in one round")
+
+
+def test_an_infeasible_relaxation_reports_the_problem_infeasible(monkeypatch):
+    monkeypatch.setattr(screening, "MIN_ROWS", 0)
+    pm, seq = wedge_map()
+    problem = build_problem(
+        build_corridor(pm, seq.indices), seq.start, seq.goal, ProblemSpec(3, "bezier_min")
+    )
+    assert solve_problem(problem, "ipopt", screen=False).infeasible
+    got = solve_problem(problem, "ipopt")
+    assert not got.ok and got.infeasible and got.x is None
+
+
+def test_small_problems_and_the_pyomo_routes_are_solved_in_full(monkeypatch):
+    calls = []
+    real = solvers.screening.solve_screened
+
+    def spy(problem, *args):
+        calls.append(problem.A_in.shape[0])
+        return real(problem, *args)
+
+    monkeypatch.setattr(solvers.screening, "solve_screened", spy)
+    problem = demo_problems()[0]
+    solve_problem(problem, "pyomo_ipopt", time_limit=30.0)
+    assert calls == []
+    assert "screened:" not in solve_problem(problem, "ipopt", screen=False).status
+    pm, seq = wedge_map()
+    small = build_problem(build_corridor(pm, seq.indices), seq.start, seq.goal, ProblemSpec(3))
+    assert small.A_in.shape[0] < screening.MIN_ROWS
+    assert "screened:" not in solve_problem(small, "ipopt").status
+
+
+def _copy_with(problem, **fields):
+    import copy
+
+    out = copy.copy(problem)
+    for key, value in fields.items():
+        setattr(out, key, value)
+    return out
