@@ -45,7 +45,7 @@ from ..errors import InvalidParameterError, InvalidPointError
 from ..options import DEFAULT_MARGIN, METHODS, WEIGHTINGS, choice, degree, number, point
 from ..timing import Stopwatch
 from .bezier_matrix import conversion_blocks, to_bezier
-from .bspline import cost_matrix, smoothness_matrix, weighted_cost_matrix
+from .bspline import cost_matrix_sparse, smoothness_matrix_sparse
 from .corridor import ConvexSet, Corridor, portal_crossings
 from .curvature import CurvatureReference, CurvatureRows, curvature_rows
 from .headings import (
@@ -185,7 +185,7 @@ class PathProblem:
     corridor: Corridor
     slots: np.ndarray
     blocks: np.ndarray
-    H: np.ndarray
+    H: sp.csr_matrix
     Q: sp.csc_matrix
     f: np.ndarray
     const: float
@@ -207,7 +207,7 @@ class PathProblem:
     heading_legs: tuple = (None, None)
     ineq_tight: Optional[np.ndarray] = None
     smoothing_weight: float = 0.0
-    H_objective: Optional[np.ndarray] = None
+    H_objective: Optional[sp.csr_matrix] = None
     weighting: str = "uniform"
     curvature: Optional[CurvatureRows] = None
     free: Optional[np.ndarray] = None
@@ -259,7 +259,7 @@ class PathProblem:
         """``int_0^1 |z'|^2`` at ``x`` (exact; translation invariant, so evaluated in the
         local frame)."""
         P = self.local_control_points(x)
-        return float(np.einsum("ic,ij,jc->", P, self.H, P))
+        return float(sum(P[:, c] @ (self.H @ P[:, c]) for c in range(2)))
 
     @property
     def honoured_headings(self) -> tuple:
@@ -699,8 +699,8 @@ def _objective(
     """The objective's fields of :class:`PathProblem` (over the free control points, in the
     local frame)."""
     d = spec.degree
-    H = cost_matrix(n, d)
-    H_obj = H if weights is None else weighted_cost_matrix(n, d, weights)
+    H = cost_matrix_sparse(n, d)
+    H_obj = H if weights is None else cost_matrix_sparse(n, d, weights)
     weight = 0.0
     # not with heading legs: they make the curve leave (arrive) at a set speed, and
     # int |z''|^2 then keeps that speed on a short route, running past the goal and back
@@ -711,18 +711,19 @@ def _objective(
         ends = np.vstack([P_s, portal_crossings(corridor, polyline), P_f])
         L0 = float(np.linalg.norm(np.diff(ends, axis=0), axis=1).sum())
         weight = (float(spec.smoothing) / max(L0, 1e-9)) ** 2
-        H_obj = H_obj + weight * smoothness_matrix(n, d)
+        H_obj = (H_obj + weight * smoothness_matrix_sparse(n, d)).tocsr()
     # sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c), B the held points
     B = np.setdiff1d(np.arange(n), free)
-    HII = H_obj[np.ix_(free, free)]
-    HIB = H_obj[np.ix_(free, B)]
-    HBB = H_obj[np.ix_(B, B)]
+    rows_free = H_obj[free]
+    HII = rows_free[:, free]
+    HIB = rows_free[:, B]
+    HBB = H_obj[B][:, B]
     Pb = held[B]  # rows = held points
-    Hs = sp.csc_matrix(2.0 * HII)
+    Hs = (2.0 * HII).tocsc()
     Q = sp.block_diag([Hs, Hs], format="csc")
-    Q.eliminate_zeros()  # block_diag keeps explicit zeros: IPOPT would see a dense Hessian
-    f = np.concatenate([2.0 * HIB @ Pb[:, 0], 2.0 * HIB @ Pb[:, 1]])
-    const = float(sum(Pb[:, c] @ HBB @ Pb[:, c] for c in range(2)))
+    Q.eliminate_zeros()  # IPOPT would see explicit zeros as entries
+    f = np.concatenate([2.0 * (HIB @ Pb[:, 0]), 2.0 * (HIB @ Pb[:, 1])])
+    const = float(sum(Pb[:, c] @ (HBB @ Pb[:, c]) for c in range(2)))
     return dict(H=H, H_objective=H_obj, smoothing_weight=weight, Q=Q, f=f, const=const)
 
 
