@@ -18,7 +18,7 @@ Everything here is vectorised with numpy; degrees ``1..5`` are supported
 """
 
 from functools import lru_cache
-from typing import Tuple
+from typing import NamedTuple, Tuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -39,11 +39,13 @@ __all__ = [
     "bezier_derivative_points",
     "bezier_derivative_evaluate",
     "derivative_gram_matrix",
+    "CostTerms",
     "cost_matrix",
-    "cost_matrix_sparse",
+    "cost_terms",
     "weighted_cost_matrix",
     "smoothness_matrix",
-    "smoothness_matrix_sparse",
+    "smoothness_terms",
+    "terms_matrix",
     "bezier_arc_length",
 ]
 
@@ -228,27 +230,85 @@ def _gauss_legendre(k: int) -> Tuple[np.ndarray, np.ndarray]:
     return 0.5 * (x + 1.0), 0.5 * w
 
 
-def _gram(n: int, d: int, interval_weights=None) -> sp.csr_matrix:
-    """``sum_j w_j int_{interval j} B_{i,d-1} B_{k,d-1} dt`` (all ``w_j = 1`` without
-    weights), sparse (band ``d - 1``); arguments validated."""
+class CostTerms(NamedTuple):
+    """A quadratic form ``sum_k wt[k] (V[k] . P[first[k] : first[k] + L])^2`` over control
+    points (``V`` is ``(k, L)``): an integral of ``|z'|^2`` or ``|z''|^2`` by Gauss-Legendre,
+    one term per node. Its matrix (:func:`terms_matrix`) is banded; the path QP is assembled
+    from the terms directly (``problem._objective``): no dense ``n x n`` product, which cost
+    70-107 ms at ``n = 789`` (a willow_2010 route through 191 polytopes)."""
+
+    first: np.ndarray
+    wt: np.ndarray
+    V: np.ndarray
+
+    def scaled(self, factor: float) -> "CostTerms":
+        return CostTerms(self.first, self.wt * factor, self.V)
+
+    def coo(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(rows, cols, vals)`` of the matrix, duplicates not summed."""
+        L = self.V.shape[1]
+        idx = self.first[:, None] + np.arange(L)[None, :]
+        rows = np.repeat(idx, L, axis=1).ravel()
+        cols = np.tile(idx, (1, L)).ravel()
+        vals = (self.wt[:, None, None] * self.V[:, :, None] * self.V[:, None, :]).ravel()
+        return rows, cols, vals
+
+
+def _nodes(n: int, d: int) -> Tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes ``t`` and weights (``d`` per interval, exact for the degree
+    ``2 d - 2`` integrands) of the ``m = n - d`` intervals."""
     m = n - d
     x, w = _gauss_legendre(d)
-    t = ((np.arange(m)[:, None] + x[None, :]) / m).ravel()
-    wt = np.tile(w / m, m)
-    if interval_weights is not None:
-        wt = wt * np.repeat(interval_weights, d)
+    return ((np.arange(m)[:, None] + x[None, :]) / m).ravel(), np.tile(w / m, m)
+
+
+def _transposed_difference(first: np.ndarray, U: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``D^T u`` for each row ``u`` of ``U`` (at positions ``first .. first + L - 1``) with
+    ``D`` the bidiagonal ``D[k, k] = -c_k``, ``D[k, k + 1] = c_k``: ``(k, L + 1)`` at
+    ``first .. first + L``."""
+    cU = c[first[:, None] + np.arange(U.shape[1])[None, :]] * U
+    W = np.zeros((U.shape[0], U.shape[1] + 1))
+    W[:, :-1] -= cU
+    W[:, 1:] += cU
+    return W
+
+
+def cost_terms(n: int, d: int, weights=None) -> CostTerms:
+    """The terms of ``sum_j w_j int_{interval j} |z'(t)|^2 dt`` (all ``w_j = 1`` without
+    ``weights``, ``m = n - d`` positive numbers): ``z' = sum_k c_k (P_{k+1} - P_k)
+    B_{k,d-1}`` (reference [1] of the paper, (35)-(37))."""
+    d = options.degree(d)
+    n = validate_count(n, d)
+    t, wt = _nodes(n, d)
+    if weights is not None:
+        wj = np.asarray(weights, dtype=float).reshape(-1)
+        if wj.size != n - d or not np.all(np.isfinite(wj)) or np.any(wj <= 0):
+            raise InvalidParameterError("interval weights: need %d positive numbers" % (n - d))
+        wt = wt * np.repeat(wj, d)
     spans, N = basis_functions(t, n - 1, d - 1)
-    return _band_sum(n - 1, spans - (d - 1), wt, N)
+    first = spans - (d - 1)
+    return CostTerms(first, wt, _transposed_difference(first, N, _difference_weights(n, d)))
 
 
-def _band_sum(size: int, first: np.ndarray, wt: np.ndarray, N: np.ndarray) -> sp.csr_matrix:
-    """``sum_k wt_k N_k N_k^T`` (``size x size``, sparse) where ``N_k`` holds the values of
-    the basis functions ``first[k] .. first[k] + p`` (``N`` is ``(k, p + 1)``)."""
-    cols = first[:, None] + np.arange(N.shape[1])[None, :]
-    contrib = wt[:, None, None] * N[:, :, None] * N[:, None, :]
-    rows = np.broadcast_to(cols[:, :, None], contrib.shape).ravel()
-    cc = np.broadcast_to(cols[:, None, :], contrib.shape).ravel()
-    return sp.csr_matrix((contrib.ravel(), (rows, cc)), shape=(size, size))  # sums duplicates
+def smoothness_terms(n: int, d: int) -> CostTerms:
+    """The terms of ``int_0^1 |z''(t)|^2 dt`` (none for ``d = 1``): ``z'' = D2 D1 P`` on the
+    degree ``d - 2`` basis."""
+    d = options.degree(d)
+    n = validate_count(n, d)
+    if d == 1:
+        return CostTerms(np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 2)))
+    t, wt = _nodes(n, d)
+    spans, N = basis_functions(t, n - 2, d - 2)
+    first = spans - (d - 2)
+    U = _transposed_difference(first, N, _difference_weights(n - 1, d - 1))
+    return CostTerms(first, wt, _transposed_difference(first, U, _difference_weights(n, d)))
+
+
+def terms_matrix(n: int, terms: CostTerms) -> sp.csr_matrix:
+    """The ``n x n`` matrix of ``terms`` (symmetric, sparse)."""
+    rows, cols, vals = terms.coo()
+    M = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))  # sums the duplicates
+    return (0.5 * (M + M.T)).tocsr()  # exactly symmetric (the sums' order may differ)
 
 
 @lru_cache(maxsize=512)
@@ -261,7 +321,9 @@ def derivative_gram_matrix(n: int, d: int) -> np.ndarray:
     """
     d = options.degree(d)
     n = validate_count(n, d)
-    G = _gram(n, d).toarray()
+    t, wt = _nodes(n, d)
+    spans, N = basis_functions(t, n - 1, d - 1)
+    G = terms_matrix(n - 1, CostTerms(spans - (d - 1), wt, N)).toarray()
     G.setflags(write=False)
     return G
 
@@ -270,78 +332,32 @@ def weighted_cost_matrix(n: int, d: int, weights) -> np.ndarray:
     """``H_w`` with ``sum_j w_j int_{interval j} |z'(t)|^2 dt = sum_c P_c^T H_w P_c``: the cost
     of :func:`cost_matrix` with interval ``j`` weighted by ``weights[j]`` (``m = n - d``
     positive weights; all ones give :func:`cost_matrix`)."""
-    return cost_matrix_sparse(n, d, weights).toarray()
+    return terms_matrix(n, cost_terms(n, d, weights)).toarray()
 
 
 @lru_cache(maxsize=512)
 def cost_matrix(n: int, d: int) -> np.ndarray:
-    """``H`` (``n x n``, symmetric PSD) with ``int_0^1 |z'(t)|^2 dt = sum_c P_c^T H P_c``.
-
-    ``H = D^T G D`` where ``D`` maps the control points to the derivative control points
-    (reference [1] of the paper, (35)-(37)). Cached, read-only.
-    """
-    H = cost_matrix_sparse(n, d).toarray()
+    """``H`` (``n x n``, symmetric PSD) with ``int_0^1 |z'(t)|^2 dt = sum_c P_c^T H P_c``
+    (:func:`cost_terms`). Cached, read-only."""
+    H = terms_matrix(n, cost_terms(n, d)).toarray()
     H.setflags(write=False)
     return H
 
 
-def cost_matrix_sparse(n: int, d: int, weights=None) -> sp.csr_matrix:
-    """:func:`cost_matrix` (``weights`` None) or :func:`weighted_cost_matrix` as a sparse
-    matrix (band ``d``). The products are sparse: the dense ``D^T G D`` took 70 ms at
-    ``n = 789`` (a route through 191 polytopes), this takes well under a millisecond."""
-    d = options.degree(d)
-    n = validate_count(n, d)
-    wj = None
-    if weights is not None:
-        wj = np.asarray(weights, dtype=float).reshape(-1)
-        if wj.size != n - d or not np.all(np.isfinite(wj)) or np.any(wj <= 0):
-            raise InvalidParameterError("interval weights: need %d positive numbers" % (n - d))
-    D = _difference_sparse(n, d)
-    H = (D.T @ _gram(n, d, wj) @ D).tocsr()
-    return (0.5 * (H + H.T)).tocsr()
-
-
-def _difference_sparse(n: int, d: int) -> sp.csr_matrix:
-    """``(n - 1, n)``: the derivative control points of a degree-``d`` spline (no validation),
-    sparse (bidiagonal)."""
+def _difference_weights(n: int, d: int) -> np.ndarray:
+    """``(n - 1,)`` ``c`` of the derivative control points ``c_k (P_{k+1} - P_k)`` of a
+    degree-``d`` spline on ``n`` control points (no validation)."""
     knots = _knots(n, d)
-    den = knots[d + 1 : n + d] - knots[1:n]
-    r = np.arange(n - 1)
-    vals = np.concatenate([-d / den, d / den])
-    return sp.csr_matrix((vals, (np.concatenate([r, r]), np.concatenate([r, r + 1]))), (n - 1, n))
+    return d / (knots[d + 1 : n + d] - knots[1:n])
 
 
 @lru_cache(maxsize=512)
 def smoothness_matrix(n: int, d: int) -> np.ndarray:
     """``H2`` (``n x n``, symmetric PSD) with ``int_0^1 |z''(t)|^2 dt = sum_c P_c^T H2 P_c``
-    (zero for ``d = 1``).
-
-    ``H2 = D1^T D2^T G D2 D1`` with ``D1``, ``D2`` the first and second derivative maps and
-    ``G`` the exact Gram matrix of the degree ``d - 2`` basis (same intervals; Gauss-Legendre
-    with ``d`` points per interval). Cached, read-only.
-    """
-    H2 = smoothness_matrix_sparse(n, d).toarray()
+    (zero for ``d = 1``; :func:`smoothness_terms`). Cached, read-only."""
+    H2 = terms_matrix(n, smoothness_terms(n, d)).toarray()
     H2.setflags(write=False)
     return H2
-
-
-@lru_cache(maxsize=64)
-def smoothness_matrix_sparse(n: int, d: int) -> sp.csr_matrix:
-    """:func:`smoothness_matrix` as a sparse matrix (band ``d``). Cached: do not modify."""
-    d = options.degree(d)
-    n = validate_count(n, d)
-    if d == 1:
-        return sp.csr_matrix((n, n))
-    m = n - d
-    p = d - 2
-    x, w = _gauss_legendre(d)
-    t = ((np.arange(m)[:, None] + x[None, :]) / m).ravel()
-    wt = np.tile(w / m, m)
-    spans, N = basis_functions(t, n - 2, p)
-    G = _band_sum(n - 2, spans - p, wt, N)
-    D = _difference_sparse(n - 1, d - 1) @ _difference_sparse(n, d)
-    H2 = (D.T @ G @ D).tocsr()
-    return (0.5 * (H2 + H2.T)).tocsr()
 
 
 def _interval_lengths(segs: np.ndarray, d: int, pieces: int, gauss: int) -> np.ndarray:

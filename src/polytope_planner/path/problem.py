@@ -45,7 +45,7 @@ from ..errors import InvalidParameterError, InvalidPointError
 from ..options import DEFAULT_MARGIN, METHODS, WEIGHTINGS, choice, degree, number, point
 from ..timing import Stopwatch
 from .bezier_matrix import conversion_blocks, to_bezier
-from .bspline import cost_matrix_sparse, smoothness_matrix_sparse
+from .bspline import CostTerms, cost_terms, smoothness_terms, terms_matrix
 from .corridor import ConvexSet, Corridor, portal_crossings
 from .curvature import CurvatureReference, CurvatureRows, curvature_rows
 from .headings import (
@@ -699,8 +699,8 @@ def _objective(
     """The objective's fields of :class:`PathProblem` (over the free control points, in the
     local frame)."""
     d = spec.degree
-    H = cost_matrix_sparse(n, d)
-    H_obj = H if weights is None else cost_matrix_sparse(n, d, weights)
+    plain = cost_terms(n, d)
+    terms = plain if weights is None else cost_terms(n, d, weights)
     weight = 0.0
     # not with heading legs: they make the curve leave (arrive) at a set speed, and
     # int |z''|^2 then keeps that speed on a short route, running past the goal and back
@@ -711,19 +711,35 @@ def _objective(
         ends = np.vstack([P_s, portal_crossings(corridor, polyline), P_f])
         L0 = float(np.linalg.norm(np.diff(ends, axis=0), axis=1).sum())
         weight = (float(spec.smoothing) / max(L0, 1e-9)) ** 2
-        H_obj = (H_obj + weight * smoothness_matrix_sparse(n, d)).tocsr()
-    # sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c), B the held points
-    B = np.setdiff1d(np.arange(n), free)
-    rows_free = H_obj[free]
-    HII = rows_free[:, free]
-    HIB = rows_free[:, B]
-    HBB = H_obj[B][:, B]
-    Pb = held[B]  # rows = held points
-    Hs = (2.0 * HII).tocsc()
-    Q = sp.block_diag([Hs, Hs], format="csc")
+        extra = smoothness_terms(n, d).scaled(weight)
+        terms = CostTerms(  # both have d + 1 entries per term
+            np.concatenate([terms.first, extra.first]),
+            np.concatenate([terms.wt, extra.wt]),
+            np.vstack([terms.V, extra.V]),
+        )
+    H = terms_matrix(n, plain)
+    H_obj = H if terms is plain else terms_matrix(n, terms)
+    # sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c), B the held points: the
+    # entries of the objective's terms split by whether their row / column is free
+    rows, cols, vals = terms.coo()
+    pos = _positions(n, free)
+    ri, ci = pos[rows], pos[cols]
+    k = free.size
+    both = (ri >= 0) & (ci >= 0)
+    r2 = np.concatenate([ri[both], ri[both] + k])
+    c2 = np.concatenate([ci[both], ci[both] + k])
+    v2 = 2.0 * np.concatenate([vals[both], vals[both]])
+    Q = sp.csc_matrix((v2, (r2, c2)), shape=(2 * k, 2 * k))  # sums the duplicates
     Q.eliminate_zeros()  # IPOPT would see explicit zeros as entries
-    f = np.concatenate([2.0 * (HIB @ Pb[:, 0]), 2.0 * (HIB @ Pb[:, 1])])
-    const = float(sum(Pb[:, c] @ (HBB @ Pb[:, c]) for c in range(2)))
+    mixed = (ri >= 0) & (ci < 0)
+    f = np.concatenate(
+        [
+            2.0 * np.bincount(ri[mixed], weights=vals[mixed] * held[cols[mixed], c], minlength=k)
+            for c in range(2)
+        ]
+    )
+    fixed = (ri < 0) & (ci < 0)
+    const = float(np.sum(vals[fixed] * np.einsum("rc,rc->r", held[rows[fixed]], held[cols[fixed]])))
     return dict(H=H, H_objective=H_obj, smoothing_weight=weight, Q=Q, f=f, const=const)
 
 
