@@ -167,9 +167,9 @@ class PathProblem:
     solver's start then. ``heading_legs``: the imposed
     :class:`~polytope_planner.path.headings.HeadingLeg` pair (None entries: no heading; a leg
     without room among the control points is dropped, its ``length`` None).
-    ``smoothing_weight`` and ``H_objective``: the regulariser's weight and ``H_w + weight H2``
-    (the objective's matrix, ``H_w`` the cost weighted by ``weighting``; ``H`` alone is the
-    cost's). ``curvature``: the curvature rows
+    ``smoothing_weight`` and ``objective_terms``: the regulariser's weight and the terms of
+    ``H_w + weight H2`` (:attr:`H_objective`, the objective's matrix, ``H_w`` the cost weighted
+    by ``weighting``; ``H`` alone is the cost's). ``curvature``: the curvature rows
     (:class:`~polytope_planner.path.curvature.CurvatureRows`, None without a bound), the last
     rows of ``A_in`` / ``b_in`` (not tightened; ``curvature.bound``: the bound they meet).
     ``timings_ms``: the build steps ``cost``, ``constraints``, ``start_point``
@@ -207,7 +207,7 @@ class PathProblem:
     heading_legs: tuple = (None, None)
     ineq_tight: Optional[np.ndarray] = None
     smoothing_weight: float = 0.0
-    H_objective: Optional[sp.csr_matrix] = None
+    objective_terms: Optional[CostTerms] = None
     weighting: str = "uniform"
     curvature: Optional[CurvatureRows] = None
     free: Optional[np.ndarray] = None
@@ -221,6 +221,13 @@ class PathProblem:
             self.held = np.zeros((self.n, 2))
             self.held[-1] = self.goal - self.origin
             self.held[0] = self.start - self.origin
+
+    @property
+    def H_objective(self) -> sp.csr_matrix:
+        """The objective's matrix (symmetric; built on each access, for the Pyomo model)."""
+        if self.objective_terms is None:
+            return self.H
+        return terms_matrix(self.n, self.objective_terms)
 
     @property
     def num_variables(self) -> int:
@@ -717,8 +724,8 @@ def _objective(
             np.concatenate([terms.wt, extra.wt]),
             np.vstack([terms.V, extra.V]),
         )
-    H = terms_matrix(n, plain)
-    H_obj = H if terms is plain else terms_matrix(n, terms)
+    rows, cols, vals = plain.coo()
+    H = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))  # the cost's, for PathProblem.cost
     # sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c), B the held points: the
     # entries of the objective's terms split by whether their row / column is free
     rows, cols, vals = terms.coo()
@@ -740,7 +747,7 @@ def _objective(
     )
     fixed = (ri < 0) & (ci < 0)
     const = float(np.sum(vals[fixed] * np.einsum("rc,rc->r", held[rows[fixed]], held[cols[fixed]])))
-    return dict(H=H, H_objective=H_obj, smoothing_weight=weight, Q=Q, f=f, const=const)
+    return dict(H=H, objective_terms=terms, smoothing_weight=weight, Q=Q, f=f, const=const)
 
 
 def _constraints(

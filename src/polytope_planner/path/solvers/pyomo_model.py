@@ -128,8 +128,7 @@ def build_pyomo_model(problem):
         return sum(terms) <= float(bend.rhs[r])
 
     m.bend = pyo.Constraint(m.R_bend, rule=bend_rule)
-    H = problem.H if problem.H_objective is None else problem.H_objective
-    H = H.toarray() if sp.issparse(H) else np.asarray(H)
+    H = problem.H_objective.toarray()
     nz = np.argwhere(np.triu(H) != 0.0)
     m.cost = pyo.Objective(
         expr=sum(
