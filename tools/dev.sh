@@ -14,6 +14,8 @@
 #   tools/dev.sh stress  setup, then 60 s of 20 plan requests/s while the map changes every second
 #   tools/dev.sh bench   setup, then the full benchmark against the peers (writes benchmark/)
 #   tools/dev.sh env     print the lines to source for an interactive shell
+#   tools/dev.sh deps    where CMake finds each optional dependency (nav_core, move_base, ...):
+#                        `setup` rebuilds the workspace from a fresh CMake cache when this changes
 #
 # Everything is built below build/ (ignored by git): build/venv, build/ws (catkin workspace with
 # this package linked in), build/venv38 and build/venv312. Each step is skipped when its stamp is
@@ -115,8 +117,16 @@ step_ws() {
   else
     ln -sfn "$REPO/tools/jsk_recognition_msgs" "$WS/src/jsk_recognition_msgs"
   fi
-  local stamp="$STAMPS/catkin"
-  local newer
+  local stamp="$STAMPS/catkin" deps_file="$STAMPS/catkin.deps"
+  local newer deps
+  # where CMake would find each optional dependency: a change (the navigation stack installed
+  # or sourced after the first set-up) re-runs CMake from a fresh cache, whose find_package
+  # results (nav_core_DIR-NOTFOUND) would otherwise stay
+  deps="$(optional_deps)"
+  if [ ! -f "$deps_file" ] || [ "$deps" != "$(cat "$deps_file")" ]; then
+    [ ! -f "$stamp" ] || log "optional dependencies changed (now: $(echo "$deps" | tr '\n' ' '))"
+    rm -f "$stamp" "$WS/build/CMakeCache.txt"
+  fi
   newer=$(find "$REPO/CMakeLists.txt" "$REPO/package.xml" "$REPO/setup.py" "$REPO/msg" "$REPO/srv" \
     "$REPO/scripts" "$REPO/include" "$REPO/src/cpp" "$REPO/bgp_plugin.xml" "$REPO/test/rostest" "$REPO/test/cpp" \
     "$REPO/tools/jsk_recognition_msgs" -newer "$stamp" 2>/dev/null | head -1 || true)
@@ -130,7 +140,27 @@ step_ws() {
     PATH=/usr/bin:$PATH catkin_make tests -DPYTHON_EXECUTABLE="$VENV/bin/python" \
       >>"$BUILD/catkin_make.log" 2>&1 || { tail -40 "$BUILD/catkin_make.log"; exit 1; }
   )
+  echo "$deps" >"$deps_file"
   touch "$stamp"
+}
+
+#: the packages CMakeLists.txt looks for with find_package(... QUIET) or rospack
+OPTIONAL_DEPS=(nav_core costmap_2d pluginlib move_base map_server jsk_recognition_msgs)
+
+optional_deps() {  # one line per optional dependency: the prefix whose <dep>Config.cmake CMake
+  # would find first (CMAKE_PREFIX_PATH, then /usr and /opt/ros/noetic), or "none"
+  local dep dir found prefixes
+  IFS=: read -ra prefixes <<<"${CMAKE_PREFIX_PATH:-}:/usr:/opt/ros/noetic"
+  for dep in "${OPTIONAL_DEPS[@]}"; do
+    found=none
+    for dir in "${prefixes[@]}"; do
+      if [ -n "$dir" ] && [ -f "$dir/share/$dep/cmake/${dep}Config.cmake" ]; then
+        found="$dir"
+        break
+      fi
+    done
+    echo "$dep $found"
+  done
 }
 
 setup() {
@@ -389,5 +419,6 @@ case "${1:-}" in
     rostest polytope_planner planner_stress.test report:="$BUILD/stress.json"
     cat "$BUILD/stress.json" ;;
   env) echo "source $WS/devel/setup.bash; export PATH=$VENV/bin:/usr/bin:\$PATH" ;;
+  deps) optional_deps ;;
   *) sed -n '2,20p' "$0"; exit 2 ;;
 esac
