@@ -171,9 +171,16 @@ def _binomials(d: int) -> np.ndarray:
 
 def bernstein_matrix(d: int, u) -> np.ndarray:
     """``(k, d + 1)`` Bernstein polynomials ``C(d, r) u^r (1 - u)^(d - r)`` at ``u`` in [0, 1]."""
-    u = np.atleast_1d(np.asarray(u, dtype=float))[:, None]
-    r = np.arange(d + 1)[None, :]
-    return _binomials(d)[None, :] * u**r * (1.0 - u) ** (d - r)
+    u = np.atleast_1d(np.asarray(u, dtype=float))
+    # powers by products, not ``u ** r`` (a broadcast pow: about 10 times slower)
+    up = np.empty((u.size, d + 1))
+    vp = np.empty((u.size, d + 1))
+    up[:, 0] = vp[:, 0] = 1.0
+    v = 1.0 - u
+    for r in range(1, d + 1):
+        up[:, r] = up[:, r - 1] * u
+        vp[:, r] = vp[:, r - 1] * v
+    return _binomials(d)[None, :] * up * vp[:, ::-1]
 
 
 def _as_intervals(bezier_points, d: int) -> np.ndarray:
