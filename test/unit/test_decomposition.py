@@ -172,3 +172,61 @@ def test_unknown_method_lists_the_valid_ones():
 
     with pytest.raises(InvalidParameterError, match="bayazit.*hm, triangles"):
         convex_partition(np.array([shapely.box(0, 0, 1, 1)], dtype=object), "bayazit")
+
+
+def check_partition(polys, coords, pieces, part):
+    """Strictly convex ccw pieces that tile the polygons edge-to-edge."""
+    polys = np.asarray(polys, dtype=object)
+    area = np.zeros(len(polys))
+    directed = set()
+    for p, k in zip(pieces, np.asarray(part).tolist()):
+        v = coords[p]
+        e = np.roll(v, -1, axis=0) - v
+        f = np.roll(e, -1, axis=0)
+        cross = e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0]
+        norm = np.hypot(*e.T) * np.hypot(*f.T)
+        assert (cross > 1e-9 * norm).all(), "a reflex or 180-degree corner"
+        area[k] += 0.5 * float(
+            np.dot(v[:, 0], np.roll(v[:, 1], -1)) - np.dot(np.roll(v[:, 0], -1), v[:, 1])
+        )
+        directed |= {(a, b) for a, b in zip(p, p[1:] + p[:1])}
+    np.testing.assert_allclose(area, shapely.area(polys), rtol=1e-9)
+    # edge-to-edge: an edge without its reverse lies on the polygons' boundary
+    lone = [(a, b) for a, b in directed if (b, a) not in directed]
+    boundary = shapely.union_all(shapely.boundary(polys))
+    segs = shapely.linestrings(
+        np.stack([coords[[a for a, _ in lone]], coords[[b for _, b in lone]]], 1)
+    )
+    np.testing.assert_allclose(
+        shapely.length(shapely.intersection(segs, boundary)), shapely.length(segs), rtol=1e-9
+    )
+
+
+def pillars(n_x=4, n_y=3):
+    """A room with a grid of octagonal pillars: 8 reflex vertices each, 45 degrees apiece."""
+    a = np.pi / 8 + np.arange(8) * np.pi / 4
+    octagon = 1.5 * np.column_stack([np.cos(a), np.sin(a)])
+    holes = [octagon[::-1] + (6.0 + 7.0 * i, 5.0 + 6.5 * j) for i in range(n_x) for j in range(n_y)]
+    return shapely.Polygon(
+        [(0, 0), (7.0 * n_x + 5, 0), (7.0 * n_x + 5, 6.5 * n_y + 4), (0, 6.5 * n_y + 4)], holes
+    )
+
+
+def test_pillars_take_few_pieces():
+    """Every reflex vertex of a pillar needs a diagonal, and a diagonal between two pillars
+    serves two: at least ``reflex / 2 + 1 - holes`` pieces (37 here), ``reflex + 1 - holes``
+    (85) with one diagonal per reflex vertex; Hertel-Mehlhorn (longest diagonal first) takes
+    61."""
+    poly = pillars()
+    polys = np.array([poly], dtype=object)
+    coords, pieces, part = convex_partition(polys)
+    check_partition(polys, coords, pieces, part)
+    reflex, holes = 8 * 12, 12
+    assert len(pieces) <= 0.8 * reflex + 1 - holes, len(pieces)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_convex_partition_of_the_cases(name):
+    polys = np.array([CASES[name]], dtype=object)
+    coords, pieces, part = convex_partition(polys)
+    check_partition(polys, coords, pieces, part)

@@ -410,3 +410,49 @@ def test_shared_maps_with_coarse_fans_keep_coverage_and_passages(name):
     lo, lost = _measure(load_map_yaml(shared_map_path(name)))
     assert lo >= 0.995, lo
     assert lost.split == 0 and lost.holes_lost == 0 and lost.largest_cut_off == 0, lost
+
+
+def test_a_cap_inside_another_cells_disc_is_hidden():
+    from polytope_planner.maps.exact_space import covered_caps
+
+    # the corner (1, 1) of the cell [0, 1]^2 faces the cell [2, 3]^2 diagonally
+    occ = np.zeros((6, 6), dtype=bool)
+    occ[0, 0] = occ[2, 2] = True
+    padded = np.zeros((8, 8), dtype=np.uint8)
+    padded[0, :] = padded[-1, :] = padded[:, 0] = padded[:, -1] = 1
+    padded[1:-1, 1:-1] = occ
+    ring = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])  # ccw around the cell
+    hid = covered_caps([ring], 2.0, padded)[0]
+    assert hid[2]  # (r, 0) + v, (0, r) + v and the tip (3, 3) are within 2 of [2, 3]^2
+    # a small disc does not reach across the free cell between them
+    assert not covered_caps([ring], 0.5, padded)[0][2]
+
+
+def test_hidden_caps_change_nothing_of_the_free_space(monkeypatch):
+    """With every other arc at arc_tolerance (no budget to move around), coarsening the hidden
+    caps leaves the eroded free space as it is: they are inside other grown cells."""
+    from polytope_planner.maps import exact_space as X
+
+    monkeypatch.setattr(X, "ARC_SHARE", 0.0)
+    rng = np.random.default_rng(3)
+    occ = rng.random((70, 90)) < 0.12  # speckle: many cells a disc's width apart
+    occ[:, 0] = occ[:, -1] = True
+    grid = GridMap(occ, np.zeros_like(occ), 0.05)
+    opts = MapBuildOptions(safety_offset=0.1)
+    hidden = X.covered_caps
+    found = []
+
+    def counted(rings, r, padded):
+        out = hidden(rings, r, padded)
+        found.append(sum(int(h.sum()) for h in out))
+        return out
+
+    def none(rings, r, padded):
+        return [np.zeros(len(x), dtype=bool) for x in rings]
+
+    monkeypatch.setattr(X, "covered_caps", counted)
+    coarse = shapely.union_all(exact_regions(grid, opts).regions)
+    assert found[0] > 50
+    monkeypatch.setattr(X, "covered_caps", none)
+    fine = shapely.union_all(exact_regions(grid, opts).regions)
+    assert shapely.symmetric_difference(coarse, fine).area <= 1e-6 * fine.area

@@ -102,12 +102,10 @@ def _polytopes(grid: GridMap, part: _Partition) -> List[Polytope]:
 
 def _portals(grid: GridMap, seg: PortalSegments) -> List[Portal]:
     """Portals in the map frame, sorted by ``(i, j)``."""
-    PA, PB = grid.cells_to_world(seg.a), grid.cells_to_world(seg.b)
-    pi, pj, ei, ej = seg.i, seg.j, seg.edge_i, seg.edge_j
-    order = np.lexsort((pj, pi))
-    return [
-        Portal(int(pi[k]), int(pj[k]), PA[k], PB[k], int(ei[k]), int(ej[k])) for k in order.tolist()
-    ]
+    order = np.lexsort((seg.j, seg.i))
+    PA, PB = grid.cells_to_world(seg.a[order]), grid.cells_to_world(seg.b[order])
+    i, j, ei, ej = (x[order].tolist() for x in (seg.i, seg.j, seg.edge_i, seg.edge_j))
+    return [Portal(*row) for row in zip(i, j, PA, PB, ei, ej)]
 
 
 def _primary_region(

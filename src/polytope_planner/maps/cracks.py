@@ -447,7 +447,7 @@ def simplify_rings(
     new[ok] = _polygons([r for r, g in zip(simple, ok) if g])
     valid = ok.copy()
     valid[ok] = shapely.is_valid(new[ok])
-    ccw = np.array([_area2(out[k]) > 0 for k in todo])
+    ccw = np.bincount(ring_of, weights=_cross_next(xy, nxt_v), minlength=len(todo)) > 0
     grow, shrink = valid & ccw, valid & ~ccw
     fine = ~ok & ~ccw  # a free ring that vanished: its region is lost, conservatively
     fine[grow] = shapely.covers(shapely.buffer(new[grow], 1e-9), orig[grow])
@@ -516,46 +516,58 @@ def _crossing_spans(cand, a, b, n, rlen, rbase, xy, etree, ring_of, edge_pos) ->
 def _pushed(xy: np.ndarray, keep: np.ndarray, offs: np.ndarray) -> List[np.ndarray]:
     """The kept vertices' chords, each moved right (out of the obstacle) until no skipped
     vertex is right of it; the ring's vertices are the crossings of consecutive chords (two
-    points where consecutive chords are nearly parallel)."""
-    out = []
-    for j in range(len(offs) - 1):
-        ring = xy[offs[j] : offs[j + 1]]
-        k = np.nonzero(keep[offs[j] : offs[j + 1]])[0]
-        n = len(ring)
-        a = ring[k]
-        b = ring[np.roll(k, -1)]
-        d = b - a
-        L = np.hypot(d[:, 0], d[:, 1])
-        L = np.where(L > 0, L, 1.0)
-        nrm = np.column_stack([d[:, 1], -d[:, 0]]) / L[:, None]  # right normal
-        # the largest right offset of each chord's skipped vertices
-        gaps = (np.roll(k, -1) - k) % n
-        gaps[gaps == 0] = n
-        cnt = gaps - 1
-        span = np.repeat(np.arange(len(k)), cnt)
-        step = np.arange(len(span)) - np.repeat(np.cumsum(cnt) - cnt, cnt) + 1
-        idx = (np.repeat(k, cnt) + step) % n
-        off = np.einsum("ij,ij->i", ring[idx] - a[span], nrm[span])
-        shift = np.zeros(len(k))
-        np.maximum.at(shift, span, off)
-        # chord i: nrm_i . x = c_i with c_i = nrm_i . a_i + shift_i; vertex i between i-1, i
-        c = np.einsum("ij,ij->i", a, nrm) + shift
-        pn, pc = np.roll(nrm, 1, axis=0), np.roll(c, 1)
-        det = pn[:, 0] * nrm[:, 1] - pn[:, 1] * nrm[:, 0]
-        moved = (shift > 0) | (np.roll(shift, 1) > 0)
-        pts = []
-        for i in range(len(k)):
-            if not moved[i]:
-                pts.append(a[i])
-            elif abs(det[i]) > 0.1:  # crossing of the two moved chords
-                x = (pc[i] * nrm[i, 1] - c[i] * pn[i, 1]) / det[i]
-                y = (pn[i, 0] * c[i] - nrm[i, 0] * pc[i]) / det[i]
-                pts.append(np.array([x, y]))
-            else:  # nearly parallel: the vertex moved onto each chord
-                pts.append(a[i] + pn[i] * (pc[i] - pn[i] @ a[i]))
-                pts.append(a[i] + nrm[i] * (c[i] - nrm[i] @ a[i]))
-        out.append(np.array(pts))
-    return out
+    points where consecutive chords are nearly parallel). All rings at once (``offs``: the
+    rings' start offsets in ``xy``, and the end), bit for bit what a loop over the rings
+    gives (willow_2010: 10 ms instead of 90)."""
+    n_r = len(offs) - 1
+    lens = np.diff(offs)
+    ring_of = np.repeat(np.arange(n_r), lens)
+    K = np.nonzero(keep)[0]  # global kept indices, ring by ring
+    kr = ring_of[K]
+    n_k = np.bincount(kr, minlength=n_r)
+    k_first = np.cumsum(n_k) - n_k
+    pos = np.arange(len(K)) - k_first[kr]
+    last = pos + 1 == n_k[kr]
+    nxt = np.where(last, k_first[kr], np.arange(len(K)) + 1)
+    prv = np.where(pos == 0, k_first[kr] + n_k[kr] - 1, np.arange(len(K)) - 1)
+    a = xy[K]
+    d = xy[K[nxt]] - a
+    L = np.hypot(d[:, 0], d[:, 1])
+    L = np.where(L > 0, L, 1.0)
+    nrm = np.column_stack([d[:, 1], -d[:, 0]]) / L[:, None]  # right normal
+    # the largest right offset of each chord's skipped vertices
+    ln = lens[kr]
+    gaps = (K[nxt] - K) % ln
+    gaps[gaps == 0] = ln[gaps == 0]
+    cnt = gaps - 1
+    span = np.repeat(np.arange(len(K)), cnt)
+    step = np.arange(len(span)) - np.repeat(np.cumsum(cnt) - cnt, cnt) + 1
+    base = offs[kr][span]
+    idx = base + (K[span] - base + step) % ln[span]
+    off = np.einsum("ij,ij->i", xy[idx] - a[span], nrm[span])
+    shift = np.zeros(len(K))
+    np.maximum.at(shift, span, off)
+    # chord i: nrm_i . x = c_i with c_i = nrm_i . a_i + shift_i; vertex i between i-1, i
+    c = np.einsum("ij,ij->i", a, nrm) + shift
+    pn, pc = nrm[prv], c[prv]
+    det = pn[:, 0] * nrm[:, 1] - pn[:, 1] * nrm[:, 0]
+    moved = (shift > 0) | (shift[prv] > 0)
+    cross = moved & (np.abs(det) > 0.1)
+    two = moved & ~cross  # nearly parallel: the vertex moved onto each chord
+    sdet = np.where(cross, det, 1.0)
+    first = a.copy()
+    first[cross, 0] = ((pc * nrm[:, 1] - c * pn[:, 1]) / sdet)[cross]
+    first[cross, 1] = ((pn[:, 0] * c - nrm[:, 0] * pc) / sdet)[cross]
+    onto_p = a + pn * (pc - np.einsum("ij,ij->i", pn, a))[:, None]
+    onto_c = a + nrm * (c - np.einsum("ij,ij->i", nrm, a))[:, None]
+    first[two] = onto_p[two]
+    # each kept vertex's point, and after it the second one of the parallel pairs
+    pts = np.concatenate([first, onto_c[two]])
+    at = np.concatenate([np.arange(len(K)), np.nonzero(two)[0]])
+    pts = pts[np.argsort(at, kind="stable")]
+    per_ring = np.bincount(kr, weights=1 + two, minlength=n_r).astype(np.int64)
+    ends = np.cumsum(per_ring).tolist()
+    return [pts[e - m : e] for e, m in zip(ends, per_ring.tolist())]
 
 
 def _polygons(rings) -> np.ndarray:
@@ -567,6 +579,7 @@ def _polygons(rings) -> np.ndarray:
     return shapely.polygons(shapely.linearrings(np.concatenate(rings), indices=idx))
 
 
-def _area2(ring: np.ndarray) -> float:
-    x, y = ring[:, 0], ring[:, 1]
-    return float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+def _cross_next(xy: np.ndarray, nxt: np.ndarray) -> np.ndarray:
+    """Per vertex of stacked rings (``nxt``: the index of the next vertex of its ring), its
+    term of the shoelace formula: their sum over a ring is twice its signed area."""
+    return xy[:, 0] * xy[nxt, 1] - xy[nxt, 0] * xy[:, 1]

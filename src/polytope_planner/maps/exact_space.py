@@ -19,7 +19,10 @@ obstacle square, up to floating point) and close to it:
    tangents of a circle of radius ``FAN_CELLS`` (:func:`_fanned`); at a neck one tangent is
    perpendicular to the neck, so that the passage keeps its exact width there; the number of
    tangents per corner is what ``arc_tolerance`` asks for at the necks, and elsewhere as few
-   as a per-map loss budget allows (:func:`arc_segments`, ``ARC_SHARE``, ``COARSE_ARC``);
+   as a per-map loss budget allows (:func:`arc_segments`, ``ARC_SHARE``, ``COARSE_ARC``); a
+   corner whose cap another obstacle cell's grown disc covers (:func:`covered_caps`) gets
+   one tangent per right angle, necks or not: it costs no area, and its fan vanishes in the
+   union (fewer vertices to offset, and more budget for the visible arcs);
 4. *offset*: the free regions' outer rings shrunk and the obstacle rings grown by ``r`` with
    mitre joins: every straight side is offset exactly, and each fan becomes the cap of its
    corner, the tangents of the circle of radius ``r + FAN_CELLS`` (the arc approximated from
@@ -49,6 +52,7 @@ __all__ = [
     "Necks",
     "arc_loss",
     "arc_segments",
+    "covered_caps",
     "exact_regions",
     "free_area_estimate",
     "loss_bound",
@@ -74,6 +78,9 @@ LOSS_MIN_CELLS = 0.1
 #: necks keep ``arc_tolerance``
 ARC_SHARE = 0.008
 COARSE_ARC = 0.0824
+#: a cap counts as hidden by an obstacle cell when it is this much (cells) inside the cell's
+#: disc (:func:`covered_caps`): its corners stay clear of the free space's boundary
+CAP_MARGIN = 1e-3
 #: the radius of the tiny tangent fans put at convex corners before the mitre offset (cells)
 FAN_CELLS = 1e-4
 #: mitre limit of the offsets (the fans' corners turn by less than 30 degrees)
@@ -83,6 +90,9 @@ MITRE_LIMIT = 10.0
 TILE_VERTICES = 2500
 #: angles (radians) within this of a cone's edge count as inside it
 _ANGLE_TOL = 1e-9
+#: the bounds of a corner's cone (:func:`necks`) grown by this much (cells), for the
+#: directions that :data:`_ANGLE_TOL` lets in
+CONE_MARGIN = 1e-6
 
 
 class Necks(NamedTuple):
@@ -120,10 +130,9 @@ def _obstacle_ahead(obst: np.ndarray, p: np.ndarray, bis: np.ndarray, reach: flo
     front of it, the cells along its two sides included but not its own corner cell."""
     h, w = obst.shape
     k = int(math.ceil(reach)) + 1
-    pad = np.ones((h + 2 * k, w + 2 * k), dtype=np.int32)
-    pad[k:-k, k:-k] = obst
-    S = np.zeros((pad.shape[0] + 1, pad.shape[1] + 1), dtype=np.int64)
-    S[1:, 1:] = pad.cumsum(0).cumsum(1)
+    src = np.ascontiguousarray(obst, dtype=np.uint8)
+    pad = cv2.copyMakeBorder(src, k, k, k, k, cv2.BORDER_CONSTANT, value=1)
+    S = cv2.integral(pad)  # (rows + 1, cols + 1) int32, a tenth of numpy's cumsums' cost
     sx = np.where(bis[:, 0] > 0, 1, -1)
     sy = np.where(bis[:, 1] > 0, 1, -1)
     px = np.rint(p[:, 0]).astype(np.int64) + k
@@ -185,7 +194,18 @@ def necks(
         return none
     edges = shapely.linestrings(np.stack([v, v[nxt]], axis=1))
     tree = shapely.STRtree(edges)
-    pi, ei = tree.query(shapely.points(v[cand]), predicate="dwithin", distance=reach)
+    # the edges whose bounds meet the bounds of the corner's cone within reach: the nearest
+    # point of a neck's edge is in the cone, and the distances follow (an envelope query,
+    # for the right angles of crack rings the quadrant in front of the corner; willow_2010:
+    # 79 000 pairs, the same necks in 45 ms instead of 130 with GEOS's dwithin)
+    pc = v[cand]
+    ext = [pc, pc + reach * n_in[cand], pc + reach * n_out[cand]]
+    for axis in np.eye(2).tolist() + (-np.eye(2)).tolist():
+        inside = bis[cand] @ np.array(axis) >= cos_half[cand]
+        ext.append(np.where(inside[:, None], pc + reach * np.array(axis), pc))
+    lo = np.min(ext, axis=0) - CONE_MARGIN
+    hi = np.max(ext, axis=0) + CONE_MARGIN
+    pi, ei = tree.query(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
     pi = cand[pi]
     own = (ei == pi) | (ei == prv[pi])
     pi, ei = pi[~own], ei[~own]
@@ -247,7 +267,9 @@ def _key_ring(key, shape):
 def _fans(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), scale=None, segments=None):
     """The tangent fans of the convex corners (left turns) of ``rings``: per corner the
     points ``v + r n1``, the vertices of the tangents of the circle of radius ``r`` around
-    ``v`` (at most ``arc_tol`` beyond it) and ``v + r n2``. ``neck_dirs`` (packed corner key,
+    ``v`` (at most ``arc_tol`` beyond it) and ``v + r n2``; a corner of one tangent segment
+    has only its mitre tip (the mitre corner of its edges offset by ``r``: 2 points fewer per
+    hidden corner, :func:`covered_caps`, in the offsets). ``neck_dirs`` (packed corner key,
     see :func:`_key`, -> directions in radians) adds a tangent at each given direction.
     ``segments`` (per ring, an int per vertex, as :func:`arc_segments`) sets the number of
     tangent segments of a corner without neck directions where it is > 0 (fewer than
@@ -318,12 +340,15 @@ def _fans(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), scale=N
     ang_arc = a1[sub_corner][sid] + lo[sid] + (2 * j + 1) * half[sid]
     rad_arc = R[sid]
     c_arc = sub_corner[sid]
-    # the two end points of every corner (on the offset edges), before and after its arc
+    # the two end points of every corner (on the offset edges), before and after its arc;
+    # a corner of one segment is its mitre tip alone (the end points are on its edges)
     nc = len(k)
-    ang = np.concatenate([a1, ang_arc, a1 + sweep])
-    rad = np.concatenate([np.full(nc, rr), rad_arc, np.full(nc, rr)])
-    cid = np.concatenate([np.arange(nc), c_arc, np.arange(nc)])
-    rank = np.concatenate([np.zeros(nc), 1 + np.arange(len(c_arc)), np.full(nc, 2 + len(c_arc))])
+    ends = np.nonzero(np.bincount(sub_corner, weights=m, minlength=nc) > 1)[0]
+    ne = len(ends)
+    ang = np.concatenate([a1[ends], ang_arc, a1[ends] + sweep[ends]])
+    rad = np.concatenate([np.full(ne, rr), rad_arc, np.full(ne, rr)])
+    cid = np.concatenate([ends, c_arc, ends])
+    rank = np.concatenate([np.zeros(ne), 1 + np.arange(len(c_arc)), np.full(ne, 2 + len(c_arc))])
     order = np.lexsort((rank, cid))
     ang, rad, cid = ang[order], rad[order], cid[order]
     pts = v[k][cid] + rad[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
@@ -369,8 +394,61 @@ def arc_loss(sweep, m, r: float):
     return r * r * (m * np.tan(sweep / (2.0 * m)) - 0.5 * sweep)
 
 
+def covered_caps(rings, r: float, padded: np.ndarray) -> List[np.ndarray]:
+    """Per ring (obstacle on the left), a boolean per vertex: a convex corner whose cap is
+    hidden by a single other obstacle cell, grown by ``r``.
+
+    The cap of a convex corner ``v`` (the part of its mitre corner outside the disc of radius
+    ``r`` around ``v``) lies in the triangle of the points ``v + r n1``, ``v + r n2`` (on the
+    offset edges) and the mitre tip. When those three points are within ``r - CAP_MARGIN``
+    of one obstacle cell square (``padded``: the obstacle mask with a frame of obstacle
+    cells, everything outside the grid an obstacle), so is the triangle (the distance to a
+    square is convex): the cell's disc around its square covers the cap, and the corner may
+    take the coarsest fan (its tangents' corners lie inside the exact grown cell, in no free
+    space) at no loss. Such a cell meets the three discs of radius ``r`` around the points:
+    the cells of a window of ``ceil(r) + 2`` cells a side from the low corner of their common
+    bounding box are looked at (all of them for a right angle). In cluttered maps most hidden
+    corners are inside clusters of obstacle cells (willow_2010: 2300 of 8900 corners)."""
+    out = [np.zeros(len(x), dtype=bool) for x in rings]
+    use = [j for j, x in enumerate(rings) if len(x) >= 3]
+    if not use or r <= 0:
+        return out
+    lens = np.array([len(rings[j]) for j in use], dtype=np.int64)
+    v, _, _, e_in, e_out, turn = _ring_frames([rings[j] for j in use])
+    k = np.nonzero(turn > 0)[0]
+    hid = np.zeros(len(v), dtype=bool)
+    if len(k):
+        n1, n2 = _unit_normals(e_in[k]), _unit_normals(e_out[k])
+        p = v[k]
+        tip = p + (r / (1.0 + np.einsum("ij,ij->i", n1, n2)))[:, None] * (n1 + n2)
+        pts = np.stack([p + r * n1, p + r * n2, tip], axis=1)  # (c, 3, 2)
+        lo = np.ceil(pts.max(axis=1) - r).astype(np.int64) - 1  # (c, 2) the window's cell
+        off = np.arange(int(math.ceil(r)) + 2)
+        ox, oy = np.meshgrid(off, off, indexing="ij")
+        cx = lo[:, :1] + ox.ravel()
+        cy = lo[:, 1:] + oy.ravel()
+        h, w = padded.shape  # cell (x, y) is padded[y + 1, x + 1]; outside: obstacle
+        ci, oi = np.nonzero(padded[np.clip(cy + 1, 0, h - 1), np.clip(cx + 1, 0, w - 1)])
+        x0, y0 = cx[ci, oi].astype(float), cy[ci, oi].astype(float)
+        q = pts[ci]  # (h, 3, 2)
+        dx = np.maximum(np.maximum(x0[:, None] - q[:, :, 0], q[:, :, 0] - x0[:, None] - 1), 0)
+        dy = np.maximum(np.maximum(y0[:, None] - q[:, :, 1], q[:, :, 1] - y0[:, None] - 1), 0)
+        inside = (dx * dx + dy * dy).max(axis=1) <= (r - CAP_MARGIN) ** 2
+        hid[k[ci[inside]]] = True
+    offs = np.concatenate(([0], np.cumsum(lens)))
+    for i, jr in enumerate(use):
+        out[jr] = hid[offs[i] : offs[i + 1]]
+    return out
+
+
 def arc_segments(
-    rings, r: float, arc_tol: float, budget: float, fixed=None, coarse_tol: float = 0.0
+    rings,
+    r: float,
+    arc_tol: float,
+    budget: float,
+    fixed=None,
+    coarse_tol: float = 0.0,
+    hidden=None,
 ) -> List[np.ndarray]:
     """Per ring (obstacle on the left), the number of tangent segments of each convex corner
     (0 at the other vertices): at most what ``arc_tol`` asks for, fewer where that buys the
@@ -384,7 +462,9 @@ def arc_segments(
     corners' arcs lose ``budget`` (cells^2, estimated as if each cap were uncovered; nothing
     is taken away where ``arc_tol`` alone loses that much), down to the ``m`` of the
     tolerance ``coarse_tol`` (the fan's corners at most that far beyond the arc). Corners
-    marked in ``fixed`` (per ring, a boolean per vertex: the necks) keep ``arc_tol``.
+    marked in ``fixed`` (per ring, a boolean per vertex: the necks) keep ``arc_tol``. Corners
+    marked in ``hidden`` (:func:`covered_caps`: their caps lie inside another grown cell,
+    necks or not) take one segment per right angle and cost nothing.
     """
     out = [np.zeros(len(x), dtype=np.int64) for x in rings]
     use = [j for j, x in enumerate(rings) if len(x) >= 3]
@@ -406,8 +486,17 @@ def arc_segments(
     if fixed is not None:
         fx = np.concatenate([np.asarray(fixed[j], dtype=bool) for j in use])
         coarse = np.where(fx, fine, coarse)
+    hide = np.zeros(len(fine), dtype=bool)
+    if hidden is not None:
+        hide = np.concatenate([np.asarray(hidden[j], dtype=bool) for j in use])
+        hide &= turn > 0
+        # at most a right angle per segment: the mitre joins of the fans stay short
+        quarter = np.maximum(1, np.ceil(sweep / (0.5 * math.pi) - 1e-12)).astype(np.int64)
+        m = np.where(hide, np.minimum(fine, quarter), m)
+        coarse = np.where(hide, m, coarse)
+        fine = np.where(hide, m, fine)
     n_step = fine - coarse
-    budget -= float(arc_loss(sweep, fine, r)[turn > 0].sum())
+    budget -= float(arc_loss(sweep, fine, r)[(turn > 0) & ~hide].sum())
     if n_step.sum() > 0 and budget > 0:
         c = np.repeat(np.arange(len(fine)), n_step)
         # the steps of each corner: from m = fine down to coarse + 1
@@ -438,7 +527,10 @@ def loss_bound(rings, n_free: int, r: float) -> float:
     """The largest loss of the eroded free space a chord may cause (cells): ``LOSS_SHARE``
     of the mean free width ``(n_free - r P) / P``, ``P`` the length of the crack ``rings``,
     within ``[LOSS_MIN_CELLS, SIMPLIFY_CELLS]``."""
-    perimeter = float(sum(np.abs(np.diff(x, axis=0, append=x[:1])).sum() for x in rings))
+    if len(rings) == 0:
+        return SIMPLIFY_CELLS
+    v, prv, _, _, _, _ = _ring_frames(rings)
+    perimeter = float(np.abs(v - v[prv]).sum())
     if perimeter <= 0:
         return SIMPLIFY_CELLS
     width = max(n_free - r * perimeter, 0.0) / perimeter
@@ -534,8 +626,16 @@ def exact_regions(
         live = [x if o >= 0 and len(x) >= 3 else x[:0] for x, o in zip(rings, owner.tolist())]
         # every convex corner gets a tiny tangent fan (with a tangent across each neck: the
         # protected vertices are kept, so they are found by their coordinates); the mitre
-        # offsets turn the fans into the caps
+        # offsets turn the fans into the caps; a hidden cap (inside another grown cell) needs
+        # no tangent at its necks
+        hidden = covered_caps(live, r, padded)
         neck_dirs = _neck_corners(cr.rings, nk, shape)
+        n_hid = [int(h.sum()) for h in hidden]
+        if sum(n_hid):
+            ring_ids = np.repeat(np.arange(len(live)), n_hid)
+            xy = np.concatenate([x[h] for x, h in zip(live, hidden) if len(x)])
+            for c in _key(ring_ids, xy, shape).tolist():
+                neck_dirs.pop(c, None)
         segments = arc_segments(
             live,
             r,
@@ -543,6 +643,7 @@ def exact_regions(
             ARC_SHARE * free_area_estimate(padded, r),
             _at_necks(cr.rings, nk, live, neck_dirs, shape),
             COARSE_ARC * r,
+            hidden,
         )
         obst = np.nonzero(cr.ccw & ~tiny & (owner >= 0) & np.array([len(x) >= 3 for x in rings]))[0]
         # convex obstacles (a cell, a rectangle) are grown directly: their offset is their
