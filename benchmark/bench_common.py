@@ -67,7 +67,7 @@ CONFIGS = [(m, DEFAULT.degree) for m in METHODS] + [
     (DEFAULT.method, d) for d in (2, 3, 4, 5) if d != DEFAULT.degree
 ]
 MIDPOINT_KEY = "midpoint/" + DEFAULT_KEY
-PEERS = ("astar", "astar_poly", "mcp", "gcs")
+PEERS = ("astar", "astar_poly", "mcp", "gcs", "global_planner")
 
 
 def label(name):

@@ -28,6 +28,11 @@ def _time_per_stage(plt, maps, labels, x, out_dir):
         ("grid A*", [med(peer(r, "astar", "time_ms")) for r in maps], "#dd8452"),
         ("grid Dijkstra", [med(peer(r, "mcp", "time_ms")) for r in maps], "#c44e52"),
         ("Drake GCS", [med(peer(r, "gcs", "time_ms")) for r in maps], "#8172b3"),
+        (
+            "ROS global_planner",
+            [med(peer(r, "global_planner", "time_ms")) for r in maps],
+            "#937860",
+        ),
     ]
     series = [s for s in series if np.any(np.isfinite(s[1]))]
     bw = 0.8 / len(series)
@@ -62,6 +67,7 @@ def _length_ratio(plt, maps, labels, x, out_dir):
         ("grid A* in the polytopes", lambda r: peer(r, "astar_poly", "ratio"), "#f2b880"),
         ("grid Dijkstra", lambda r: peer(r, "mcp", "ratio"), "#c44e52"),
         ("Drake GCS", lambda r: peer(r, "gcs", "ratio"), "#8172b3"),
+        ("ROS global_planner", lambda r: peer(r, "global_planner", "ratio"), "#937860"),
     ]
     groups = [g for g in groups if any(g[1](r) for r in maps)]
     bw = 0.8 / len(groups)
@@ -146,8 +152,9 @@ def _example(plt, maps, out_dir):
         "astar": ("#dd8452", "grid A*", 1.0),
         "mcp": ("#c44e52", "grid Dijkstra", 1.0),
         "gcs": ("#8172b3", "Drake GCS", 1.2),
+        "global_planner": ("#937860", "ROS global_planner", 1.0),
     }
-    for k in ("astar", "mcp", "gcs", "ours"):
+    for k in ("astar", "mcp", "gcs", "global_planner", "ours"):
         if k in ex:
             P = np.asarray(ex[k])
             col, lab, lw = style[k]

@@ -122,7 +122,14 @@ def _map_record(name, grid, pmap, offset, build_ms, index_ms):
 
 
 class _Peers:
-    """The peers prepared for one map (grid peers, GCS) and the GCS budget spent so far."""
+    """The peers prepared for one map (grid peers, GCS) and the GCS budget spent so far.
+
+    ``grid_peers`` are the peers timed over ``args.peer_reps`` repetitions of every pair: the
+    grid searches and ROS navigation's global_planner (a grid search too, on its costmap). A
+    peer that cannot start on this map (global_planner's node) is recorded in
+    ``rec["peer_errors"]`` and left out, so that the other peers still run. :meth:`close`
+    stops the ROS node.
+    """
 
     def __init__(self, grid, pmap, args, available, rec):
         self.grid_peers = {}
@@ -135,6 +142,14 @@ class _Peers:
                     pmap=pmap if pname == "astar_poly" else None,
                 )
                 rec["peer_prep_ms"][pname] = self.grid_peers[pname].prep_ms
+        if "global_planner" in available:
+            try:
+                gp = peers.GlobalPlannerPeer(grid, args.safety_offset)
+            except RuntimeError as exc:
+                rec.setdefault("peer_errors", {})["global_planner"] = str(exc)
+            else:
+                self.grid_peers["global_planner"] = gp
+                rec["peer_prep_ms"]["global_planner"] = gp.prep_ms
         self.gcs = None
         n_prim = rec["n_primary"]
         self.n_gcs = args.gcs_pairs if n_prim <= args.gcs_full_max else args.gcs_pairs_large
@@ -144,11 +159,18 @@ class _Peers:
             rec["gcs_prune"] = n_prim > args.gcs_full_max
         self.gcs_spent = 0.0  # s
 
+    def close(self):
+        """Stop global_planner's node: the next map starts its own on a fresh costmap."""
+        gp = self.grid_peers.get("global_planner")
+        if gp is not None:
+            gp.close()
+
 
 def _peer_entry(out, times, exact, grid):
     e = OrderedDict(ok=bool(out.ok), time_ms=med(times), message=out.message)
     if out.ok:
         e.update(
+            length=out.length,
             ratio=out.length / exact if exact > 0 else 1.0,
             max_turn_deg=out.max_turn_deg,
             min_clearance=_clearance(grid, out.points),
@@ -303,18 +325,23 @@ def bench_map(name, grid, args, available, log):
         oracle = VisibilityOracle([p.vertices for p in prim])
         rec["oracle_build_s"] = time.perf_counter() - t0
     ps = _Peers(grid, pmap, args, available, rec)
+    if rec.get("peer_errors"):
+        log("  peers left out on this map: %s" % rec["peer_errors"])
     example = None
     try:  # warm-up (first-call imports, caches)
         planner.plan(starts[0], goals[0])
     except PolytopePlannerError:
         pass
-    for i, (s, g) in enumerate(zip(starts, goals)):
-        cand = _bench_pair(i, s, g, planner, oracle, ps, rec, args, log)
-        # the example figure: the longest corridor among the pairs where every peer ran
-        if cand is not None:
-            score = (len(cand), cand["q"])
-            if example is None or score > (len(example), example["q"]):
-                example = cand
+    try:
+        for i, (s, g) in enumerate(zip(starts, goals)):
+            cand = _bench_pair(i, s, g, planner, oracle, ps, rec, args, log)
+            # the example figure: the longest corridor among the pairs where every peer ran
+            if cand is not None:
+                score = (len(cand), cand["q"])
+                if example is None or score > (len(example), example["q"]):
+                    example = cand
+    finally:
+        ps.close()
     rec["example"] = example
     return rec
 

@@ -25,13 +25,25 @@ None of these is a dependency of the package: they are pinned in
   (Clarabel; Mosek needs a licence). Path continuity of ``r(s)`` admits ``r'(s) = 0`` at a
   junction, so the optimum may stop and turn at a polytope corner: the length is the
   polyline's, the curve is not curvature-bounded (reported as the max turning angle).
+- :class:`GlobalPlannerPeer` ``"global_planner"``: ROS navigation's C++ ``global_planner``
+  itself (its ``planner`` node, ``plan_node.cpp``), run where a sourced catkin workspace
+  provides it (not a dependency, never installed by the benchmark: the README says how to build
+  it in a scratch workspace). The benchmark starts a ROS master on a free private port, publishes
+  the map as a latched ``nav_msgs/OccupancyGrid`` on ``/map`` and times the node's
+  ``make_plan`` service (see :data:`GLOBAL_PLANNER_PARAMS`).
 """
 
+import atexit
 import importlib
 import math
 import os
+import re
+import shutil
+import signal
+import socket
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
@@ -48,6 +60,11 @@ PEER_MODULES = {
     "mcp": ("skimage.graph", "scikit-image"),
     "gcs": ("pydrake.planning", "drake"),
 }
+#: every peer the benchmark knows: the pip peers, then ROS navigation's global_planner, which
+#: comes from a sourced catkin workspace instead of pip
+PEER_NAMES = tuple(PEER_MODULES) + ("global_planner",)
+#: why ``global_planner`` is skipped when no sourced workspace provides it
+NAV_MISSING = "navigation stack not found (source a workspace that has global_planner)"
 
 
 def _importable(module: str) -> bool:
@@ -62,8 +79,10 @@ def ensure_peers(names, install: bool = True, log=print) -> Dict[str, str]:
     """Import the peers' modules; pip-install ``requirements-bench.txt`` when some are missing.
 
     Returns ``{name: ""}`` for usable peers and ``{name: reason}`` for unusable ones.
+    ``global_planner`` is never installed: it is usable when :func:`find_global_planner`
+    finds it in the sourced workspaces, else its reason is :data:`NAV_MISSING`.
     """
-    missing = [n for n in names if not _importable(PEER_MODULES[n][0])]
+    missing = [n for n in names if n in PEER_MODULES and not _importable(PEER_MODULES[n][0])]
     if missing and install:
         cmd = [sys.executable, "-m", "pip", "install", "-q", "-r", REQUIREMENTS]
         log(
@@ -76,7 +95,9 @@ def ensure_peers(names, install: bool = True, log=print) -> Dict[str, str]:
         importlib.invalidate_caches()
     out = {}
     for n in names:
-        if _importable(PEER_MODULES[n][0]):
+        if n == "global_planner":
+            out[n] = "" if find_global_planner() else NAV_MISSING
+        elif _importable(PEER_MODULES[n][0]):
             out[n] = ""
         else:
             out[n] = (
@@ -87,6 +108,7 @@ def ensure_peers(names, install: bool = True, log=print) -> Dict[str, str]:
 
 
 def peer_versions() -> Dict[str, str]:
+    """The peers' versions: pip distributions, and global_planner's package.xml ("-": none)."""
     from importlib.metadata import PackageNotFoundError, version
 
     out = {}
@@ -95,6 +117,11 @@ def peer_versions() -> Dict[str, str]:
             out[pkg] = version(pkg)
         except PackageNotFoundError:
             out[pkg] = "-"
+    out["global_planner"] = "-"
+    if find_global_planner():
+        import rospkg
+
+        out["global_planner"] = rospkg.RosPack().get_manifest("global_planner").version
     return out
 
 
@@ -349,3 +376,332 @@ def corridor_regions(pmap, indices, hops: int = 2) -> List[int]:
         keep |= nxt
         front = nxt
     return sorted(keep)
+
+
+# ----------------------------------------------------------------------------- global_planner
+#: the private parameters of the ``planner`` node (``~costmap``: its Costmap2DROS, ``~planner``:
+#: its GlobalPlanner) but the footprint and the inflation radius, which
+#: :class:`GlobalPlannerPeer` adds from the safety offset. The costmap holds the map's
+#: obstacles (static layer on ``/map``) grown by the offset (inflation layer); GlobalPlanner
+#: keeps its defaults (Dijkstra, gradient descent path, quadratic potential, lethal_cost 253 so
+#: that inscribed cells are obstacles) except ``publish_potential``, the potential field it
+#: would otherwise convert for rviz after every plan (our timings count no visualisation).
+GLOBAL_PLANNER_PARAMS = {
+    "costmap": {
+        "global_frame": "map",
+        "robot_base_frame": "base_link",
+        "rolling_window": False,
+        "footprint_padding": 0.0,
+        "update_frequency": 5.0,
+        # only to see when the first update is done (it publishes only to subscribers)
+        "publish_frequency": 5.0,
+        "plugins": [
+            {"name": "static_layer", "type": "costmap_2d::StaticLayer"},
+            {"name": "inflation_layer", "type": "costmap_2d::InflationLayer"},
+        ],
+        "static_layer": {"map_topic": "/map", "subscribe_to_updates": False},
+        # the cost decay beyond the inscribed radius as steep as allowed: it only exists where
+        # the offset is not a whole number of cells (none of the benchmark's maps)
+        "inflation_layer": {"cost_scaling_factor": 100.0},
+    },
+    "planner": {"use_dijkstra": True, "use_grid_path": False, "publish_potential": False},
+}
+
+
+def find_global_planner() -> Optional[str]:
+    """The ``planner`` executable of the global_planner package in the sourced workspaces.
+
+    Returns None when ``rospack`` does not know global_planner (no sourced workspace has it),
+    when no prefix of ``CMAKE_PREFIX_PATH`` holds ``lib/global_planner/planner`` (the package
+    without its node), or when the Python side it needs (rospy, tf2_ros, navfn's service type)
+    is not importable: each makes the peer unusable, and the benchmark goes on without it.
+    """
+    if shutil.which("rospack") is None:
+        return None
+    found = subprocess.run(
+        ["rospack", "find", "global_planner"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    if found.returncode != 0:
+        return None
+    if not all(_importable(m) for m in ("rospy", "tf2_ros", "navfn.srv")):
+        return None
+    for prefix in os.environ.get("CMAKE_PREFIX_PATH", "").split(os.pathsep):
+        exe = os.path.join(prefix, "lib", "global_planner", "planner")
+        if prefix and os.access(exe, os.X_OK):
+            return exe
+    return None
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
+    """SIGINT to ``proc``'s process group (roscore's children too), then SIGKILL if needed."""
+    if proc.poll() is not None:
+        return
+    for sig, wait in ((signal.SIGINT, timeout), (signal.SIGKILL, timeout)):
+        try:
+            os.killpg(proc.pid, sig)
+            proc.wait(timeout=wait)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+        except ProcessLookupError:
+            return
+
+
+class _RosSession:
+    """A ROS master on a free private port and this process's rospy node, for every map.
+
+    A private master keeps the benchmark from seeing or disturbing any other ROS graph on the
+    machine (and other jobs from seeing it); rospy allows one node per process, so the session
+    is made once (:meth:`get`) and closed at exit. The node broadcasts the static transform
+    ``map -> base_link`` that Costmap2DROS waits for before it starts (a robot pose it does not
+    otherwise use) and publishes each map, latched, on ``/map``.
+    """
+
+    _instance = None
+
+    def __init__(self, timeout: float = 30.0):
+        self.log_dir = tempfile.mkdtemp(prefix="bench_ros_")
+        uri = "http://127.0.0.1:%d" % _free_port()
+        # before rospy is imported: it reads the master's address from the environment
+        os.environ["ROS_MASTER_URI"] = uri
+        os.environ["ROS_LOG_DIR"] = self.log_dir
+        self.env = dict(os.environ)
+        self.master = subprocess.Popen(
+            ["roscore", "-p", uri.rsplit(":", 1)[1]],
+            env=self.env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+        atexit.register(self.close)
+        import rosgraph
+
+        t_end = time.monotonic() + timeout
+        while not rosgraph.Master("/bench").is_online():
+            if self.master.poll() is not None or time.monotonic() > t_end:
+                raise RuntimeError("roscore on %s did not start" % uri)
+            time.sleep(0.1)
+        import rospy
+        import tf2_ros
+        from geometry_msgs.msg import TransformStamped
+        from nav_msgs.msg import OccupancyGrid
+
+        rospy.init_node("polytope_benchmark", anonymous=True, disable_signals=True)
+        tf = TransformStamped()
+        tf.header.stamp = rospy.Time.now()
+        tf.header.frame_id, tf.child_frame_id = "map", "base_link"
+        tf.transform.rotation.w = 1.0
+        self.tf = tf2_ros.StaticTransformBroadcaster()
+        self.tf.sendTransform(tf)
+        self.map_pub = rospy.Publisher("/map", OccupancyGrid, queue_size=1, latch=True)
+
+    @classmethod
+    def get(cls) -> "_RosSession":
+        if cls._instance is None:
+            cls._instance = cls()
+        return cls._instance
+
+    def publish_map(self, grid) -> None:
+        """``grid`` on ``/map``: 100 where the grid peers see an obstacle (``occupied``, which
+        holds the unknown cells too), 0 elsewhere, so that the costmap's static layer sees the
+        same obstacles (its default would take unknown cells for free space)."""
+        import rospy
+        from nav_msgs.msg import OccupancyGrid
+
+        if abs(float(grid.origin[2])) > 1e-12:
+            raise RuntimeError("costmap_2d ignores the map origin's yaw (%g)" % grid.origin[2])
+        msg = OccupancyGrid()
+        msg.header.frame_id = "map"
+        msg.header.stamp = rospy.Time.now()
+        h, w = grid.occupied.shape
+        msg.info.width, msg.info.height = w, h
+        msg.info.resolution = float(grid.resolution)
+        msg.info.origin.position.x = float(grid.origin[0])
+        msg.info.origin.position.y = float(grid.origin[1])
+        msg.info.origin.orientation.w = 1.0
+        msg.data = np.where(grid.occupied, 100, 0).astype(np.int8).ravel().tolist()
+        self.map_pub.publish(msg)
+
+    def close(self) -> None:
+        import rospy
+
+        if rospy.core.is_initialized():
+            rospy.signal_shutdown("benchmark done")
+        _stop(self.master)
+        shutil.rmtree(self.log_dir, ignore_errors=True)
+
+
+class GlobalPlannerPeer:
+    """ROS navigation's global_planner (its ``planner`` node) on one map.
+
+    The node runs with :data:`GLOBAL_PLANNER_PARAMS`, the inflation set from the safety offset:
+    a square footprint of half side ``safety_offset`` (its inscribed radius is the offset; a
+    ``robot_radius`` footprint is a 16-gon whose inscribed radius is 2 % smaller) and
+    ``inflation_radius = safety_offset``, so every cell whose centre is within the offset of an
+    obstacle cell's centre is inscribed (cost 253 = GlobalPlanner's lethal cost: not
+    traversable) and every other cell costs nothing extra. The inscribed radius gets 1 um more
+    so that a cell at exactly the offset counts as inside although the map's resolution
+    travels as a float32. Measured between cell centres, this free space is up to half a cell
+    larger than the grid peers' (:func:`inflate` measures to the obstacle squares): its paths
+    may pass within ``safety_offset`` minus half a cell of an obstacle, as costmap_2d intends.
+
+    Parameters
+    ----------
+    grid : GridMap
+        The map; its ``occupied`` cells (unknown ones included) are the obstacles.
+    safety_offset : float
+        The benchmark's safety offset (m): the inscribed and the inflation radius.
+    timeout : float
+        Seconds to wait for the node's service and for its costmap to hold the map.
+
+    Raises
+    ------
+    RuntimeError
+        When no sourced workspace has global_planner, or its node does not start in time
+        (the benchmark then goes on without it on this map).
+
+    Notes
+    -----
+    ``prep_ms``: starting the node until its costmap holds the map (the one-off per-map set-up,
+    as the grid peers' inflation). :meth:`plan` times the round trip of one ``make_plan`` call
+    (``navfn/MakeNavPlan``, persistent connection): GlobalPlanner's potential and path plus the
+    service's (de)serialisation, well under a millisecond for a few hundred poses. The node
+    offsets a point by half a cell before truncating it to a cell index, so a goal in the lower
+    half of a free cell next to an inscribed one lands in that inscribed cell: "Failed to get a
+    plan." (its behaviour, reported as the pair's failure).
+    """
+
+    #: the node's name; its service and parameters live under it
+    NODE = "/global_planner"
+
+    def __init__(self, grid, safety_offset: float, timeout: float = 120.0):
+        import rospy
+        from navfn.srv import MakeNavPlan
+
+        exe = find_global_planner()
+        if exe is None:
+            raise RuntimeError(NAV_MISSING)
+        session = _RosSession.get()  # once per benchmark: not in this map's prep_ms
+        t0 = time.perf_counter()
+        r = float(safety_offset) + 1e-6
+        params = {k: dict(v) for k, v in GLOBAL_PLANNER_PARAMS.items()}
+        params["costmap"].update(
+            footprint="[[%r, %r], [%r, %r], [%r, %r], [%r, %r]]" % (r, r, r, -r, -r, -r, -r, r),
+        )
+        params["costmap"]["inflation_layer"] = dict(
+            params["costmap"]["inflation_layer"], inflation_radius=float(safety_offset)
+        )
+        rospy.set_param(self.NODE, params)
+        session.publish_map(grid)
+        self._log_path = os.path.join(session.log_dir, "planner.log")
+        self._log = open(self._log_path, "a")  # O_APPEND: the node writes at the end
+        self._complaint = ""  # the node's last error or warning (see _complaint_since)
+        self.proc = subprocess.Popen(
+            [exe, "__name:=" + self.NODE.lstrip("/")],
+            env=session.env,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+        atexit.register(self.close)  # also when the benchmark stops early
+        try:
+            rospy.wait_for_service(self.NODE + "/make_plan", timeout=timeout)
+            self._wait_costmap(int(np.count_nonzero(grid.occupied)), timeout)
+        except (rospy.ROSException, RuntimeError) as exc:
+            self.close()
+            raise RuntimeError("global_planner did not start: %s" % exc) from exc
+        self.proxy = rospy.ServiceProxy(self.NODE + "/make_plan", MakeNavPlan, persistent=True)
+        self.prep_ms = (time.perf_counter() - t0) * 1e3
+
+    def _wait_costmap(self, n_occupied: int, timeout: float) -> None:
+        """Until the costmap the node publishes holds every obstacle cell of the map as lethal.
+
+        The service is up before the costmap's update thread has copied the static layer into
+        the master grid (and inflated it in the same update): a plan asked for then would see
+        an empty map.
+        """
+        import threading
+
+        import rospy
+        from nav_msgs.msg import OccupancyGrid
+
+        ready = threading.Event()
+
+        def check(msg):
+            if np.count_nonzero(np.frombuffer(bytes(msg.data), np.int8) == 100) >= n_occupied:
+                ready.set()
+
+        sub = rospy.Subscriber(self.NODE + "/costmap/costmap", OccupancyGrid, check, queue_size=1)
+        try:
+            if not ready.wait(timeout):
+                raise RuntimeError("its costmap never held the map within %.0f s" % timeout)
+        finally:
+            sub.unregister()
+
+    def plan(self, start, goal) -> PeerResult:
+        """One ``make_plan`` call from ``start`` to ``goal`` (m, map frame), timed.
+
+        Returns
+        -------
+        PeerResult
+            The returned poses as the polyline (they begin at ``start`` and end at ``goal``),
+            its length and the round-trip time; on failure the node's reason.
+        """
+        from navfn.srv import MakeNavPlanRequest
+
+        req = MakeNavPlanRequest()
+        for pose, p in ((req.start, start), (req.goal, goal)):
+            pose.header.frame_id = "map"
+            pose.pose.position.x, pose.pose.position.y = float(p[0]), float(p[1])
+            pose.pose.orientation.w = 1.0
+        log_size = os.path.getsize(self._log_path)
+        t0 = time.perf_counter()
+        resp = self.proxy(req)
+        ms = (time.perf_counter() - t0) * 1e3
+        if not resp.plan_found or not resp.path:
+            why = resp.error_message or self._complaint_since(log_size)
+            return PeerResult(False, time_ms=ms, message="make_plan: %s" % why)
+        P = np.array([[q.pose.position.x, q.pose.position.y] for q in resp.path])
+        return PeerResult(
+            True,
+            points=P,
+            length=polyline_length(P),
+            time_ms=ms,
+            max_turn_deg=max_turn_deg(P),
+            extra={"poses": float(len(P))},
+        )
+
+    def _complaint_since(self, offset: int) -> str:
+        """The node's last error or warning written after byte ``offset`` of its log.
+
+        ``make_plan`` answers a failure with an empty plan only; the reason (e.g. "Failed to
+        get a plan.") goes to the node's stderr, at most every 5 s (ROS_ERROR_THROTTLE): a
+        failure soon after another one finds none and says which reason was printed last.
+        """
+        with open(self._log_path, errors="replace") as f:
+            f.seek(offset)
+            lines = [ln for ln in f.read().splitlines() if "ERROR]" in ln or "WARN]" in ln]
+        if not lines:
+            return "no plan (reasons are printed at most every 5 s; the last one: %s)" % (
+                self._complaint or "none"
+            )
+        text = re.sub(r"\x1b\[[0-9;]*m", "", lines[-1])
+        self._complaint = re.sub(r"^\[ *\w+\] \[[0-9.]+\]: ", "", text)
+        return self._complaint
+
+    def close(self) -> None:
+        """Stop the node (every map starts its own: a fresh costmap, no stale map)."""
+        proxy = getattr(self, "proxy", None)
+        if proxy is not None:
+            proxy.close()
+        _stop(self.proc)
+        self._log.close()
+        atexit.unregister(self.close)

@@ -15,7 +15,9 @@ uniformly (by area) in the primary region's polytopes and reports medians over r
   the midpoint-route rule (``SequenceOptions(rule="midpoint")``) too;
 - peers on the same pairs (:mod:`peers`): grid A* (pyastar2d) and grid Dijkstra
   (scikit-image MCP_Geometric) on the grid inflated by the same safety offset, and Drake's
-  GcsTrajectoryOptimization on the same polytopes (fewer pairs, one repetition).
+  GcsTrajectoryOptimization on the same polytopes (fewer pairs, one repetition), and ROS
+  navigation's C++ global_planner (its ``planner`` node's ``make_plan`` service, on a private
+  ROS master) where a sourced catkin workspace provides it, else it is skipped with a note.
 
 Writes ``RESULTS.md``, ``results.json`` and PNG figures into ``--out-dir`` (default: next to
 this script). The optional peers are installed into the running venv from
@@ -60,7 +62,11 @@ def parser():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--safety-offset", type=float, default=0.2)
     ap.add_argument("--solver", default=None, help="PathOptions.solver (default: the package's)")
-    ap.add_argument("--peers", default="astar,astar_poly,mcp,gcs", help="comma list, or 'none'")
+    ap.add_argument(
+        "--peers",
+        default=",".join(peers.PEER_NAMES),
+        help="comma list, or 'none' (global_planner: where a sourced workspace has it)",
+    )
     ap.add_argument("--no-install", action="store_true", help="never pip-install the peers")
     ap.add_argument("--gcs-pairs", type=int, default=10)
     ap.add_argument("--gcs-pairs-large", type=int, default=5)
@@ -99,8 +105,8 @@ def _run(ap, args, argv, out_dir):
     """Install/import the wanted peers, then benchmark every map."""
     wanted = [] if args.peers == "none" else [p for p in args.peers.split(",") if p]
     for p in wanted:
-        if p not in peers.PEER_MODULES:
-            ap.error("unknown peer %r; valid: %s" % (p, ", ".join(peers.PEER_MODULES)))
+        if p not in peers.PEER_NAMES:
+            ap.error("unknown peer %r; valid: %s" % (p, ", ".join(peers.PEER_NAMES)))
     status = peers.ensure_peers(wanted, install=not args.no_install, log=log)
     for p, why in status.items():
         if why:
