@@ -125,8 +125,9 @@ def bench_map(name, grid, args):
     lost = efs_mod.passages(union, efs, 0.001 / grid.resolution, min_area=min_region)
     oracle = ExactOracle(grid, args.offset + 0.5 * GAP)
     corridor, path_r, turn, clear, query = [], [], [], [], []
+    pairs = []  # (path / optimum, pair number, start, goal, corridor / optimum, curvature ok)
     moved = failed = no_optimum = bent = 0
-    for s, g in draw_pairs(grid, efs, args.pairs, args.seed):
+    for i, (s, g) in enumerate(draw_pairs(grid, efs, args.pairs, args.seed)):
         opt = oracle.distance(s, g)
         if opt is None:
             no_optimum += 1
@@ -142,6 +143,11 @@ def bench_map(name, grid, args):
         pts = sample_path(path.bezier_points, path.degree, STEP)[0]
         turn.append(max_heading_change(pts))
         bent += not path.curvature_ok
+        if args.bent and not path.curvature_ok:
+            print(
+                "  %s pair %d above the bound: start (%.4f, %.4f) goal (%.4f, %.4f): %s"
+                % (name, i, s[0], s[1], g[0], g[1], path.curvature_reason)
+            )
         clear.append(float(np.min(oracle.clearance(pts))))
         if np.linalg.norm(res.start_used - s) > 1e-3 or np.linalg.norm(res.goal_used - g) > 1e-3:
             moved += 1
@@ -149,6 +155,13 @@ def bench_map(name, grid, args):
         if opt > 1e-9:
             corridor.append(polyline_length(res.sequence.polyline) / opt)
             path_r.append(path.length / opt)
+            pairs.append((path_r[-1], i, s, g, corridor[-1], path.curvature_ok))
+    for ratio, i, s, g, c, ok in sorted(pairs, key=lambda p: p[0], reverse=True)[: args.worst]:
+        print(
+            "  %s pair %d: path / optimum %.4f, corridor / optimum %.4f, curvature %s, "
+            "start (%.4f, %.4f) goal (%.4f, %.4f)"
+            % (name, i, ratio, c, "ok" if ok else "above bound", s[0], s[1], g[0], g[1])
+        )
     return {
         "name": name,
         "cells": "%dx%d" % (grid.shape[1], grid.shape[0]),
@@ -250,11 +263,17 @@ def main(argv=None):
     ap.add_argument("--maps", nargs="*", default=list(SHARED_MAPS) + GENERATED)
     ap.add_argument("--out", default=None)
     ap.add_argument(
+        "--worst", type=int, default=0, help="print this many pairs of largest path / optimum"
+    )
+    ap.add_argument(
         "--path",
         nargs="*",
         default=[],
         metavar="KEY=VALUE",
         help="path options of every query (PathOptions fields, e.g. intervals=length)",
+    )
+    ap.add_argument(
+        "--bent", action="store_true", help="print the pairs above the curvature bound and why"
     )
     args = ap.parse_args(argv)
     args.path_kw = dict(_path_option(kv) for kv in args.path)

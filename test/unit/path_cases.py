@@ -112,6 +112,39 @@ def fan_map(K=8, depth=1.0):
     return pm, sequence(pm, range(len(polys)), (-2.5, -0.1), (2.5, -0.1))
 
 
+def _edge_index(poly, u, v):
+    """The edge of ``poly`` from vertex ``u`` to ``v`` (either way round)."""
+    V = poly.vertices
+    for e in range(len(V)):
+        if {tuple(V[e]), tuple(V[(e + 1) % len(V)])} == {tuple(u), tuple(v)}:
+            return e
+    raise ValueError("no such edge")
+
+
+def corner_fan_map(K=8, offset=0.2):
+    """A left turn around the obstacle corner (0, 0) (the quadrant x > 0, y < 0): up a 1 m
+    wide corridor, through a fan of ``K`` thin triangles around the corner (as the exact free
+    space rounds it), and right along another; the corridor's shortest polyline turns by
+    68 degrees at the apex. Returns ``(pmap, sequence, polyline length)``."""
+    from polytope_planner.sequence.funnel import corridor_shortest_path
+
+    A = (0.0, 0.0)
+    ang = np.linspace(np.pi, np.pi / 2, K + 1)
+    B = [(float(np.cos(a)), float(np.sin(a))) for a in ang]
+    B[0], B[-1] = (-1.0, 0.0), (0.0, 1.0)
+    polys = [Polytope.from_vertices([(-1.0, -3.0), (0.0, -3.0), A, B[0]])]
+    polys += [Polytope.from_vertices([A, B[i + 1], B[i]]) for i in range(K)]
+    polys.append(Polytope.from_vertices([A, (3.0, 0.0), (3.0, 1.0), B[K]]))
+    edges = [
+        (_edge_index(polys[i], A, B[i]), _edge_index(polys[i + 1], A, B[i])) for i in range(K + 1)
+    ]
+    portals = [Portal(i, i + 1, np.array(A), np.array(B[i]), *edges[i]) for i in range(K + 1)]
+    pm = PolytopeMap(polys, portals, safety_offset=offset)
+    s, g = (-0.5, -2.5), (2.5, 0.5)
+    polyline, length = corridor_shortest_path(pm, range(K + 2), s, g)
+    return pm, sequence(pm, range(K + 2), s, g, polyline), length
+
+
 def check_path(path, seq, options):
     """What every returned path must satisfy."""
     d = path.degree

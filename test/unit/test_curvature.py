@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from path_cases import pyomo_rows, real_map
+from path_cases import corner_fan_map, pyomo_rows, real_map
 
 from polytope_planner.errors import InvalidParameterError
 from polytope_planner.options import PathOptions
@@ -212,6 +212,28 @@ def test_a_u_turn_meets_the_bound(K):
     assert without.max_curvature > K  # the bound changed the path
     assert without.curvature_ok and without.curvature_reason is None
     assert math.isinf(without.curvature_limit)
+
+
+@pytest.mark.parametrize("K", [4, 8])
+def test_a_bounded_path_that_detours_through_a_fan_is_not_used(K):
+    # the shortest polyline turns by 68 degrees at the apex of a fan of thin triangles; a
+    # curve of radius o_p around the apex is less than 1 % longer, but the curvature attempts
+    # found paths that cross the fan where it is wide: 7.5 % (K = 4) and 8 % (K = 8) longer
+    pm, seq, length = corner_fan_map(K)
+    opts = PathOptions(time_limit=SLOW, curvature_budget=ALL)
+    path = plan_path(pm, seq, None, opts)
+    assert path.curvature_limit == pytest.approx(5.0)  # 1 / o_p
+    # no longer than the allowance, or than the path without the bound (its first path)
+    first = plan_path(pm, seq, None, dataclasses.replace(opts, max_curvature=math.inf))
+    assert path.length <= max((1.0 + pp.CURVATURE_DETOUR) * length, first.length) + 1e-9
+    if path.curvature_ok:
+        check_bounded(path, 5.0)
+    else:  # the bounded path found is the detour: the reason says so
+        assert "longer than the corridor's shortest was not used" in path.curvature_reason
+    # a larger turning radius than o_p may need the detour: it is used
+    wide = plan_path(pm, seq, None, dataclasses.replace(opts, max_curvature=3.0))
+    assert wide.length > (1.0 + pp.CURVATURE_DETOUR) * length
+    check_bounded(wide, 3.0)
 
 
 def test_a_turning_radius_the_corridor_cannot_admit_is_reported():

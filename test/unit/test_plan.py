@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from path_cases import (
     GUARANTEED,
     check_path,
+    corner_fan_map,
     failing_solver,
     fan_map,
     is_convex_ccw,
@@ -117,6 +118,25 @@ def test_time_limit_gives_the_algebraic_point():
     path = plan_path(pm, seq, options=opts)
     check_path(path, seq, opts)
     assert path.method == "algebraic" and "time limit" in path.fallback_reason
+
+
+@pytest.mark.parametrize("method", ["bezier_guarantee", "bezier_min"])
+def test_the_path_after_a_failed_solve_runs_along_the_shortest_polyline(monkeypatch, method):
+    # the algebraic point (25) pulls its points a quarter of the way to the vertex means of
+    # the transition zones (here 5 % longer than the polyline); the point with lam = 0 is
+    # the polyline itself, stopping at each portal crossing
+    monkeypatch.setattr(pp, "solve_problem", failing_solver)
+    pm, seq, length = corner_fan_map(8)
+    opts = PathOptions(method=method)
+    path = plan_path(pm, seq, options=opts)
+    check_path(path, seq, opts)
+    assert path.method == "algebraic" and not path.curvature_ok
+    assert path.length == pytest.approx(length, rel=1e-6)
+    # where the polyline is not given: along the portal midpoints, still certified
+    seq.polyline = None
+    path = plan_path(pm, seq, options=opts)
+    check_path(path, seq, opts)
+    assert path.method == "algebraic" and path.length > length
 
 
 def test_headings_follow_the_tangent():

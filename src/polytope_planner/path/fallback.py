@@ -44,7 +44,8 @@ CERTIFICATE_FAILED = "certificate_failed"
 #: how an :class:`Attempt` can end
 OUTCOMES = (CERTIFIED, LEGS_LOST, NO_TIME, INFEASIBLE, SOLVER_FAILED, CERTIFICATE_FAILED)
 
-#: :attr:`FallbackRecord.method` when no attempt was certified: the algebraic point (25)
+#: :attr:`FallbackRecord.method` when no attempt was certified: a feasible point of the
+#: guarantee problem, along the corridor's shortest polyline or the algebraic point (25)
 ALGEBRAIC = "algebraic"
 
 #: :attr:`Attempt.curvature` of an attempt for a curvature bound: intervals graded by length
@@ -142,7 +143,8 @@ class FallbackRecord:
     """The attempts of ``plan_path`` in order and the fate of each requested heading.
 
     ``method`` is the method of the certified attempt, or :data:`ALGEBRAIC` when none was
-    certified and the path is the algebraic feasible point (25). With a curvature bound
+    certified and the path is a feasible point of the guarantee problem (along the corridor's
+    shortest polyline, else the algebraic point (25)). With a curvature bound
     (``curvature_limit``, 1/m, finite) that the first certified path does not meet,
     ``curvature_attempts`` are the attempts for it (:attr:`Attempt.curvature`) and
     ``curvature_used`` the index of the one that gave the path (None: an attempt of

@@ -11,9 +11,10 @@ The policy (:func:`attempt_order`): the requested method with the requested head
 for ``bezier_min`` (fewest control points, possibly infeasible), ``bezier_guarantee`` (paper
 Prop. 1, always feasible); then, when headings were requested, the last method without them.
 Every attempt but the last gets half of the remaining time. The first attempt whose solution
-passes :func:`~polytope_planner.path.certificate.certify_path` gives the path; if none does,
-the path is the algebraic feasible point (25) of the guarantee problem (``method =
-"algebraic"``), and if that fails the certificate too,
+passes :func:`~polytope_planner.path.certificate.certify_path` gives the path; if none does
+(the time limit), the path is a feasible point of the guarantee problem (``method =
+"algebraic"``): the one along the corridor's shortest polyline (:func:`_route_point`), else
+the algebraic feasible point (25); if both fail the certificate,
 :class:`~polytope_planner.errors.CertificateError` is raised. The path's ``record``
 (:class:`~polytope_planner.path.fallback.FallbackRecord`) lists the attempts and their
 outcomes; ``fallback_reason`` and ``heading_reason`` are its words. With ``q = 1`` (start and
@@ -38,15 +39,17 @@ tries, until one meets it:
 After the first repair, the attempts go on only while the query has taken less than
 ``1 + PathOptions.curvature_budget`` times as long as it had when the bound was first checked
 (default 3; they rarely succeed and each costs several first solves). The first path that
-meets the bound is returned, certified against it; when none does, the
-certified path of least curvature, with ``curvature_ok`` False and ``curvature_reason``
-saying what was tried (a dropped bound never drops a heading or changes the method: those
-fall-backs come first). A path without rows that meets the bound is the optimum of the bounded
-problem (a bound only removes paths); a repair is a certified feasible path of it. The
-curvature attempts share the time left like the attempts above. They are solved by
-``PathOptions.curvature_solver`` (default ``ipm``, the own interior point: on 20 pairs of
-aws_bookstore it repaired 14 paths where IPOPT repaired 11, in a third of the time; IPOPT's
-per-iteration cost, mostly MUMPS, dominates these small problems).
+meets the bound (and, for a turning radius up to the safety offset, is at most
+:data:`CURVATURE_DETOUR` longer than the corridor's shortest polyline) is returned, certified
+against it; when none does, the certified path of least curvature among the first path and
+those not longer, with ``curvature_ok`` False and ``curvature_reason`` saying what was tried
+(a dropped bound never drops a heading or changes the method: those fall-backs come first).
+A path without rows that meets the bound is the optimum of the bounded problem (a bound only
+removes paths); a repair is a certified feasible path of it. The curvature attempts share the
+time left like the attempts above. They are solved by ``PathOptions.curvature_solver``
+(default ``ipm``, the own interior point: on 20 pairs of aws_bookstore it repaired 14 paths
+where IPOPT repaired 11, in a third of the time; IPOPT's per-iteration cost, mostly MUMPS,
+dominates these small problems).
 
 Headings (``PathOptions.start_heading`` / ``goal_heading``) are linear constraints on extra
 departure control points (:mod:`polytope_planner.path.headings`): the curve leaves along the
@@ -75,6 +78,7 @@ import numpy as np
 
 from ..errors import CertificateError, InvalidParameterError, InvalidPointError
 from ..options import INTERVALS, METHODS, SOLVERS, PathOptions, point
+from ..sequence.funnel import polyline_length
 from ..timing import Stopwatch
 from .bspline import bezier_arc_length, clamped_uniform_knots
 from .certificate import (
@@ -84,7 +88,7 @@ from .certificate import (
     certify_path,
     interval_curvature,
 )
-from .corridor import ConvexSetCache, Corridor, build_corridor
+from .corridor import ConvexSetCache, Corridor, build_corridor, portal_crossings
 from .curvature import CurvatureReference, reference_from_solution, resolve_max_curvature
 from .fallback import (
     ALGEBRAIC,
@@ -100,9 +104,9 @@ from .fallback import (
     FallbackRecord,
     HeadingOutcome,
 )
-from .headings import HeadingLeg, active_legs, plan_heading_legs
+from .headings import HeadingLeg, active_legs, plan_heading_legs, set_departure_points
 from .layout import extra_points_by_length, extra_points_graded
-from .problem import PathProblem, ProblemSpec, build_problem
+from .problem import PathProblem, ProblemSpec, algebraic_control_points, build_problem
 from .sampling import max_heading_change, sample_path
 from .solvers import solve_problem
 
@@ -125,6 +129,12 @@ STEPS = ("corridor", "build", "solve", "certificate", "sampling", "total")
 REPAIR_WINDOW = 10
 #: a failed repair is tried again in this many steps of decreasing bounds
 HOMOTOPY_STEPS = 3
+#: a curvature attempt's path is used only if at most this much longer than the corridor's
+#: shortest polyline (within 0.5 % of the exact optimum on the shared maps), when the turning
+#: radius is at most the safety offset (:meth:`_Run._short`): graded intervals met the bound
+#: on nav2_depot by crossing a fan of thin polytopes far from its apex, 1.16 times the
+#: optimum where the path without the bound was 1.02
+CURVATURE_DETOUR = 0.04
 #: the intervals of an honoured heading's departure points P_2..P_4 (and the mirror)
 LEG_INTERVALS = 4
 
@@ -336,6 +346,27 @@ def _blend_into(problem: PathProblem, x: np.ndarray) -> Tuple[np.ndarray, float]
     return x + theta * (xf - x), theta
 
 
+def _route_point(problem: PathProblem, polyline) -> Optional[np.ndarray]:
+    """The variables of the algebraic point (25) with ``lam = 0`` (the points of ``T_k`` where
+    the corridor's shortest polyline crosses portal ``k``, the extra points on it: the route of
+    :func:`~polytope_planner.path.problem.route_weights`), moved toward ``x_feasible`` just
+    enough to satisfy every row (:func:`_blend_into`); None without a guarantee layout.
+
+    It is the path when no solve succeeded (the time limit): it runs along that polyline,
+    stopping at each crossing, where the algebraic point (``lam = 0.25``) zigzags toward the
+    vertex means of the ``T_k`` (1.10-1.13 times the optimum on the long willow_2010 pairs
+    whose solve reached the 1 s limit, 1.0006-1.0007 along the polyline).
+    """
+    if problem.layout_extra is None or problem.x_feasible is None:
+        return None
+    P = algebraic_control_points(
+        problem.corridor, problem.degree, problem.start, problem.goal, polyline, lam=0.0,
+        extra=problem.layout_extra, inside=False,
+    )  # fmt: skip
+    set_departure_points(P, problem.start, problem.goal, problem.heading_legs)
+    return _blend_into(problem, problem.variables(P))[0]
+
+
 class _Query(NamedTuple):
     indices: Tuple[int, ...]
     portals: Optional[tuple]
@@ -410,6 +441,7 @@ class _Run:
         self.curvature_used: Optional[int] = None
         self.curvature_notes: List[str] = []
         self.best: Optional[_Found] = None  # the certified path of least curvature so far
+        self.route_length: Optional[float] = None  # (m) the corridor's shortest polyline
 
     def plan_legs(self, method: str, headings: Headings) -> Tuple[Optional[HeadingLeg], ...]:
         """The heading legs of ``method`` for ``headings``."""
@@ -503,6 +535,37 @@ class _Run:
     def _meets(self, found: _Found) -> bool:
         return found.curvature <= self.kappa * (1.0 + CURVATURE_TOL)
 
+    def _short(self, found: _Found) -> bool:
+        """``found`` is at most :data:`CURVATURE_DETOUR` longer than the corridor's shortest
+        polyline, or the turning radius asked for is larger than the safety offset (a curvature
+        attempt that detours is not used); noted when not.
+
+        The shortest path with clearance ``o_p`` turns on arcs of radius ``o_p`` around the
+        obstacles, so a bound of radius ``o_p`` or less (the default) admits a path close to
+        it: a longer one is a detour of the attempt. A larger radius may need the detour.
+        """
+        if self.kappa * self.safety_offset < 1.0 - 1e-9:
+            return True
+        if self.route_length is None:  # the polyline bends at portal crossings only
+            q = self.query
+            inner = portal_crossings(self.corridor, q.polyline)
+            self.route_length = polyline_length(np.vstack([q.start, inner, q.goal]))
+        ratio = bezier_arc_length(found.Pb, found.problem.degree) / max(self.route_length, 1e-12)
+        if ratio <= 1.0 + CURVATURE_DETOUR:
+            return True
+        if self._meets(found):
+            note = (
+                "a path within the bound %.0f %% longer than the corridor's shortest was not used"
+                % (100.0 * (ratio - 1.0))
+            )
+            if note not in self.curvature_notes:
+                self.curvature_notes.append(note)
+        return False
+
+    def _good(self, found: _Found) -> bool:
+        """A curvature attempt's ``found`` is the path: it meets the bound without a detour."""
+        return self._meets(found) and self._short(found)
+
     def _claimed(self, found: _Found) -> _Found:
         """``found`` (which meets the bound) with the bound in its certificate."""
         cert = found.certificate
@@ -533,7 +596,7 @@ class _Run:
             # legs' rows fix the first and last control points' directions and lengths, and
             # further attempts rarely help there)
             got = self._repair_to(found, self.kappa, last=True)
-            return self._use(got) if got is not None and self._meets(got) else self._least()
+            return self._use(got) if got is not None and self._good(got) else self._least()
         got = self._repair(found, last=False)
         if got is not None:
             return self._use(got)
@@ -553,11 +616,12 @@ class _Run:
         got = self.attempt(method, legs, 0.5, extra=extra, kind=GRADED, weighting="uniform")
         if got is None:
             return self._least()
-        if got.curvature < self.best.curvature:
+        short = self._short(got)  # else its repair would detour as much
+        if got.curvature < self.best.curvature and short:
             self.best = got
-        if self._meets(got):
+        if short and self._meets(got):
             return self._use(got)
-        if not self._curvature_time():
+        if not short or not self._curvature_time():
             return self._least()
         fixed = self._repair(got, last=True)
         return self._least() if fixed is None else self._use(fixed)
@@ -612,7 +676,7 @@ class _Run:
         None."""
         got = self._repair_to(base, self.kappa, last and HOMOTOPY_STEPS < 2)
         if got is not None or HOMOTOPY_STEPS < 2 or not math.isfinite(base.curvature):
-            return got if got is None or self._meets(got) else None
+            return got if got is None or self._good(got) else None
         ratio = base.curvature / self.kappa
         current = base
         for i in range(1, HOMOTOPY_STEPS + 1):
@@ -624,7 +688,7 @@ class _Run:
             if got is None:
                 return None
             current = got
-        return current if self._meets(current) else None
+        return current if self._good(current) else None
 
     def _repair_to(self, base: _Found, bound: float, last: bool) -> Optional[_Found]:
         """One repair of ``base`` to ``bound`` (1/m): rows on the intervals above it and
@@ -653,7 +717,7 @@ class _Run:
             curvature=ref, kind=CURVATURE_ROWS, hold=hold, x_guess=base.P,
             weighting=base.problem.weighting,
         )  # fmt: skip
-        if got is not None and got.curvature < self.best.curvature:
+        if got is not None and got.curvature < self.best.curvature and self._short(got):
             self.best = got
         return got
 
@@ -667,11 +731,20 @@ class _Run:
         return interval_curvature(segs, limit=limit)[1] > limit
 
     def algebraic_point(self) -> _Found:
-        """The algebraic feasible point (25) of the last problem built, else of the
-        guarantee problem without headings; raises CertificateError if it fails."""
+        """The feasible point of the last problem built (else of the guarantee problem without
+        headings) nearest the route (:func:`_route_point`), else its algebraic feasible point
+        (25); raises CertificateError if both fail."""
         problem = self.problem
         if problem is None or problem.x_feasible is None:
             problem = self._build("bezier_guarantee", (None, None))
+        route = _route_point(problem, self.query.polyline)
+        if route is not None:
+            try:
+                return self._certify(problem, route, ALGEBRAIC)
+            except CertificateError:
+                pass  # the algebraic point (25) itself next
+            finally:
+                self.watch.lap("certificate")
         try:
             return self._certify(problem, problem.x_feasible, ALGEBRAIC)
         except CertificateError as exc:

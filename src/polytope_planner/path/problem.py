@@ -169,7 +169,10 @@ class PathProblem:
     without room among the control points is dropped, its ``length`` None).
     ``smoothing_weight`` and ``objective_terms``: the regulariser's weight and the terms of
     ``H_w + weight H2`` (:attr:`H_objective`, the objective's matrix, ``H_w`` the cost weighted
-    by ``weighting``; ``H`` alone is the cost's). ``curvature``: the curvature rows
+    by ``weighting``; ``H`` alone is the cost's). ``layout_extra``: the extra control points
+    per polytope of the guarantee methods' layout
+    (:func:`~polytope_planner.path.layout.control_layout`, the departure points included; None
+    for ``bezier_min`` and ``q = 1``). ``curvature``: the curvature rows
     (:class:`~polytope_planner.path.curvature.CurvatureRows`, None without a bound), the last
     rows of ``A_in`` / ``b_in`` (not tightened; ``curvature.bound``: the bound they meet).
     ``timings_ms``: the build steps ``cost``, ``constraints``, ``start_point``
@@ -213,6 +216,7 @@ class PathProblem:
     free: Optional[np.ndarray] = None
     held: Optional[np.ndarray] = None
     timings_ms: Dict[str, float] = field(default_factory=dict)
+    layout_extra: Optional[Tuple[int, ...]] = None
 
     def __post_init__(self):
         if self.free is None:
@@ -616,6 +620,7 @@ def build_problem(
         free=free,
         held=held,
         timings_ms=watch.timings(),
+        layout_extra=None if shape.layout is None else tuple(layout_extra(shape.layout)),
         **objective,
         **rows,
     )
