@@ -70,8 +70,8 @@ install(TARGETS ${PROJECT_NAME}_client
 install(DIRECTORY include/${PROJECT_NAME}/
   DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(FILES bgp_plugin.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
-# robot stand-in for launch/move_base.launch (fake localisation + integrated cmd_vel)
-catkin_install_python(PROGRAMS scripts/fake_localization_tf
+# robot stand-ins for launch/move_base.launch (fake localisation + integrated cmd_vel, lidar)
+catkin_install_python(PROGRAMS scripts/fake_localization_tf scripts/fake_laser_scan
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
@@ -90,7 +90,8 @@ if(CATKIN_ENABLE_TESTING)
   endforeach()
   # the real move_base with the plugin: only where move_base is installed
   find_package(move_base QUIET)
-  if(TARGET polytope_global_planner AND move_base_FOUND)
+  find_package(dwa_local_planner QUIET)  # the local planner of config/move_base/move_base.yaml
+  if(TARGET polytope_global_planner AND move_base_FOUND AND dwa_local_planner_FOUND)
     add_rostest_gtest(test_bridge_move_base test/rostest/bridge_move_base.test
       test/cpp/test_move_base_plan.cpp)
     set_target_properties(test_bridge_move_base PROPERTIES CXX_STANDARD 14 CXX_STANDARD_REQUIRED ON)
@@ -98,9 +99,11 @@ if(CATKIN_ENABLE_TESTING)
     target_include_directories(test_bridge_move_base PRIVATE ${POLYTOPE_BRIDGE_INCLUDES})
     target_link_libraries(test_bridge_move_base ${PROJECT_NAME}_client)
     add_dependencies(test_bridge_move_base polytope_global_planner)
+    # the live costmap: a box seen by the simulated lidar is avoided, then forgotten
+    add_rostest(test/rostest/move_base_box.test DEPENDENCIES polytope_global_planner)
   else()
-    message(STATUS "polytope_planner: move_base or the plugin not available: rostest "
-      "test/rostest/bridge_move_base.test is skipped")
+    message(STATUS "polytope_planner: move_base, dwa_local_planner or the plugin not available: rostest "
+      "test/rostest/bridge_move_base.test and move_base_box.test are skipped")
   endif()
 endif()
 # <<< C++ move_base bridge <<<

@@ -28,9 +28,11 @@
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>rospy</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>jsk_recognition_msgs</exec_depend>
   <exec_depend>map_server</exec_depend>
   <exec_depend>move_base</exec_depend>
+  <exec_depend>dwa_local_planner</exec_depend>
   <exec_depend>rviz</exec_depend>
   <!-- apt on Noetic, held at Ubuntu 20.04's versions (numpy 1.17.4, OpenCV 4.2.0, scipy 1.3.3,
        PyYAML 5.3.1, matplotlib 3.1.2) -->

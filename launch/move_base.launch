@@ -5,7 +5,8 @@
        The plan appears on /move_base/PolytopeGlobalPlanner/plan.
        Parts: a map (map_yaml_publisher, or map_server with use_map_server:=true), a fake robot
        (scripts/fake_localization_tf: map -> odom -> base_link from robot_x, robot_y, robot_yaw
-       and /cmd_vel; fake_localization:=false on a real robot), bspline_path_planner_node, and
+       and /cmd_vel; fake_localization:=false on a real robot) with a simulated lidar
+       (scripts/fake_laser_scan), bspline_path_planner_node, and
        move_base with base_global_planner polytope_planner/PolytopeGlobalPlanner
        (parameters in config/move_base/*.yaml). -->
   <arg name="map" default="" doc="map_server yaml; empty: the package's generated demo map"/>
@@ -15,6 +16,7 @@
   <arg name="robot_y" default="2.0"/>
   <arg name="robot_yaw" default="0.0"/>
   <arg name="robot_moves" default="true" doc="fake robot follows /cmd_vel"/>
+  <arg name="fake_scan" default="$(arg fake_localization)" doc="simulated lidar on /scan"/>
   <arg name="planner_config" default="$(find polytope_planner)/config/bspline_path_planner.yaml"/>
   <arg name="config_dir" default="$(find polytope_planner)/config/move_base"/>
   <arg name="rviz" default="false"/>
@@ -36,6 +38,11 @@
     <param name="yaw" value="$(arg robot_yaw)"/>
     <param name="simulate" value="$(arg robot_moves)"/>
   </node>
+
+  <!-- a simulated lidar on the fake robot (/scan from the map's walls and the virtual
+       obstacles on /fake_obstacles, jsk_recognition_msgs/PolygonArray) for the costmaps'
+       obstacle layers; fake_scan:=false on a robot with a real lidar on /scan -->
+  <node if="$(arg fake_scan)" pkg="polytope_planner" type="fake_laser_scan" name="fake_laser_scan"/>
 
   <!-- the planner move_base's plugin calls; goals go to move_base only -->
   <node pkg="polytope_planner" type="bspline_path_planner_node" name="bspline_path_planner_node"

@@ -38,6 +38,7 @@ APT_PACKAGES=(
   ros-message-generation ros-message-runtime
   python3-std-msgs python3-geometry-msgs python3-nav-msgs python3-visualization-msgs
   python3-tf2-ros python3-move-base-msgs python3-actionlib
+  python3-sensor-msgs  # scripts/fake_laser_scan
   # C++ side (the move_base bridge)
   libroscpp-dev pluginlib-dev libclass-loader-dev libstd-msgs-dev libgeometry-msgs-dev
   libnav-msgs-dev libtf2-ros-dev libtf2-geometry-msgs-dev librostest-dev googletest libgtest-dev
@@ -145,7 +146,8 @@ step_ws() {
 }
 
 #: the packages CMakeLists.txt looks for with find_package(... QUIET) or rospack
-OPTIONAL_DEPS=(nav_core costmap_2d pluginlib move_base map_server jsk_recognition_msgs)
+OPTIONAL_DEPS=(nav_core costmap_2d pluginlib move_base dwa_local_planner map_server
+  jsk_recognition_msgs)
 
 optional_deps() {  # one line per optional dependency: the prefix whose <dep>Config.cmake CMake
   # would find first (CMAKE_PREFIX_PATH, then /usr and /opt/ros/noetic), or "none"

@@ -1,4 +1,5 @@
-# A small rolling costmap for the local planner. Add an obstacle layer with the robot's sensors.
+# A small rolling costmap for the local planner: the map's walls (static layer), what the
+# lidar sees (obstacle layer) and the inflation, so that it never steers into an obstacle.
 local_costmap:
   global_frame: odom
   robot_base_frame: base_link
@@ -9,4 +10,6 @@ local_costmap:
   height: 4.0
   resolution: 0.05
   plugins:
+    - {name: static_layer, type: "costmap_2d::StaticLayer"}
+    - {name: obstacle_layer, type: "costmap_2d::ObstacleLayer"}
     - {name: inflation_layer, type: "costmap_2d::InflationLayer"}

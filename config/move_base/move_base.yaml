@@ -1,9 +1,9 @@
 # move_base with polytope_planner's B-spline paths as its global plans.
 # In an existing robot's move_base configuration, this line is the one to set:
 base_global_planner: polytope_planner/PolytopeGlobalPlanner
-base_local_planner: base_local_planner/TrajectoryPlannerROS
+base_local_planner: dwa_local_planner/DWAPlannerROS
 
-planner_frequency: 0.0     # plan once per goal (and again when the controller gives up)
+planner_frequency: 1.0     # Hz: replan while driving, so that new obstacles on the costmap are avoided
 planner_patience: 10.0     # s; more than PolytopeGlobalPlanner/timeout
 controller_frequency: 5.0
 controller_patience: 5.0
@@ -12,6 +12,11 @@ oscillation_timeout: 0.0
 recovery_behavior_enabled: true
 clearing_rotation_allowed: false
 shutdown_costmaps: false
+# the recoveries clear the lidar's layer (costmap_common.yaml names it obstacle_layer)
+conservative_reset:
+  layer_names: [obstacle_layer]
+aggressive_reset:
+  layer_names: [obstacle_layer]
 
 # The plugin's parameters (private namespace ~/PolytopeGlobalPlanner/, read once at start-up).
 PolytopeGlobalPlanner:
@@ -25,19 +30,28 @@ PolytopeGlobalPlanner:
   use_goal_heading: false
   keep_goal_orientation: true      # the last pose takes the goal's orientation
 
-# The local planner that ships with move_base; tune for the robot.
-TrajectoryPlannerROS:
+# The local planner: DWA (dwa_local_planner), tuned for the fake robot of launch/move_base.launch
+# (a unicycle that follows /cmd_vel exactly); tune the limits for a real robot.
+DWAPlannerROS:
   max_vel_x: 0.4
-  min_vel_x: 0.1
+  min_vel_x: 0.0
+  max_vel_y: 0.0
+  min_vel_y: 0.0
+  max_vel_trans: 0.4
+  min_vel_trans: 0.05
   max_vel_theta: 1.0
-  min_in_place_vel_theta: 0.4
+  min_vel_theta: 0.3
   acc_lim_x: 1.0
+  acc_lim_y: 0.0
   acc_lim_theta: 2.0
-  holonomic_robot: false
   xy_goal_tolerance: 0.15
   yaw_goal_tolerance: 0.2
   sim_time: 1.5
-  meter_scoring: true
-  path_distance_bias: 0.8
-  goal_distance_bias: 0.6
-  occdist_scale: 0.01
+  vx_samples: 10
+  vy_samples: 1
+  vth_samples: 20
+  path_distance_bias: 32.0     # follow the global plan closely: it is the certified one
+  goal_distance_bias: 20.0
+  occdist_scale: 0.02
+  forward_point_distance: 0.2
+  oscillation_reset_dist: 0.05
