@@ -6,6 +6,7 @@ find_package(catkin REQUIRED COMPONENTS
   std_msgs
   geometry_msgs
   nav_msgs
+  map_msgs
 )
 
 catkin_python_setup()
@@ -21,7 +22,7 @@ add_service_files(FILES
 generate_messages(DEPENDENCIES std_msgs geometry_msgs nav_msgs)
 
 catkin_package(
-  CATKIN_DEPENDS message_runtime std_msgs geometry_msgs nav_msgs
+  CATKIN_DEPENDS message_runtime std_msgs geometry_msgs nav_msgs map_msgs
 )
 
 # >>> C++ move_base bridge (owned by the bridge work; see src/cpp) >>>
@@ -31,7 +32,7 @@ catkin_package(
 find_package(roscpp REQUIRED)
 set(POLYTOPE_BRIDGE_WARNINGS -Wall -Wextra)
 
-add_library(${PROJECT_NAME}_client src/cpp/plan_service_client.cpp)
+add_library(${PROJECT_NAME}_client src/cpp/plan_service_client.cpp src/cpp/costmap_publisher.cpp)
 set_target_properties(${PROJECT_NAME}_client PROPERTIES CXX_STANDARD 14 CXX_STANDARD_REQUIRED ON)
 target_compile_options(${PROJECT_NAME}_client PRIVATE ${POLYTOPE_BRIDGE_WARNINGS})
 set(POLYTOPE_BRIDGE_INCLUDES include ${catkin_INCLUDE_DIRS} ${roscpp_INCLUDE_DIRS})
@@ -132,4 +133,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/planner_stress_short.test)
   add_rostest(test/rostest/planner_bad_input.test)
   add_rostest(test/rostest/planner_own_map.test)
+  add_rostest(test/rostest/planner_costmap.test)
 endif()

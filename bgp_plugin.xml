@@ -4,7 +4,8 @@
     <description>
       Global planner that forwards move_base's requests to bspline_path_planner_node
       (service plan_path or make_plan) and returns its B-spline path, which stays inside
-      convex polytopes of the free space.
+      convex polytopes of the free space; it publishes the global costmap as of each request
+      (full grid or changed window) for the node to plan on.
     </description>
   </class>
 </library>

@@ -19,6 +19,8 @@
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>nav_msgs</depend>
+  <!-- OccupancyGridUpdate: the costmap's window updates (node and plugin) -->
+  <depend>map_msgs</depend>
   <depend>roscpp</depend>
   <depend>pluginlib</depend>
   <depend>nav_core</depend>
@@ -60,6 +62,8 @@
   <build_depend condition="$ROS_PYTHON_VERSION == 3">python3-wheel</build_depend>
 
   <test_depend>rostest</test_depend>
+  <!-- test_move_base_plan.cpp cancels move_base goals -->
+  <test_depend>actionlib_msgs</test_depend>
   <test_depend>rosunit</test_depend>
   <test_depend condition="$ROS_PYTHON_VERSION == 3">python3-pytest</test_depend>
   <test_depend condition="$ROS_PYTHON_VERSION == 3">python3-hypothesis</test_depend>

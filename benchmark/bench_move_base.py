@@ -97,7 +97,7 @@ def _pick_goals(grid, planner, start, n, rng, goal_clearance, min_distance):
     while len(goals) < n and tries < 20000:
         tries += 1
         r, c = free[rng.integers(len(free))]
-        p = grid.origin[:2] + (np.array([c, r]) + rng.random(2)) * grid.resolution
+        p = np.asarray(grid.origin[:2]) + (np.array([c, r]) + rng.random(2)) * grid.resolution
         if np.hypot(*(p - here)) < min_distance:
             continue
         if grid.clearance(p[None])[0] < goal_clearance:
@@ -113,7 +113,24 @@ def _pick_goals(grid, planner, start, n, rng, goal_clearance, min_distance):
     return goals
 
 
+def _random_start(map_arg, rng, clearance):
+    """A free point with ``clearance`` in the map the launch will publish."""
+    from polytope_planner.maps.gridmap import load_map_yaml
+    from polytope_planner.maps.mapgen import demo_map
+
+    grid = demo_map() if map_arg == "demo" else load_map_yaml(map_arg)
+    planner_grid_free = np.argwhere(~grid.occupied)
+    for _ in range(20000):
+        r, c = planner_grid_free[rng.integers(len(planner_grid_free))]
+        p = np.asarray(grid.origin[:2]) + (np.array([c, r]) + 0.5) * grid.resolution
+        if grid.clearance(p[None])[0] >= clearance:
+            return float(p[0]), float(p[1])
+    raise RuntimeError("no free start point with clearance %g" % clearance)
+
+
 def run(args):
+    if args.start is None:
+        args.start = _random_start(args.map, np.random.default_rng(args.seed + 1000), 0.4)
     port = _free_port()
     log_dir = tempfile.mkdtemp(prefix="bench_mb_")
     env = dict(
@@ -164,9 +181,11 @@ def run(args):
 
         rospy.init_node("bench_move_base", anonymous=True, disable_signals=True)
         grid = _wait_map(60)
-        from polytope_planner.planner import PolytopePlanner
+        from polytope_planner.planner import PlannerConfig, PolytopePlanner
 
-        planner = PolytopePlanner(grid)
+        # goals reachable with the offset the plugin sends (inscribed radius + safety_margin)
+        config = PlannerConfig.from_dict({"safety_offset": args.offset})
+        planner = PolytopePlanner(grid, config)
         client = actionlib.SimpleActionClient("move_base", MoveBaseAction)
         if not client.wait_for_server(rospy.Duration(120)):
             raise RuntimeError("move_base action server did not come up (see %s)" % log_dir)
@@ -224,11 +243,23 @@ def run(args):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--map", default="demo", help="map_server yaml, or demo (the generated map)")
-    ap.add_argument("--start", type=float, nargs=2, default=(2.0, 2.0))
+    ap.add_argument(
+        "--start",
+        type=float,
+        nargs=2,
+        default=None,
+        help="robot start (default: a random free point)",
+    )
     ap.add_argument("--goals", type=int, default=12)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timeout", type=float, default=120.0, help="s per goal")
-    ap.add_argument("--goal-clearance", type=float, default=0.3)
+    ap.add_argument("--goal-clearance", type=float, default=0.45)
+    ap.add_argument(
+        "--offset",
+        type=float,
+        default=0.356,
+        help="m, the plugin's safety offset (inscribed radius 0.206 + safety_margin 0.15)",
+    )
     ap.add_argument("--min-distance", type=float, default=1.5)
     ap.add_argument("--reach-tol", type=float, default=0.25, help="m: goal counted as reached")
     ap.add_argument("--keep-logs", action="store_true")

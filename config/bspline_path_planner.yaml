@@ -39,6 +39,11 @@ curvature_budget: 3.0       # curvature attempts after the first repair stop onc
 global_frame: map           # frame of the published maps and plans when the grid has none
 robot_base_frame: base_link # the robot's frame in tf
 tf_timeout: 0.2             # longest wait for a tf lookup, s
+map_source: map             # plan on the latched /map, or follow a costmap on costmap_topic and its _updates (move_base: costmap) (map | costmap)
+costmap_topic: costmap      # map_source costmap: its full grids (nav_msgs/OccupancyGrid); the window updates (map_msgs/OccupancyGridUpdate) on this name + _updates
+obstacle_cost: 254          # map_source costmap: cells of at least this cost (1..254) are obstacles (254: lethal only; the node keeps safety_offset itself, so the robot is not inflated twice)
+costmap_timeout: 2.0        # longest wait of plan_path for the costmap version of its costmap_stamp (then status 42), s
+max_cells: 25000000         # grids (map or costmap) with more cells are refused (the last good map is kept)
 use_polytope_map_topic: false # take poly_map_construct's polytope map instead of building one
 polytope_map_topic: poly_map_construct/polytope_map # topic of that polytope map
 polytope_map_timeout: 3.0   # without that polytope map of the current grid by then, build our own, s

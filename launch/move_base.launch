@@ -8,7 +8,8 @@
        and /cmd_vel; fake_localization:=false on a real robot) with a simulated lidar
        (scripts/fake_laser_scan), bspline_path_planner_node, and
        move_base with base_global_planner polytope_planner/PolytopeGlobalPlanner
-       (parameters in config/move_base/*.yaml). -->
+       (parameters in config/move_base/*.yaml). The planner node plans on the global costmap as
+       the plugin publishes it in each makePlan (map_source costmap), so obstacle layers count. -->
   <arg name="map" default="" doc="map_server yaml; empty: the package's generated demo map"/>
   <arg name="use_map_server" default="false" doc="map_server (navigation) instead of map_yaml_publisher"/>
   <arg name="fake_localization" default="true"/>
@@ -44,10 +45,12 @@
        obstacle layers; fake_scan:=false on a robot with a real lidar on /scan -->
   <node if="$(arg fake_scan)" pkg="polytope_planner" type="fake_laser_scan" name="fake_laser_scan"/>
 
-  <!-- the planner move_base's plugin calls; goals go to move_base only -->
+  <!-- the planner move_base's plugin calls, on the costmap the plugin publishes
+       (config/move_base/bspline_path_planner.yaml: map_source costmap); goals go to move_base only -->
   <node pkg="polytope_planner" type="bspline_path_planner_node" name="bspline_path_planner_node"
         output="screen">
     <rosparam command="load" file="$(arg planner_config)"/>
+    <rosparam command="load" file="$(arg config_dir)/bspline_path_planner.yaml"/>
     <remap from="/move_base_simple/goal" to="/bspline_path_planner_node/unused_goal"/>
   </node>
 

@@ -37,11 +37,11 @@ APT_PACKAGES=(
   python3-roslaunch python3-rosmaster rosbash python3-genmsg python3-genpy python3-gencpp
   ros-message-generation ros-message-runtime
   python3-std-msgs python3-geometry-msgs python3-nav-msgs python3-visualization-msgs
-  python3-tf2-ros python3-move-base-msgs python3-actionlib
+  python3-map-msgs python3-tf2-ros python3-move-base-msgs python3-actionlib
   python3-sensor-msgs  # scripts/fake_laser_scan
   # C++ side (the move_base bridge)
   libroscpp-dev pluginlib-dev libclass-loader-dev libstd-msgs-dev libgeometry-msgs-dev
-  libnav-msgs-dev libtf2-ros-dev libtf2-geometry-msgs-dev librostest-dev googletest libgtest-dev
+  libnav-msgs-dev libmap-msgs-dev libtf2-ros-dev libtf2-geometry-msgs-dev librostest-dev googletest libgtest-dev
   # solver stack for cyipopt
   coinor-libipopt-dev liblapack-dev libblas-dev pkg-config gfortran
   # build tools and Python (python3-wheel: the venv's `pip install --no-build-isolation -e .`)
@@ -223,12 +223,14 @@ cmd_polytope_plan() {
 # or pythonX.Y on PATH; where there is none, the step says so and is skipped.
 #
 # Debian's pure-Python ROS 1 modules, linked into build/py-ros for the other Pythons: the
-# genpy-generated messages of the message tests, and what the nodes import (rospy with rosgraph,
+# genpy-generated messages of the message tests, and what the nodes import (map_msgs, which needs
+# sensor_msgs, for the costmap updates; rospy with rosgraph,
 # roslib, rospkg, catkin, catkin_pkg, rosgraph_msgs, roscpp; tf2_ros with tf2_msgs, actionlib).
 # tf2_ros's core tf2_py is compiled for Debian's 3.11 only (a module with compiled files is never
 # linked): for the other Pythons test/stand_ins/tf2_py, a pure-Python port of it, is linked in
 # its place, so that Debian's tf2_ros runs on it (ROS_TF2_STAND_IN, step_ros_links).
 ROS_PY_MODULES=(genpy genmsg std_msgs geometry_msgs nav_msgs visualization_msgs actionlib_msgs
+  map_msgs sensor_msgs
   rospy rosgraph roslib rospkg catkin catkin_pkg rosgraph_msgs roscpp tf2_ros tf2_msgs actionlib)
 ROS_TF2_STAND_IN="$REPO/test/stand_ins/tf2_py"
 ROS_PY_LINKS="$BUILD/py-ros"
@@ -338,7 +340,7 @@ step_ros_links() {  # VERSION: build/py-ros, links to pure-Python ROS modules on
 # rostest, its roscore and the test nodes stay on Debian's 3.11. bridge_client_mock.test starts
 # no Python node, bridge_move_base.test needs move_base, planner_stress.test is the 60 s form.
 NODE_ROSTESTS=(planner_nodes.test planner_bad_input.test planner_own_map.test
-  planner_stress_short.test bridge_client_node.test)
+  planner_costmap.test planner_stress_short.test bridge_client_node.test)
 
 cmd_py_rostests() {  # VERSION: NODE_ROSTESTS with the nodes under build/venvXY/bin/python
   local ver="$1" t t0 out failed=()

@@ -1,8 +1,8 @@
-# The global costmap: PolytopeGlobalPlanner plans on it (static map + the lidar's obstacles +
-# inflation) as it stands when move_base calls makePlan; its global_frame is the frame of
-# start, goal and plan. Cells at lethal cost are the obstacles the polytope map keeps the
-# safety offset (by default the inscribed radius, robot_radius) from; the inflation layer's
-# lower costs are for the local planner.
+# The global costmap (static map + the lidar's obstacles + inflation): its global_frame is the
+# frame of start, goal and plan. PolytopeGlobalPlanner publishes this costmap in each makePlan
+# and bspline_path_planner_node plans on its lethal cells (map_source costmap), eroded by the
+# safety offset (by default the inscribed radius, robot_radius); the inflation layer's lower
+# costs are for the local planner. publish_frequency does not matter to the planner.
 global_costmap:
   global_frame: map
   robot_base_frame: base_link

@@ -22,8 +22,15 @@ aggressive_reset:
 PolytopeGlobalPlanner:
   service_type: plan_path          # plan_path (status + message on failure) | make_plan
   # service_name: default /bspline_path_planner_node/<service_type>
-  timeout: 5.0                     # s for one plan request
-  tolerance: 0.0                   # m, sent with make_plan only (plan_path: the node's max_move)
+  timeout: 5.0                     # s for one plan request (above the node's costmap_timeout)
+  tolerance: 0.0                   # m the node may move the start or goal (plan_path: else the plan
+                                   # fails, also for a goal in another region; make_plan: its tolerance)
+  publish_costmap: true            # the costmap of each makePlan on ~costmap(_updates), its stamp sent
+  safety_offset: -1.0              # m sent with plan_path; < 0: the costmap's inscribed radius + safety_margin
+  safety_margin: 0.15              # m; a local planner checks its footprint against cells and needs
+                                   # room to follow a plan (0: the plan may pass at the inscribed radius)
+  start_tolerance: -1.0            # m the start may be moved; < 0: the safety offset (the robot drifted
+                                   # within it of an obstacle: plan from the nearest free point)
   check_frames: true               # start, goal and plan in the global costmap's frame
   method: ""                       # "": the node's default
   use_start_heading: false
@@ -51,7 +58,7 @@ DWAPlannerROS:
   vy_samples: 1
   vth_samples: 20
   path_distance_bias: 32.0     # follow the global plan closely: it is the certified one
-  goal_distance_bias: 20.0
-  occdist_scale: 0.02
+  goal_distance_bias: 16.0
+  occdist_scale: 0.05
   forward_point_distance: 0.2
   oscillation_reset_dist: 0.05

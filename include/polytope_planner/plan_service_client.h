@@ -11,6 +11,7 @@
 
 #include <geometry_msgs/PoseStamped.h>
 #include <ros/node_handle.h>
+#include <ros/time.h>
 
 namespace polytope_planner
 {
@@ -35,6 +36,8 @@ enum class PlanFailure
   PlannerStatus,       ///< plan_path answered with a non-zero status
   EmptyPlan,           ///< the service answered with no poses
   InvalidPlan,         ///< the returned path is in another frame than expected
+  PointMoved,          ///< plan_path moved the start or the goal by more than the tolerance
+  GoalOtherRegion,     ///< plan_path: the goal is in a region the start cannot reach
 };
 
 /// Short name of a failure ("timeout", "service_unavailable", ...).
@@ -48,8 +51,18 @@ struct PlanServiceConfig
   std::string service_name = "/bspline_path_planner_node/plan_path";
   /// seconds to wait for the answer, > 0
   double timeout = 5.0;
-  /// goal tolerance (m), sent with make_plan only
+  /// how far (m) the node may move the goal (make_plan: sent as its tolerance) or the start
+  /// or the goal (plan_path: a larger start_moved / goal_moved fails; sent as max_move when
+  /// > 0, else the node's max_move bounds its search)
   double tolerance = 0.0;
+  /// plan_path only: how far (m) the node may move the start, if more than `tolerance`: a robot
+  /// whose centre drifted within the safety offset of an obstacle is not inside it, and the
+  /// plan from the nearest free point is what it needs (global_planner plans from such a start
+  /// too: it clears the robot's cell); the nav_core adapter sets the safety offset here
+  double start_tolerance = 0.0;
+  /// plan_path only: clearance (m) the node keeps from obstacles; 0 = the node's
+  /// safety_offset (the nav_core adapter puts the costmap's inscribed radius here)
+  double safety_offset = 0.0;
   /// expected frame of start, goal and plan; "" = no check
   std::string frame_id;
   /// plan_path only: "" = the node's default method
@@ -65,7 +78,8 @@ struct PlanServiceConfig
 /// service_type (plan_path | make_plan), service_name (default
 /// /bspline_path_planner_node/<service_type>; relative names resolve in the node's namespace),
 /// timeout, tolerance, method, use_start_heading, use_goal_heading, keep_goal_orientation. frame_id is left empty (the
-/// nav_core adapter sets it to the costmap's global frame when check_frames is true).
+/// nav_core adapter sets it to the costmap's global frame when check_frames is true), so is safety_offset (the
+/// adapter's parameter of that name: the costmap's inscribed radius by default).
 /// Throws std::invalid_argument naming the parameter and the bad value.
 PlanServiceConfig loadPlanServiceConfig(const ros::NodeHandle& nh);
 
@@ -79,6 +93,10 @@ struct PlanResult
   std::vector<geometry_msgs::PoseStamped> plan;
   double length = 0.0;   ///< metres along the plan's positions
   double elapsed = 0.0;  ///< wall seconds spent in the request
+  ros::Time map_stamp;   ///< plan_path: stamp of the map version the plan was made on
+  double start_moved = 0.0;  ///< plan_path: metres the node moved the start (0: not moved)
+  double goal_moved = 0.0;   ///< plan_path: metres the node moved the goal
+  bool goal_other_region = false;  ///< plan_path: the goal is not reachable from the start
 };
 
 /// Calls the planner service with a timeout. Stateless between calls: each request opens a
@@ -95,14 +113,18 @@ public:
   /// Plans from start to goal. Checks that both are in config().frame_id (when set), fills
   /// empty frame ids of the returned poses with the path's frame, replaces invalid (zero)
   /// orientations by the direction of travel and, with keep_goal_orientation, gives the last
-  /// pose the goal's orientation.
-  PlanResult plan(const geometry_msgs::PoseStamped& start, const geometry_msgs::PoseStamped& goal) const;
+  /// pose the goal's orientation. plan_path: `costmap_stamp` (non-zero) asks the node for the
+  /// costmap version of that stamp or later; a start or goal moved by more than
+  /// config().tolerance, or a goal in another region, is a failure.
+  PlanResult plan(const geometry_msgs::PoseStamped& start, const geometry_msgs::PoseStamped& goal,
+                  const ros::Time& costmap_stamp = ros::Time()) const;
 
   /// Is the service advertised right now? (no waiting)
   bool serviceExists() const;
 
 private:
-  PlanResult callPlanPath(const geometry_msgs::PoseStamped& start, const geometry_msgs::PoseStamped& goal) const;
+  PlanResult callPlanPath(const geometry_msgs::PoseStamped& start, const geometry_msgs::PoseStamped& goal,
+                          const ros::Time& costmap_stamp) const;
   PlanResult callMakePlan(const geometry_msgs::PoseStamped& start, const geometry_msgs::PoseStamped& goal) const;
   void finishPlan(PlanResult& result, const std::string& path_frame, const geometry_msgs::PoseStamped& goal) const;
 

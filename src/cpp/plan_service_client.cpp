@@ -1,6 +1,7 @@
 // Client of bspline_path_planner_node's plan_path / make_plan services (no nav_core).
 #include "polytope_planner/plan_service_client.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <future>
@@ -197,6 +198,10 @@ std::string toString(PlanFailure failure)
       return "empty_plan";
     case PlanFailure::InvalidPlan:
       return "invalid_plan";
+    case PlanFailure::PointMoved:
+      return "point_moved";
+    case PlanFailure::GoalOtherRegion:
+      return "goal_other_region";
   }
   return "unknown";
 }
@@ -278,8 +283,8 @@ bool PlanServiceClient::serviceExists() const
   return ros::service::exists(config_.service_name, false);
 }
 
-PlanResult PlanServiceClient::plan(const geometry_msgs::PoseStamped& start,
-                                   const geometry_msgs::PoseStamped& goal) const
+PlanResult PlanServiceClient::plan(const geometry_msgs::PoseStamped& start, const geometry_msgs::PoseStamped& goal,
+                                   const ros::Time& costmap_stamp) const
 {
   const auto t0 = std::chrono::steady_clock::now();
   PlanResult result;
@@ -293,14 +298,16 @@ PlanResult PlanServiceClient::plan(const geometry_msgs::PoseStamped& start,
   }
   else
   {
-    result = config_.type == ServiceType::PlanPath ? callPlanPath(start, goal) : callMakePlan(start, goal);
+    result = config_.type == ServiceType::PlanPath ? callPlanPath(start, goal, costmap_stamp)
+                                                   : callMakePlan(start, goal);
   }
   result.elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;
 }
 
 PlanResult PlanServiceClient::callPlanPath(const geometry_msgs::PoseStamped& start,
-                                           const geometry_msgs::PoseStamped& goal) const
+                                           const geometry_msgs::PoseStamped& goal,
+                                           const ros::Time& costmap_stamp) const
 {
   PlanPath::Request request;
   PlanPath::Response response;
@@ -309,6 +316,9 @@ PlanResult PlanServiceClient::callPlanPath(const geometry_msgs::PoseStamped& sta
   request.method = config_.method;
   request.use_start_heading = config_.use_start_heading;
   request.use_goal_heading = config_.use_goal_heading;
+  request.max_move = config_.tolerance;  // 0: the node's max_move; the check below decides
+  request.safety_offset = config_.safety_offset;
+  request.costmap_stamp = costmap_stamp;
   PlanResult result =
       fromOutcome(callWithTimeout<PlanPath>(config_.service_name, request, response, config_.timeout), config_);
   if (!result.ok)
@@ -323,7 +333,44 @@ PlanResult PlanServiceClient::callPlanPath(const geometry_msgs::PoseStamped& sta
                        (response.message.empty() ? std::string("(no message)") : response.message),
                    response.status);
   }
+  const auto moved = [&](const char* what, double distance)
+  {
+    return failure(PlanFailure::PointMoved,
+                   "planner " + config_.service_name + " moved the " + what + " by " + fmt(distance) +
+                       " m onto its polytope map (it is in an obstacle, within the safety offset or off the map), "
+                       "more than the tolerance of " +
+                       fmt(std::string(what) == "start" ? std::max(config_.tolerance, config_.start_tolerance)
+                                                        : config_.tolerance) +
+                       " m",
+                   response.status);
+  };
+  if (response.goal_other_region)
+  {
+    PlanResult r = failure(PlanFailure::GoalOtherRegion,
+                           "planner " + config_.service_name +
+                               ": the goal is in a free region that the start cannot reach (it would be moved " +
+                               fmt(response.goal_moved) + " m into the start's region)",
+                           response.status);
+    r.goal_other_region = true;
+    r.goal_moved = response.goal_moved;
+    return r;
+  }
+  if (response.start_moved > std::max(config_.tolerance, config_.start_tolerance))
+  {
+    PlanResult r = moved("start", response.start_moved);
+    r.start_moved = response.start_moved;
+    return r;
+  }
+  if (response.goal_moved > config_.tolerance)
+  {
+    PlanResult r = moved("goal", response.goal_moved);
+    r.goal_moved = response.goal_moved;
+    return r;
+  }
   result.plan = response.path.poses;
+  result.map_stamp = response.map_stamp;
+  result.start_moved = response.start_moved;
+  result.goal_moved = response.goal_moved;
   finishPlan(result, response.path.header.frame_id, goal);
   return result;
 }

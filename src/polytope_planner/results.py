@@ -29,6 +29,7 @@ from typing import Any, Callable, Dict, Optional, Tuple
 import numpy as np
 
 from .options import option_table
+from .sequence.types import MOVE_GOAL_OTHER_REGION
 
 __all__ = [
     "QUERY_KEYS",
@@ -53,6 +54,11 @@ def _move(move):
         "distance": float(move.distance),
         "reason": move.reason,
     }
+
+
+def _moved(move):
+    """Metres a point was moved (0.0: not moved)."""
+    return 0.0 if move is None else float(move.distance)
 
 
 def _optional_str(value):
@@ -91,6 +97,15 @@ _QUERY_FIELDS: Tuple[Tuple[str, Callable[[Any], Any]], ...] = (
     ("goal_used", lambda r: _list(r.sequence.goal)),
     ("start_move", lambda r: _move(r.sequence.start_move)),
     ("goal_move", lambda r: _move(r.sequence.goal_move)),
+    ("start_moved", lambda r: _moved(r.sequence.start_move)),
+    ("goal_moved", lambda r: _moved(r.sequence.goal_move)),
+    (
+        "goal_other_region",
+        lambda r: (
+            r.sequence.goal_move is not None
+            and r.sequence.goal_move.reason == MOVE_GOAL_OTHER_REGION
+        ),
+    ),
     ("corridor_length", lambda r: float(r.sequence.length)),
     ("degree", lambda r: int(r.path.degree)),
     ("method", lambda r: str(r.path.method)),

@@ -1,16 +1,22 @@
 // rostest with the real move_base: a goal on /move_base_simple/goal makes move_base call the
 // PolytopeGlobalPlanner plugin, which publishes our B-spline plan on
-// /move_base/PolytopeGlobalPlanner/plan. Checks the plan and reports the goal-to-plan time.
+// /move_base/PolytopeGlobalPlanner/plan. The plugin publishes move_base's global costmap, which
+// the node plans on (map_source costmap). Checks the plan, that the costmap was published and
+// that a goal inside an obstacle fails (the node would move it; the plugin's tolerance is 0),
+// and reports the goal-to-plan time.
 #include <chrono>
 #include <cmath>
 #include <mutex>
 #include <string>
 #include <thread>
 
+#include <actionlib_msgs/GoalID.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <gtest/gtest.h>
+#include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Path.h>
 #include <ros/ros.h>
+#include <ros/topic.h>
 
 #include "polytope_planner/plan_service_client.h"
 
@@ -48,6 +54,13 @@ public:
   {
     std::lock_guard<std::mutex> lock(mutex_);
     return empty_;
+  }
+
+  // Forget the plan received so far: waitNonEmpty() waits for the next one.
+  void reset()
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    have_ = false;
   }
 
 private:
@@ -105,6 +118,7 @@ TEST(MoveBase, GoalProducesOurPlan)
 
   PlanListener listener(nh, plan_topic);
   ros::Publisher goal_pub = nh.advertise<geometry_msgs::PoseStamped>("/move_base_simple/goal", 1);
+  ros::Publisher cancel_pub = nh.advertise<actionlib_msgs::GoalID>("/move_base/cancel", 1);
 
   // move_base up (it subscribes to the goal topic once its costmaps and plugins are loaded)
   // and the planner node serving.
@@ -122,20 +136,33 @@ TEST(MoveBase, GoalProducesOurPlan)
   ASSERT_TRUE(client.serviceExists()) << cfg.service_name << " not advertised";
   std::this_thread::sleep_for(std::chrono::seconds(1));  // let the subscriptions connect
 
-  // The planner node builds its polytope map from /map: wait for it with a plan to another
-  // goal, so that the move_base goal below is timed on a ready node but not a repeated request.
+  // The planner node builds its polytope map from the costmap the plugin publishes in its first
+  // makePlan: a first goal to another place, so that the goal below is timed on a ready node
+  // but is not a repeated request.
   const geometry_msgs::PoseStamped start = pose(frame, start_x, start_y, 0.0);
-  polytope_planner::PlanResult warm;
+  nav_msgs::Path warm_plan;
+  std::chrono::steady_clock::time_point warm_at;
+  bool warm = false;
   const auto warm_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  do
+  while (!warm && ros::ok() && std::chrono::steady_clock::now() < warm_deadline)
   {
-    warm = client.plan(start, pose(frame, warm_x, warm_y, 0.0));
-    if (!warm.ok)
-    {
-      std::this_thread::sleep_for(std::chrono::milliseconds(250));
-    }
-  } while (!warm.ok && ros::ok() && std::chrono::steady_clock::now() < warm_deadline);
-  ASSERT_TRUE(warm.ok) << "warm-up plan_path call failed: " << warm.reason;
+    geometry_msgs::PoseStamped warm_goal = pose(frame, warm_x, warm_y, 0.0);
+    warm_goal.header.stamp = ros::Time::now();
+    goal_pub.publish(warm_goal);
+    warm = listener.waitNonEmpty(5.0, warm_plan, warm_at);
+  }
+  ASSERT_TRUE(warm) << "no plan for the warm-up goal (empty plans seen: " << listener.emptyCount() << ")";
+  const nav_msgs::OccupancyGrid::ConstPtr costmap = ros::topic::waitForMessage<nav_msgs::OccupancyGrid>(
+      "/move_base/PolytopeGlobalPlanner/costmap", nh, ros::Duration(5.0));
+  // a late subscriber: the plugin sends it the last published version at once
+  ASSERT_TRUE(costmap) << "the plugin published no costmap";
+  EXPECT_EQ(costmap->header.frame_id, frame);
+  EXPECT_GT(costmap->info.width * costmap->info.height, 0u);
+  // move_base idle again (cancel the warm-up goal), so that the goal below is taken at once
+  // and not at the controller loop's next turn
+  cancel_pub.publish(actionlib_msgs::GoalID());
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  listener.reset();
 
   geometry_msgs::PoseStamped goal = pose(frame, goal_x, goal_y, goal_yaw);
   goal.header.stamp = ros::Time::now();
@@ -168,6 +195,29 @@ TEST(MoveBase, GoalProducesOurPlan)
   // our B-spline: the node gives the same path for the same request
   EXPECT_NEAR(polytope_planner::pathLength(plan.poses), direct.length, 0.02);
   EXPECT_EQ(plan.poses.size(), direct.plan.size());
+
+  // a goal inside an obstacle: the node would move it, so the plugin (tolerance 0) fails and
+  // publishes an empty plan, never a plan to another place
+  double blocked_x = -1.0, blocked_y = -1.0;
+  pnh.param("blocked_x", blocked_x, blocked_x);
+  pnh.param("blocked_y", blocked_y, blocked_y);
+  if (blocked_x >= 0.0)
+  {
+    listener.reset();
+    const int empty_before = listener.emptyCount();
+    geometry_msgs::PoseStamped blocked = pose(frame, blocked_x, blocked_y, 0.0);
+    blocked.header.stamp = ros::Time::now();
+    goal_pub.publish(blocked);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (listener.emptyCount() == empty_before && std::chrono::steady_clock::now() < deadline)
+    {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    EXPECT_GT(listener.emptyCount(), empty_before) << "no failure for a goal inside an obstacle";
+    nav_msgs::Path none;
+    std::chrono::steady_clock::time_point at;
+    EXPECT_FALSE(listener.waitNonEmpty(0.5, none, at)) << "a plan to a goal inside an obstacle";
+  }
 }
 }  // namespace
 

@@ -4,6 +4,7 @@ import json
 import os
 import re
 
+import numpy as np
 import pytest
 from conftest import REPO
 
@@ -94,12 +95,42 @@ def test_every_plan_path_response_field_has_a_source(planned):
 
 
 def test_every_plan_path_request_field_is_known():
-    """Request fields are the poses, PathOptions overrides or the node's heading switches."""
+    """Request fields are the poses, PathOptions overrides, the node's heading switches, the
+    per-request max_move / safety_offset (SequenceOptions / MapBuildOptions fields) and the
+    costmap version to plan on."""
+    from polytope_planner.options import MapBuildOptions, SequenceOptions
     from polytope_planner.ros.params import PlannerNodeParams
 
-    known = {"start", "goal"} | {s.name for s in option_table(PathOptions)}
+    known = {"start", "goal", "costmap_stamp"} | {s.name for s in option_table(PathOptions)}
     known |= {s.name for s in option_table(PlannerNodeParams)}
+    per_request = {"max_move", "safety_offset"}
+    known |= per_request
+    assert per_request <= {s.name for s in option_table(SequenceOptions)} | {
+        s.name for s in option_table(MapBuildOptions)
+    }
     assert set(srv_fields(0)) <= known
+
+
+def test_moves_are_reported(planned):
+    """start_moved / goal_moved are the sequence's PointMove distances (0.0 when not moved),
+    goal_other_region its reason; a goal in an obstacle is moved and reported."""
+    planner, result = planned
+    d = query_to_dict(result)
+    assert (d["start_moved"], d["goal_moved"], d["goal_other_region"]) == (0.0, 0.0, False)
+    grid = planner.grid
+    rows, cols = np.nonzero(grid.occupied)
+    # an obstacle cell's centre with obstacle cells all around it (deep inside an obstacle)
+    for k in range(len(rows)):
+        r, c = rows[k], cols[k]
+        if grid.occupied[max(r - 3, 0) : r + 4, max(c - 3, 0) : c + 4].all():
+            break
+    ox, oy = grid.origin[:2]
+    goal = (ox + (c + 0.5) * grid.resolution, oy + (r + 0.5) * grid.resolution)
+    moved = planner.plan(DEMO_START[:2], goal)
+    d = query_to_dict(moved)
+    assert d["goal_moved"] == pytest.approx(float(np.hypot(*(moved.goal_used - goal))))
+    assert d["goal_moved"] >= planner.config.map.safety_offset
+    assert d["goal_other_region"] is False and d["start_moved"] == 0.0
 
 
 def test_readme_json_keys_are_real(planned):

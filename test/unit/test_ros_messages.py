@@ -83,6 +83,22 @@ def test_plan_path_response_of_a_result(conv, demo):
     )
     failed = conv.dict_to_plan_path_response(query_to_dict(status=21, message="too far"))
     assert failed.status == 21 and failed.length == 0.0 and not failed.sequence
+    assert (resp.start_moved, resp.goal_moved, resp.goal_other_region) == (0.0, 0.0, False)
+    assert not failed.goal_other_region and failed.goal_moved == 0.0
+
+
+def test_occupancy_grid_larger_than_max_cells_is_refused_before_reading(conv):
+    from polytope_planner.errors import InvalidMapError
+    from polytope_planner.maps.mapgen import demo_map
+
+    msg = conv.gridmap_to_occupancy_grid(demo_map())
+    cells = msg.info.width * msg.info.height
+    assert conv.occupancy_grid_to_gridmap(msg, max_cells=cells).occupied.size == cells
+    with pytest.raises(InvalidMapError, match="max_cells"):
+        conv.occupancy_grid_to_gridmap(msg, max_cells=cells - 1)
+    msg.info.width, msg.info.height = 100000, 100000  # 1e10 cells, data not even looked at
+    with pytest.raises(InvalidMapError, match="max_cells"):
+        conv.occupancy_grid_to_gridmap(msg, max_cells=25000000)
 
 
 def test_plan_path_request_overrides(conv):

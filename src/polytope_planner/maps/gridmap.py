@@ -36,6 +36,7 @@ __all__ = [
     "MAP_MODES",
     "load_map_yaml",
     "grid_from_occupancy",
+    "grid_shape",
     "grid_from_image",
     "load_movingai_map",
 ]
@@ -292,6 +293,25 @@ class GridMap:
 
 
 # ---------------------------------------------------------------------- constructors
+def grid_shape(width, height, max_cells: Optional[int] = None) -> Tuple[int, int]:
+    """``(width, height)`` as ints when the grid is not empty and has at most ``max_cells``
+    cells (None: no bound), else :class:`~polytope_planner.errors.InvalidMapError` (checked
+    before anything is allocated)."""
+    try:
+        w, h = int(width), int(height)
+    except (TypeError, ValueError) as exc:
+        raise InvalidMapError(
+            "width/height must be integers, got %r x %r" % (width, height)
+        ) from exc
+    if w <= 0 or h <= 0:
+        raise InvalidMapError("grid is empty: width=%r, height=%r" % (width, height))
+    if max_cells is not None and w * h > max_cells:
+        raise InvalidMapError(
+            "grid of %d x %d = %d cells is larger than max_cells = %d" % (w, h, w * h, max_cells)
+        )
+    return w, h
+
+
 def grid_from_occupancy(
     data,
     width: int,
@@ -309,14 +329,7 @@ def grid_from_occupancy(
     treated as unknown. The values are kept in :attr:`GridMap.values` (int8; a value outside
     the int8 range, which no OccupancyGrid can carry, is kept as -1).
     """
-    try:
-        w, h = int(width), int(height)
-    except (TypeError, ValueError) as exc:
-        raise InvalidMapError(
-            "width/height must be integers, got %r x %r" % (width, height)
-        ) from exc
-    if w <= 0 or h <= 0:
-        raise InvalidMapError("grid is empty: width=%r, height=%r" % (width, height))
+    w, h = grid_shape(width, height)
     res = _validate_resolution(resolution)
     org = _validate_origin(origin)
     arr = np.asarray(data)

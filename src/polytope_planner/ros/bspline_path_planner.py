@@ -3,22 +3,31 @@
 import collections
 import dataclasses
 import threading
+import time
 
 import numpy as np
 import rospy
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from map_msgs.msg import OccupancyGridUpdate
 from nav_msgs.msg import OccupancyGrid, Path
 from nav_msgs.srv import GetPlan, GetPlanResponse
 from rospy.numpy_msg import numpy_msg
 from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..errors import InvalidPointError, PolytopePlannerError
+from ..errors import (
+    InvalidMapError,
+    InvalidParameterError,
+    InvalidPointError,
+    PointTooFarError,
+    PolytopePlannerError,
+)
 from ..planner import PolytopePlanner
 from ..results import query_to_dict
 from ..srv import PlanPath
 from ..timing import Stopwatch
 from . import conversions as conv
+from .costmap import CostmapTracker, updated_planner
 from .frames import TF_ERRORS, Frames
 from .params import (
     BSPLINE_PATH_PLANNER,
@@ -30,18 +39,28 @@ from .params import (
 )
 from .worker import LatestWorker
 
-__all__ = ["BSplinePathPlannerNode", "main", "STATUS_NO_MAP", "STATUS_FRAME", "STATUS_INTERNAL"]
+__all__ = [
+    "BSplinePathPlannerNode",
+    "main",
+    "STATUS_NO_MAP",
+    "STATUS_FRAME",
+    "STATUS_MAP_TIMEOUT",
+    "STATUS_INTERNAL",
+]
 
 #: status codes of the node itself (the core's errors carry their own ``code``)
 STATUS_NO_MAP = 40
 STATUS_FRAME = 41
+STATUS_MAP_TIMEOUT = 42
 STATUS_INTERNAL = 99
 
 #: a planned request: the path's header, the core's PlanResult, the planner (map) it was
 #: planned on, that map's stamp and the published nav_msgs/Path
 Planned = collections.namedtuple("Planned", "header result planner map_stamp path_msg")
-#: what a request plans on, replaced as a whole when a new map is ready
-MapState = collections.namedtuple("MapState", "planner stamp")
+#: what a request plans on, replaced as a whole when a new map is ready: the planner (None
+#: when the map could not be built, ``error`` says why), the stamp of the grid or costmap
+#: version, the grid (to rebuild it with another safety offset) and the offset it keeps
+MapState = collections.namedtuple("MapState", "planner stamp grid offset error")
 
 
 class NodeError(PolytopePlannerError):
@@ -60,11 +79,23 @@ class BSplinePathPlannerNode:
     the node: a failure is an error log plus an empty plan (``make_plan``, goals) or a
     non-zero ``status`` with a ``message`` (``plan_path``). Status codes are the core's error
     codes (:mod:`polytope_planner.errors`), :data:`STATUS_NO_MAP` (no valid map yet),
-    :data:`STATUS_FRAME` (unknown frame, no start pose) and :data:`STATUS_INTERNAL`.
+    :data:`STATUS_FRAME` (unknown frame, no start pose), :data:`STATUS_MAP_TIMEOUT` (the map
+    version a request asks for did not come in time) and :data:`STATUS_INTERNAL`.
 
     Subscribed topics
-        ``map`` (nav_msgs/OccupancyGrid, latched) - the grid; the polytope map is built from
-        it in a worker thread unless ``~use_polytope_map_topic`` is set.
+        ``map`` (nav_msgs/OccupancyGrid, latched; ``~map_source`` map) - the grid; the
+        polytope map is built from it in a worker thread unless ``~use_polytope_map_topic``
+        is set.
+        ``costmap`` (nav_msgs/OccupancyGrid; parameter ``~costmap_topic``; ``~map_source``
+        costmap) - full grids of a costmap with costmap_2d's values (0 free, 1..98 scaled
+        costs, 99 inscribed, 100 lethal, -1 no information): cells of cost >=
+        ``~obstacle_cost`` are obstacles, -1 unknown. Frames are its ``header.frame_id``.
+        ``costmap_updates`` (map_msgs/OccupancyGridUpdate; ``~costmap_topic`` + ``_updates``)
+        - windows of changed cells, applied to the last full grid; all the windows that
+        arrive during a build are applied together and the map is rebuilt once. A bad grid
+        or update (outside the grid, wrong data length, bad resolution, more than
+        ``~max_cells`` cells, an update before any full grid) is logged and ignored: the last
+        good map stays.
         ``poly_map_construct/polytope_map`` (polytope_planner/PolytopeMap; parameter
         ``~polytope_map_topic``) - used instead of building, with ``~use_polytope_map_topic``.
         ``/move_base_simple/goal`` (geometry_msgs/PoseStamped, rviz "2D Nav Goal") - plan
@@ -86,9 +117,13 @@ class BSplinePathPlannerNode:
         ``~plan_path`` (polytope_planner/PlanPath) - start (empty frame: the robot pose),
         goal, PathOptions overrides (``degree``, ``method``, ``solver``, ``time_limit``,
         ``max_curvature``; empty or zero: the parameter), ``use_start_heading`` /
-        ``use_goal_heading`` -> path, control points, sequence, status, message (the
-        fall-back and curvature reasons), ``curvature_ok``, ``max_curvature``, timings (the
-        fields of :func:`polytope_planner.results.query_to_dict`).
+        ``use_goal_heading``, ``max_move`` and ``safety_offset`` (0: the parameter; a new
+        offset rebuilds the map), ``costmap_stamp`` (plan on the first map version stamped
+        at or after it, waiting up to ``~costmap_timeout``; 0: the current one) -> path,
+        control points, sequence, status, message (the fall-back and curvature reasons),
+        ``map_stamp`` (the version planned on), ``start_moved`` / ``goal_moved`` (m) and
+        ``goal_other_region``, ``curvature_ok``, ``max_curvature``, timings (the fields of
+        :func:`polytope_planner.results.query_to_dict`).
     """
 
     def __init__(self):
@@ -96,6 +131,10 @@ class BSplinePathPlannerNode:
         self.config = planner_config(params)
         self.params = params[PlannerNodeParams]
         self._state = None  # MapState: a request plans on one consistent snapshot
+        self._state_cv = threading.Condition()  # notified on every new state
+        self._offset = self.config.map.safety_offset  # the offset maps are built with
+        self._pending = None  # (grid, stamp) of /map waiting for the worker
+        self._pending_lock = threading.Lock()
         self._grids = {}  # stamp -> grid, waiting for their polytope map (topic mode)
         self._plan_lock = threading.Lock()  # IPOPT (MUMPS) solves one problem at a time
         self._initial_pose = None
@@ -110,9 +149,26 @@ class BSplinePathPlannerNode:
         self.pub_seq_markers = rospy.Publisher(
             "~sequence_markers", MarkerArray, queue_size=1, latch=True
         )
-        self.worker = LatestWorker(self._build_from_grid, name="planner_map_build")
-        self.sub_map = rospy.Subscriber("map", numpy_msg(OccupancyGrid), self._on_map, queue_size=1)
-        if self.params.use_polytope_map_topic:
+        self.worker = LatestWorker(self._refresh, name="planner_map_build")
+        self.costmap = None
+        if self.params.map_source == "costmap":
+            self.costmap = CostmapTracker(self.params.max_cells)
+            topic = self.params.costmap_topic
+            self.sub_costmap = rospy.Subscriber(
+                topic, numpy_msg(OccupancyGrid), self._on_costmap, queue_size=1
+            )
+            # every update counts (a dropped window would leave stale cells): no queue bound
+            self.sub_costmap_updates = rospy.Subscriber(
+                topic + "_updates",
+                numpy_msg(OccupancyGridUpdate),
+                self._on_costmap_update,
+                queue_size=None,
+            )
+        else:
+            self.sub_map = rospy.Subscriber(
+                "map", numpy_msg(OccupancyGrid), self._on_map, queue_size=1
+            )
+        if self.params.use_polytope_map_topic and self.costmap is None:
             self.sub_pmap = rospy.Subscriber(
                 self.params.polytope_map_topic,
                 conv.PolytopeMapMsg,
@@ -132,11 +188,15 @@ class BSplinePathPlannerNode:
     def _on_map(self, msg):
         try:
             grid = conv.occupancy_grid_to_gridmap(
-                msg, self.config.map.unknown_as_obstacle, frame_id=self.params.global_frame
+                msg,
+                self.config.map.unknown_as_obstacle,
+                frame_id=self.params.global_frame,
+                max_cells=self.params.max_cells,
             )
         except PolytopePlannerError as exc:
-            rospy.logerr("%s: ignoring a malformed map: %s", rospy.get_name(), exc)
-            self._state = None
+            rospy.logerr(
+                "%s: ignoring a malformed map (the last good map stays): %s", rospy.get_name(), exc
+            )
             return
         if self.params.use_polytope_map_topic:
             self._grids = {msg.header.stamp: grid}
@@ -147,7 +207,56 @@ class BSplinePathPlannerNode:
                 oneshot=True,
             )
         else:
-            self.worker.submit((grid, msg.header.stamp))
+            self._submit_grid(grid, msg.header.stamp)
+
+    def _submit_grid(self, grid, stamp):
+        with self._pending_lock:
+            self._pending = (grid, stamp)
+        self.worker.submit(None)
+
+    def _on_costmap(self, msg):
+        info = msg.info
+        try:
+            xy, yaw = conv.pose_to_xy_yaw(info.origin)
+            self.costmap.set_full(
+                msg.data,
+                info.width,
+                info.height,
+                info.resolution,
+                (float(xy[0]), float(xy[1]), yaw),
+                msg.header.frame_id or self.params.global_frame,
+                msg.header.stamp,
+            )
+        except PolytopePlannerError as exc:
+            rospy.logerr(
+                "%s: ignoring a malformed costmap on %s (the last good map stays): %s",
+                rospy.get_name(),
+                self.sub_costmap.resolved_name,
+                exc,
+            )
+            return
+        self.worker.submit(None)
+
+    def _on_costmap_update(self, msg):
+        if not self.costmap.has_grid:
+            rospy.logwarn(
+                "%s: costmap update before any full grid on %s: ignored",
+                rospy.get_name(),
+                self.sub_costmap.resolved_name,
+            )
+            return
+        try:
+            self.costmap.apply_update(
+                msg.x, msg.y, msg.width, msg.height, msg.data, msg.header.stamp
+            )
+        except InvalidMapError as exc:
+            rospy.logerr(
+                "%s: ignoring a bad costmap update (the last good map stays): %s",
+                rospy.get_name(),
+                exc,
+            )
+            return
+        self.worker.submit(None)
 
     def _own_map_if_missing(self, grid, stamp):
         state = self._state
@@ -159,7 +268,7 @@ class BSplinePathPlannerNode:
                 stamp,
                 self.params.polytope_map_timeout,
             )
-            self.worker.submit((grid, stamp))
+            self._submit_grid(grid, stamp)
 
     def _on_polytope_map(self, msg):
         grid = self._grids.get(msg.header.stamp)
@@ -176,40 +285,126 @@ class BSplinePathPlannerNode:
             rospy.logerr("%s: malformed polytope map: %s", rospy.get_name(), exc)
             return
         if not len(pmap):
-            rospy.logerr(
-                "%s: the polytope map is empty (%s)",
-                rospy.get_name(),
-                pmap.stats.get("error", "no polytope"),
-            )
-            self._state = None
+            reason = pmap.stats.get("error", "no polytope")
+            rospy.logerr("%s: the polytope map is empty (%s)", rospy.get_name(), reason)
+            error = "poly_map_construct's polytope map is empty (%s)" % reason
+            self._set_state(MapState(None, msg.header.stamp, grid, pmap.safety_offset, error))
             return
         planner = PolytopePlanner(grid, self.config, pmap=pmap)
         if self._state is None:
             planner.warm_up()  # the first request should not pay for the solver's start-up
-        self._set_state(MapState(planner, msg.header.stamp))
+        self._set_state(MapState(planner, msg.header.stamp, grid, pmap.safety_offset, None))
 
-    def _build_from_grid(self, item):
-        grid, stamp = item
+    def _refresh(self, _token):
+        """Worker: bring the map up to date with everything pending (the latest /map grid, or
+        every costmap change since the last build; a request's new safety offset)."""
+        state, offset = self._state, self._offset
+        if self.costmap is not None:
+            snap = self.costmap.take()
+            if snap is not None:
+                same = state is not None and state.planner is not None and state.offset == offset
+                if not snap.full and snap.window is None and same:  # only the stamp moved on
+                    self._set_state(state._replace(stamp=snap.stamp))
+                    return
+                grid = snap.to_gridmap(
+                    self.params.obstacle_cost, self.config.map.unknown_as_obstacle
+                )
+                window = None if snap.full or not same else snap.window
+                self._build(grid, snap.stamp, offset, state.planner if same else None, window)
+                return
+        else:
+            with self._pending_lock:
+                pending, self._pending = self._pending, None
+            if pending is not None:
+                self._build(pending[0], pending[1], offset)
+                return
+        if state is not None and state.grid is not None and state.offset != offset:
+            self._build(state.grid, state.stamp, offset)
+
+    def _build(self, grid, stamp, offset, previous=None, window=None):
+        config = self.config
+        if offset != config.map.safety_offset:
+            config = dataclasses.replace(
+                config, map=dataclasses.replace(config.map, safety_offset=offset)
+            )
         try:
-            planner = PolytopePlanner(grid, self.config)
+            planner = updated_planner(previous, grid, config, window)
         except PolytopePlannerError as exc:
             rospy.logerr("%s: cannot build the polytope map: %s", rospy.get_name(), exc)
-            self._state = None
+            self._set_state(MapState(None, stamp, grid, offset, str(exc)))
             return
-        warm_ms = planner.warm_up() if self._state is None else 0.0
+        first = self._state is None or self._state.planner is None
+        warm_ms = planner.warm_up() if first else 0.0
         rospy.loginfo(
-            "%s: %d polytopes in %.1f ms (solver warm-up %.1f ms)",
+            "%s: %d polytopes in %.1f ms (map of %s, %s, safety offset %.3f m; solver "
+            "warm-up %.1f ms)",
             rospy.get_name(),
             len(planner.pmap),
             planner.map_ms,
+            stamp,
+            "whole grid"
+            if window is None
+            else "cells x %d..%d, y %d..%d changed" % (window[0], window[2], window[1], window[3]),
+            offset,
             warm_ms,
         )
-        self._set_state(MapState(planner, stamp))
+        self._set_state(MapState(planner, stamp, grid, offset, None))
 
     def _set_state(self, state):
-        self._state = state
+        with self._state_cv:
+            self._state = state
+            self._state_cv.notify_all()
         if self.params.replan_on_map_change and self._current_goal is not None:
             self._on_goal(self._current_goal)
+
+    def _wait_state(self, costmap_stamp=None, offset=None):
+        """The map state to plan on: the current one, or the first of stamp >= ``costmap_stamp``
+        built with ``offset`` (None: any), waiting up to ``~costmap_timeout``."""
+        stamp = None if costmap_stamp is None or costmap_stamp.is_zero() else costmap_stamp
+        if offset is not None and offset != self._offset:
+            if self.params.use_polytope_map_topic and self.costmap is None:
+                raise InvalidParameterError(
+                    "safety_offset %.3f m requested, but the polytope map comes from "
+                    "poly_map_construct (safety offset %.3f m): send 0" % (offset, self._offset)
+                )
+            self._offset = offset
+            self.worker.submit(None)
+
+        if stamp is None and offset is None:
+            return self._state
+
+        def ready(st):
+            return (
+                st is not None
+                and (stamp is None or st.stamp >= stamp)
+                and (offset is None or st.offset == offset)
+            )
+
+        timeout = self.params.costmap_timeout
+        deadline = time.monotonic() + timeout
+        with self._state_cv:
+            while not ready(self._state):
+                remaining = deadline - time.monotonic()
+                if remaining <= 0.0 or rospy.is_shutdown():
+                    break
+                self._state_cv.wait(min(remaining, 0.1))
+            state = self._state
+        if ready(state):
+            return state
+        if state is None:
+            raise NodeError("no map yet (waited %.1f s)" % timeout, STATUS_NO_MAP)
+        raise NodeError(
+            "no map version %s%swithin %.1f s (latest: %s)"
+            % (
+                "" if stamp is None else "stamped >= %s " % stamp,
+                "" if offset is None else "with safety offset %.3f m " % offset,
+                timeout,
+                "none"
+                if state is None
+                else "stamp %s, offset %.3f m" % (state.stamp, state.offset),
+            ),
+            STATUS_MAP_TIMEOUT,
+        )
 
     # ------------------------------------------------------------------ poses
     def _to_map_frame(self, pose_stamped, frame):
@@ -252,21 +447,29 @@ class BSplinePathPlannerNode:
         start_ps,
         goal_ps,
         options=None,
-        tolerance=0.0,
+        max_move=0.0,
         use_start_heading=None,
         use_goal_heading=None,
+        state=None,
     ):
-        """Plan from ``start_ps`` to ``goal_ps`` (PoseStamped) on the current map.
+        """Plan from ``start_ps`` to ``goal_ps`` (PoseStamped) on ``state`` (a
+        :data:`MapState`; None: the current map).
 
         ``start_ps`` None or with an empty frame: the robot's pose. ``options``: PathOptions
-        overrides (``{name: value}``); ``tolerance`` > 0 replaces ``max_move``; the heading
+        overrides (``{name: value}``); ``max_move`` > 0 replaces ``~max_move``; the heading
         flags default to the parameters and take the start's / goal's yaw. Returns a
         :data:`Planned`; raises a PolytopePlannerError (:class:`NodeError` for the node's own
         failures).
         """
-        state = self._state
+        state = self._state if state is None else state
         if state is None:
-            raise NodeError("no map yet (or the last map was invalid)", STATUS_NO_MAP)
+            raise NodeError("no map yet (or no valid one)", STATUS_NO_MAP)
+        if state.planner is None:
+            raise NodeError(
+                "no map to plan on: the map of %s could not be built: %s"
+                % (state.stamp, state.error),
+                STATUS_NO_MAP,
+            )
         planner = state.planner
         frame = planner.grid.frame_id
         if start_ps is None or not start_ps.header.frame_id:
@@ -280,8 +483,8 @@ class BSplinePathPlannerNode:
         if self.params.use_goal_heading if use_goal_heading is None else use_goal_heading:
             overrides["goal_heading"] = goal_yaw
         seq_options = None
-        if tolerance > 0:
-            seq_options = dataclasses.replace(planner.config.sequence, max_move=float(tolerance))
+        if max_move > 0:
+            seq_options = dataclasses.replace(planner.config.sequence, max_move=float(max_move))
         with self._plan_lock:
             result = planner.plan(start, goal, sequence_options=seq_options, **overrides)
         header = Header(stamp=rospy.Time.now(), frame_id=frame)
@@ -303,7 +506,11 @@ class BSplinePathPlannerNode:
         )
 
     def _empty_path(self):
-        return Path(header=Header(stamp=rospy.Time.now(), frame_id=self.params.global_frame))
+        state = self._state
+        frame = self.params.global_frame
+        if state is not None and state.grid is not None:
+            frame = state.grid.frame_id
+        return Path(header=Header(stamp=rospy.Time.now(), frame_id=frame))
 
     def _on_goal(self, msg):
         watch = Stopwatch()
@@ -331,8 +538,18 @@ class BSplinePathPlannerNode:
             rospy.logwarn("%s: %s", rospy.get_name(), result.path.curvature_reason)
 
     def _on_make_plan(self, req):
+        # GetPlan's contract: tolerance is how far the goal may move (0: not at all); the
+        # start may move up to ~max_move (the robot often stands in the safety margin)
+        tolerance = max(float(req.tolerance), 0.0)
         try:
-            planned = self.plan(req.start, req.goal, tolerance=req.tolerance)
+            max_move = max(self.config.sequence.max_move, tolerance)
+            planned = self.plan(req.start, req.goal, max_move=max_move)
+            goal_move = planned.result.sequence.goal_move
+            if goal_move is not None and goal_move.distance > tolerance:
+                raise PointTooFarError(
+                    "the goal would move %.3f m onto the polytope map (%s), more than the "
+                    "tolerance %.3f m" % (goal_move.distance, goal_move.reason, tolerance)
+                )
         except PolytopePlannerError as exc:
             rospy.logerr("%s: make_plan failed: %s", rospy.get_name(), exc)
             return GetPlanResponse(plan=self._empty_path())
@@ -344,17 +561,22 @@ class BSplinePathPlannerNode:
 
     def _on_plan_path(self, req):
         try:
+            state = self._wait_state(
+                req.costmap_stamp, req.safety_offset if req.safety_offset > 0 else None
+            )
             planned = self.plan(
                 req.start,
                 req.goal,
                 conv.plan_path_request_to_options(req),
+                max_move=req.max_move,
                 use_start_heading=req.use_start_heading,
                 use_goal_heading=req.use_goal_heading,
+                state=state,
             )
         except PolytopePlannerError as exc:
             message = "%s: %s" % (type(exc).__name__, exc)
             rospy.logerr("%s: plan_path failed: %s", rospy.get_name(), message)
-            empty = Path(header=Header(frame_id=self.params.global_frame))
+            empty = self._empty_path()
             fields = query_to_dict(status=int(exc.code) or 1, message=message)
             return conv.dict_to_plan_path_response(fields, empty)
         except Exception as exc:  # noqa: BLE001

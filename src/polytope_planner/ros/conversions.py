@@ -35,6 +35,7 @@ from ..maps.gridmap import grid_from_occupancy
 from ..maps.polytope_map import Polytope, PolytopeMap, Portal
 from ..options import PathOptions, option_table, point
 from ..results import timing_fields
+from .costmap import check_cells
 
 try:  # upstream or the wire-compatible copy the set-up provides
     from jsk_recognition_msgs.msg import PolygonArray
@@ -115,10 +116,13 @@ def transform_xy_yaw(transform, xy, yaw):
 
 
 # ------------------------------------------------------------------------- grids and maps
-def occupancy_grid_to_gridmap(msg, unknown_as_obstacle=True, occupied_thresh=65, frame_id="map"):
-    """GridMap of a nav_msgs/OccupancyGrid (validated: size, resolution, origin); in
-    ``frame_id`` when the message's header has no frame."""
+def occupancy_grid_to_gridmap(
+    msg, unknown_as_obstacle=True, occupied_thresh=65, frame_id="map", max_cells=None
+):
+    """GridMap of a nav_msgs/OccupancyGrid (validated: size, at most ``max_cells`` cells when
+    given, resolution, origin); in ``frame_id`` when the message's header has no frame."""
     info = msg.info
+    check_cells(info.width, info.height, max_cells)  # before any allocation
     o = info.origin
     origin = np.array([o.position.x, o.position.y], dtype=float)
     if not np.all(np.isfinite(origin)):

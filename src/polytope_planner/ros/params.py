@@ -44,6 +44,7 @@ from ..options import (
     boolean,
     choice,
     from_flat_dict,
+    integer,
     number,
     option,
     option_table,
@@ -53,6 +54,7 @@ from ..planner import PlannerConfig
 
 __all__ = [
     "BSPLINE_PATH_PLANNER",
+    "MAP_SOURCES",
     "MAP_YAML_PUBLISHER",
     "NODES",
     "NOT_PARAMETERS",
@@ -74,6 +76,8 @@ __all__ = [
 
 #: ``PolyMapConstructParams.robot_pose_source``
 ROBOT_POSE_SOURCES = ("tf", "none")
+#: ``PlannerNodeParams.map_source``: the latched /map, or a costmap as costmap_2d publishes it
+MAP_SOURCES = ("map", "costmap")
 
 #: stage options a node sets itself, never from a parameter: the robot position that picks
 #: the primary region (poly_map_construct: from tf, see ``robot_pose_source``) and the
@@ -95,6 +99,16 @@ def _name(value, name):
 
 def _seconds(lo_open):
     return lambda value, name: number(value, name, lo=0.0, lo_open=lo_open, unit="s")
+
+
+def _obstacle_cost(value, name):
+    return integer(value, name, lo=1, hi=254)
+
+
+def _max_cells(value, name):
+    if isinstance(value, float) and value.is_integer():  # 25e6 in a yaml is a float
+        value = int(value)
+    return integer(value, name, lo=1)
 
 
 # ------------------------------------------------------------------------- node tables
@@ -129,6 +143,41 @@ class PolyMapConstructParams(FrameParams):
 class PlannerNodeParams(FrameParams):
     """bspline_path_planner_node's own parameters (besides the three stage options)."""
 
+    map_source: str = option(
+        "map",
+        lambda value, name: choice(value, name, MAP_SOURCES),
+        "plan on the latched /map, or follow a costmap on costmap_topic and its _updates "
+        "(move_base: costmap)",
+        choices=MAP_SOURCES,
+        cli=False,
+    )
+    costmap_topic: str = option(
+        "costmap",
+        _name,
+        "map_source costmap: its full grids (nav_msgs/OccupancyGrid); the window updates "
+        "(map_msgs/OccupancyGridUpdate) on this name + _updates",
+        cli=False,
+    )
+    obstacle_cost: int = option(
+        254,
+        _obstacle_cost,
+        "map_source costmap: cells of at least this cost (1..254) are obstacles (254: lethal "
+        "only; the node keeps safety_offset itself, so the robot is not inflated twice)",
+        cli=False,
+    )
+    costmap_timeout: float = option(
+        2.0,
+        _seconds(True),
+        "longest wait of plan_path for the costmap version of its costmap_stamp (then status 42)",
+        "s",
+        cli=False,
+    )
+    max_cells: int = option(
+        25000000,
+        _max_cells,
+        "grids (map or costmap) with more cells are refused (the last good map is kept)",
+        cli=False,
+    )
     use_polytope_map_topic: bool = option(
         False,
         boolean,

@@ -1,0 +1,287 @@
+"""Following move_base's costmap as costmap_2d publishes it (no rospy: unit-tested without ROS).
+
+costmap_2d's ``Costmap2DPublisher`` sends a costmap on two topics: ``<name>`` (a full
+nav_msgs/OccupancyGrid, again whenever size, origin or resolution change) and
+``<name>_updates`` (map_msgs/OccupancyGridUpdate: the window ``x, y, width, height`` of
+changed cells). Its cell values are costs translated by ``cost_translation_table`` (in
+``costmap_2d_publisher.cpp``): 0 free -> 0, 253 inscribed -> 99, 254 lethal -> 100, 255 no
+information -> -1, and 1..252 scaled onto 1..98. :data:`COST_TRANSLATION` is that table.
+
+:class:`CostmapTracker` holds the latest costmap: :meth:`~CostmapTracker.set_full` replaces
+it, :meth:`~CostmapTracker.apply_update` writes a window into it; both validate first and
+keep the last good costmap on bad input (:class:`~polytope_planner.errors.InvalidMapError`).
+:meth:`~CostmapTracker.take` hands the pending changes over as one :class:`CostmapSnapshot`
+(all windows since the last take merged), which :meth:`CostmapSnapshot.to_gridmap` turns into
+the core's grid. :func:`updated_planner` is the one place a new grid becomes a new planner.
+
+>>> COST_TRANSLATION[[0, 1, 252, 253, 254, 255]].tolist()
+[0, 1, 98, 99, 100, -1]
+>>> obstacle_value(254), obstacle_value(253)
+(100, 99)
+"""
+
+import math
+import threading
+from typing import Any, NamedTuple, Optional, Tuple
+
+import numpy as np
+
+from ..errors import InvalidMapError, InvalidParameterError
+from ..maps.gridmap import GridMap, grid_from_occupancy, grid_shape
+from ..planner import PlannerConfig, PolytopePlanner
+
+__all__ = [
+    "COST_INSCRIBED",
+    "COST_LETHAL",
+    "COST_NO_INFORMATION",
+    "COST_TRANSLATION",
+    "CostmapSnapshot",
+    "CostmapTracker",
+    "check_cells",
+    "merge_windows",
+    "obstacle_value",
+    "translate_costs",
+    "updated_planner",
+]
+
+#: costmap_2d's cost values (cost_values.h)
+COST_INSCRIBED = 253
+COST_LETHAL = 254
+COST_NO_INFORMATION = 255
+
+
+def _translation_table() -> np.ndarray:
+    table = np.zeros(256, dtype=np.int8)
+    i = np.arange(1, 253)
+    table[1:253] = 1 + (97 * (i - 1)) // 251  # integer division, as in C++
+    table[COST_INSCRIBED] = 99
+    table[COST_LETHAL] = 100
+    table[COST_NO_INFORMATION] = -1
+    return table
+
+
+#: costmap cost (0..255) -> OccupancyGrid value, exactly as costmap_2d's publisher translates
+COST_TRANSLATION = _translation_table()
+COST_TRANSLATION.flags.writeable = False
+
+
+def translate_costs(costs) -> np.ndarray:
+    """OccupancyGrid values (int8) of costmap costs (integers 0..255), as costmap_2d sends them."""
+    a = np.asarray(costs)
+    if a.size and (a.min() < 0 or a.max() > 255):
+        raise InvalidParameterError("costs must be in 0..255, got %d..%d" % (a.min(), a.max()))
+    return COST_TRANSLATION[a.astype(np.intp)]
+
+
+def obstacle_value(threshold: int) -> int:
+    """The smallest OccupancyGrid value of a cost ``>= threshold`` (a cost 1..254).
+
+    The translation is monotone, so a cell is an obstacle when its value is at least this.
+    254 (lethal) -> 100 and 253 (inscribed) -> 99 are exact; a threshold in 1..252 shares its
+    value with neighbouring costs (252 costs onto 98 values), so cells of a slightly lower
+    cost with the same value count as obstacles too: conservative, never the other way.
+    """
+    if isinstance(threshold, bool) or not isinstance(threshold, (int, np.integer)):
+        raise InvalidParameterError("obstacle_cost must be an integer, got %r" % (threshold,))
+    if not 1 <= threshold <= COST_LETHAL:
+        raise InvalidParameterError("obstacle_cost must be in 1..254, got %r" % (threshold,))
+    return int(COST_TRANSLATION[int(threshold)])
+
+
+def check_cells(width, height, max_cells) -> Tuple[int, int]:
+    """``(width, height)`` as ints when the grid has at most ``max_cells`` cells (None: no
+    bound), else :class:`~polytope_planner.errors.InvalidMapError` (before any allocation)."""
+    return grid_shape(width, height, max_cells)
+
+
+def merge_windows(a, b):
+    """The bounding window ``(x0, y0, x1, y1)`` (cells, x1/y1 exclusive) of two windows; None is
+    the empty window."""
+    if a is None:
+        return b
+    if b is None:
+        return a
+    return (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
+
+
+class CostmapSnapshot(NamedTuple):
+    """One version of the costmap, handed from the subscriber threads to the map build.
+
+    ``values`` is an (H, W) int8 copy (row 0 at the origin), ``origin`` ``(x, y, yaw)`` of the
+    corner of cell (0, 0), ``stamp`` the stamp of the newest full grid or update in it,
+    ``full`` whether a full grid arrived since the previous snapshot (then everything may
+    have changed), else ``window`` bounds the cells updates changed (``(x0, y0, x1, y1)``,
+    x1/y1 exclusive; None: none, only the stamp moved on), and ``merged`` is how many messages
+    (full grids and updates) it gathers.
+    """
+
+    values: np.ndarray
+    resolution: float
+    origin: Tuple[float, float, float]
+    frame_id: str
+    stamp: Any
+    full: bool
+    window: Optional[Tuple[int, int, int, int]]
+    merged: int
+
+    def to_gridmap(self, obstacle_cost: int = COST_LETHAL, unknown_as_obstacle: bool = True):
+        """The core's GridMap: cells of cost >= ``obstacle_cost`` are obstacles, no-information
+        cells (-1) unknown (obstacles with ``unknown_as_obstacle``)."""
+        h, w = self.values.shape
+        return grid_from_occupancy(
+            self.values,
+            w,
+            h,
+            self.resolution,
+            origin=self.origin,
+            frame_id=self.frame_id,
+            unknown_as_obstacle=unknown_as_obstacle,
+            occupied_thresh=obstacle_value(obstacle_cost),
+        )
+
+
+class CostmapTracker:
+    """The latest costmap received on the two topics, with the changes not yet taken.
+
+    Thread-safe: the subscriber threads call :meth:`set_full` and :meth:`apply_update`, the
+    map-build thread :meth:`take`. Bad input (:class:`~polytope_planner.errors.InvalidMapError`,
+    the message says what and with what value) leaves the tracker as it was, so the last good
+    costmap stays. Stamps are only compared (``rospy.Time``, or numbers in tests).
+
+    >>> t = CostmapTracker()
+    >>> t.set_full([0] * 6, 3, 2, 0.5, (0.0, 0.0, 0.0), "map", stamp=1)
+    >>> t.apply_update(1, 0, 2, 1, [100, 100], stamp=2)
+    >>> s = t.take()
+    >>> s.values.tolist(), s.full, s.stamp, s.merged
+    ([[0, 100, 100], [0, 0, 0]], True, 2, 2)
+    >>> t.apply_update(0, 1, 1, 1, [-1], stamp=3)
+    >>> s = t.take()
+    >>> s.full, s.window, int(s.values[1, 0])
+    (False, (0, 1, 1, 2), -1)
+    >>> t.take() is None
+    True
+    """
+
+    def __init__(self, max_cells: Optional[int] = None):
+        self.max_cells = max_cells
+        self._lock = threading.Lock()
+        self._values = None  # (H, W) int8, written in place by updates
+        self._resolution = None
+        self._origin = None
+        self._frame_id = ""
+        self._stamp = None
+        self._window = None  # changed cells since the last take
+        self._full = False  # a full grid since the last take
+        self._merged = 0
+
+    @property
+    def has_grid(self) -> bool:
+        """Has a full grid been received (updates before one are refused)?"""
+        return self._values is not None
+
+    @property
+    def stamp(self):
+        """Stamp of the latest accepted full grid or update (None before any)."""
+        return self._stamp
+
+    def set_full(self, data, width, height, resolution, origin, frame_id, stamp) -> None:
+        """Replace the costmap by a full grid (OccupancyGrid data, row-major from the origin).
+
+        Raises InvalidMapError for more than ``max_cells`` cells, a data length other than
+        ``width * height``, a resolution that is not a finite number > 0 or a non-finite
+        origin; the tracker is then unchanged.
+        """
+        w, h = check_cells(width, height, self.max_cells)
+        res = float(resolution)
+        if not (math.isfinite(res) and res > 0.0):
+            raise InvalidMapError("resolution must be a finite number > 0, got %r" % (resolution,))
+        org = tuple(float(v) for v in origin)
+        if len(org) != 3 or not all(math.isfinite(v) for v in org):
+            raise InvalidMapError("origin must be a finite (x, y, yaw), got %r" % (origin,))
+        values = _int8_cells(data, w * h, "full grid").reshape(h, w)
+        with self._lock:
+            self._values = values
+            self._resolution, self._origin, self._frame_id = res, org, frame_id
+            self._stamp = stamp
+            self._window, self._full = None, True
+            self._merged += 1
+
+    def apply_update(self, x, y, width, height, data, stamp) -> None:
+        """Write an OccupancyGridUpdate's window ``(x, y, width, height)`` into the costmap.
+
+        Raises InvalidMapError before any full grid, for a window outside the grid, a data
+        length other than ``width * height`` or a stamp older than the costmap's; the tracker
+        is then unchanged. An empty window (width or height 0) only advances the stamp.
+        """
+        x, y, w, h = (int(v) for v in (x, y, width, height))
+        with self._lock:
+            if self._values is None:
+                raise InvalidMapError("costmap update before any full grid")
+            rows, cols = self._values.shape
+            if min(x, y, w, h) < 0 or x + w > cols or y + h > rows:
+                raise InvalidMapError(
+                    "update window x=%d y=%d width=%d height=%d is outside the %d x %d grid"
+                    % (x, y, w, h, cols, rows)
+                )
+            if self._stamp is not None and stamp < self._stamp:
+                raise InvalidMapError(
+                    "update stamped %s is older than the costmap (%s)" % (stamp, self._stamp)
+                )
+            cells = _int8_cells(data, w * h, "update")
+            if w and h:
+                self._values[y : y + h, x : x + w] = cells.reshape(h, w)
+                if not self._full:
+                    self._window = merge_windows(self._window, (x, y, x + w, y + h))
+            self._stamp = stamp
+            self._merged += 1
+
+    def take(self) -> Optional[CostmapSnapshot]:
+        """The costmap as one snapshot if anything arrived since the last take, else None."""
+        with self._lock:
+            if not self._merged:
+                return None
+            snap = CostmapSnapshot(
+                self._values.copy(),
+                self._resolution,
+                self._origin,
+                self._frame_id,
+                self._stamp,
+                self._full,
+                None if self._full else self._window,
+                self._merged,
+            )
+            self._window, self._full, self._merged = None, False, 0
+            return snap
+
+
+def _int8_cells(data, n: int, what: str) -> np.ndarray:
+    """``data`` (int8 array, bytes or int sequence) as a flat int8 array of ``n`` values."""
+    if isinstance(data, (bytes, bytearray)):
+        arr = np.frombuffer(bytes(data), dtype=np.int8)
+    else:
+        arr = np.asarray(data)
+    if arr.size != n:
+        raise InvalidMapError(
+            "%s has %d values, expected width x height = %d" % (what, arr.size, n)
+        )
+    if arr.dtype != np.int8:
+        arr = arr.astype(np.int16)
+        if arr.size and (arr.min() < -128 or arr.max() > 127):
+            raise InvalidMapError("%s has values outside int8" % what)
+    return np.array(arr, dtype=np.int8).reshape(-1)
+
+
+def updated_planner(
+    planner: Optional[PolytopePlanner],
+    grid: GridMap,
+    config: PlannerConfig,
+    window: Optional[Tuple[int, int, int, int]] = None,
+) -> PolytopePlanner:
+    """The planner of ``grid``, the next version of ``planner``'s grid (None: the first one).
+
+    ``window`` bounds the changed cells (``(x0, y0, x1, y1)``, x1/y1 exclusive; None: a new
+    grid, or unknown changes). The single seam between a map change and the polytope map: it
+    builds the whole map today; an incremental update (``maps/incremental.py``) may keep the
+    polytopes away from ``window`` where ``planner`` has the same geometry and options.
+    """
+    return PolytopePlanner(grid, config)
