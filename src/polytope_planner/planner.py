@@ -20,6 +20,7 @@ from .errors import PolytopePlannerError
 from .maps.builder import build_polytope_map
 from .maps.gridmap import GridMap, load_map_yaml
 from .maps.polytope_map import PolytopeMap
+from .maps.reuse import reuse_of
 from .options import MapBuildOptions, PathOptions, SequenceOptions, from_flat_dict, point
 from .path.corridor import ConvexSetCache
 from .path.plan import BSplinePath, plan_path
@@ -74,13 +75,52 @@ class MapIndex:
 
     Holds the sequence search's index (:class:`~polytope_planner.sequence.SequenceIndex`) and
     the corridor's convex sets (:class:`~polytope_planner.path.corridor.ConvexSetCache`). Like
-    the map, it may be shared by several threads.
+    the map, it may be shared by several threads, and it does not change once built (the
+    convex sets are filled on first use, under a lock). :meth:`updated` makes the index of a
+    changed map from this one.
     """
 
+    __slots__ = ("_pmap", "_sequence", "_convex_sets")
+
     def __init__(self, pmap: PolytopeMap):
-        self.pmap = pmap
-        self.sequence = SequenceIndex(pmap)
-        self.convex_sets = ConvexSetCache(pmap)
+        self._pmap = pmap
+        self._sequence = SequenceIndex(pmap)
+        self._convex_sets = ConvexSetCache(pmap)
+
+    @property
+    def pmap(self) -> PolytopeMap:
+        return self._pmap
+
+    @property
+    def sequence(self) -> SequenceIndex:
+        return self._sequence
+
+    @property
+    def convex_sets(self) -> ConvexSetCache:
+        return self._convex_sets
+
+    def updated(self, update) -> "MapIndex":
+        """The index of ``update.polytope_map``, reusing what this index knows of the kept
+        polytopes.
+
+        ``update`` is any object with ``polytope_map`` (the new map), ``kept`` (per old
+        polytope its new index, -1 if removed or rebuilt; a kept polytope is the same
+        Polytope object) and ``changed`` (the new indices of the new or rebuilt polytopes),
+        as :mod:`polytope_planner.maps.reuse` describes. The result answers every query as
+        ``MapIndex(update.polytope_map)`` would (see
+        :meth:`~polytope_planner.sequence.SequenceIndex.updated` and
+        :meth:`~polytope_planner.path.corridor.ConvexSetCache.updated`); this index is not
+        modified and stays valid for its own map, so a plan in flight may go on with it.
+
+        Raises :class:`~polytope_planner.errors.InvalidParameterError` when ``update`` does
+        not fit this index's map.
+        """
+        reuse = reuse_of(self._pmap, update)
+        index = MapIndex.__new__(MapIndex)
+        index._pmap = reuse.pmap
+        index._sequence = self._sequence.updated(reuse)
+        index._convex_sets = self._convex_sets.updated(reuse)
+        return index
 
 
 class PolytopePlanner:

@@ -13,6 +13,7 @@ MODULES = [
     "gridmap",
     "mapgen",
     "polytope_map",
+    "reuse",
     "ring_repair",
 ]
 

@@ -60,7 +60,11 @@ def test_the_index_is_read_only():
     with pytest.raises(ValueError):
         index.mesh.portal_midpoints[0, 0] = 0.0
     with pytest.raises(TypeError):
-        index.mesh.xs[0][0] = 0.0
+        index.mesh.xs[0] = 0.0
+    for a in tuple(index.mesh.arrays) + tuple(index.mesh.portal_arrays):
+        if a.size:
+            with pytest.raises(ValueError):
+                a[0] = 0
     for part in (index.locator, index.mesh):
         with pytest.raises(AttributeError):
             part.n = 5

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..maps.polytope_map import halfspaces_from_vertices
+from ..maps.reuse import reuse_of
 
 __all__ = [
     "ConvexSet",
@@ -272,6 +273,27 @@ class ConvexSetCache:
         self._lock = threading.Lock()
         self._polytopes: Dict[int, ConvexSet] = {}
         self._transitions: Dict[tuple, Tuple[ConvexSet, ConvexSet, bool]] = {}
+
+    def updated(self, update) -> "ConvexSetCache":
+        """The cache of ``update.polytope_map`` (see :mod:`polytope_planner.maps.reuse`; a
+        :class:`~polytope_planner.maps.reuse.Reuse` of this cache's map is accepted too),
+        holding the sets built so far that depend on kept polytopes only: ``S_i`` of each
+        kept polytope and ``(X_k, T_k, tjunction)`` of each portal between two kept polytopes
+        (its key holds the portal's end points, so a portal that moved misses). Renumbered to
+        the new map's indices; this cache is not modified and stays valid for its map."""
+        reuse = reuse_of(self.pmap, update)
+        kept = reuse.kept.tolist()
+        with self._lock:
+            polytopes = list(self._polytopes.items())
+            transitions = list(self._transitions.items())
+        new = ConvexSetCache(reuse.pmap)
+        new._polytopes = {kept[i]: s for i, s in polytopes if kept[i] >= 0}
+        new._transitions = {
+            (kept[i], kept[j], a, b): sets
+            for (i, j, a, b), sets in transitions
+            if kept[i] >= 0 and kept[j] >= 0
+        }
+        return new
 
     def __len__(self) -> int:
         """Number of sets built so far (polytopes and transitions)."""

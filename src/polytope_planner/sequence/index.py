@@ -2,7 +2,9 @@
 
 In the manner of shapely's ``prep()``: :class:`SequenceIndex` (or :func:`prepare`) returns a
 new object and never modifies the map. Whoever plans on a map many times builds the index
-once and passes it to every :func:`~polytope_planner.sequence.find_sequence` call.
+once and passes it to every :func:`~polytope_planner.sequence.find_sequence` call. When the
+map changes in a small window, :meth:`SequenceIndex.updated` makes the index of the new map
+from the old index, which stays valid for its own map.
 """
 
 from typing import Optional
@@ -11,8 +13,9 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..maps.polytope_map import PolytopeMap
+from ..maps.reuse import reuse_of
 from .locate import PointLocator
-from .mesh import NavigationMesh
+from .mesh import NavigationMesh, PortalArrays
 
 __all__ = ["SequenceIndex", "index_for", "prepare"]
 
@@ -20,10 +23,11 @@ __all__ = ["SequenceIndex", "index_for", "prepare"]
 class SequenceIndex:
     """Everything the sequence queries need from one polytope map, built once.
 
-    Building it costs one pass over the map's polytopes, vertices and portals (the
-    point-location arrays and the navigation mesh), usually far more than one query; a
-    query given the index does no per-map work. The index never modifies the map and does
-    not change after construction, so several threads may query with one index.
+    Building it costs one pass over the map's polytopes and portals to stack them into
+    arrays, then whole-array operations (the point-location arrays and the navigation mesh):
+    several queries' worth of time; a query given the index does no per-map work. The index
+    never modifies the map and does not change after construction, so several threads may
+    query with one index.
 
     Parameters
     ----------
@@ -55,12 +59,40 @@ class SequenceIndex:
     __slots__ = ("_pmap", "_polytopes", "_portals", "_sizes", "_locator", "_mesh")
 
     def __init__(self, pmap: PolytopeMap):
+        portals = PortalArrays.of(pmap.portals)
+        locator = PointLocator.build(pmap, portals)
+        self._set(pmap, locator, NavigationMesh.from_locator(locator, portals))
+
+    def _set(self, pmap: PolytopeMap, locator: PointLocator, mesh: NavigationMesh) -> None:
         self._pmap = pmap
         self._polytopes = pmap.polytopes
         self._portals = pmap.portals
         self._sizes = (len(pmap.polytopes), len(pmap.portals))
-        self._locator = PointLocator.build(pmap)
-        self._mesh = NavigationMesh.build(pmap)
+        self._locator = locator
+        self._mesh = mesh
+
+    def updated(self, update) -> "SequenceIndex":
+        """The index of ``update.polytope_map``, made from this one.
+
+        ``update`` has the attributes ``polytope_map``, ``kept`` and ``changed`` (see
+        :mod:`polytope_planner.maps.reuse`; a :class:`~polytope_planner.maps.reuse.Reuse`
+        of this index's map is accepted as well). The kept polytopes' stacked rows, boxes
+        and centres are copied from this index and only the changed polytopes are read;
+        what depends on the portals (components, sub-edges, twins, shared vertices) is
+        recomputed from the new map's portals. The result holds the same values as
+        ``SequenceIndex(new map)``. This index is not modified and stays valid for its own
+        map (a query in flight may go on using it).
+
+        Raises :class:`~polytope_planner.errors.InvalidParameterError` for an update that
+        does not fit this index's map (:func:`~polytope_planner.maps.reuse.reuse_of`).
+        """
+        reuse = reuse_of(self._pmap, update)
+        portals = PortalArrays.of(reuse.pmap.portals)
+        locator = self._locator.updated(reuse, portals)
+        mesh = self._mesh.updated(reuse, locator, portals)
+        index = SequenceIndex.__new__(SequenceIndex)
+        index._set(reuse.pmap, locator, mesh)
+        return index
 
     @property
     def pmap(self) -> PolytopeMap:

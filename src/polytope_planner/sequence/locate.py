@@ -14,49 +14,106 @@ polytope, and the move is reported as a :class:`~polytope_planner.sequence.types
 """
 
 import math
+import operator
 from dataclasses import dataclass
 from typing import List, NamedTuple, Optional, Tuple
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
-from ..errors import GoalUnreachableError, PointTooFarError
+from ..errors import GoalUnreachableError, InvalidMapError, PointTooFarError
 from ..maps.polytope_map import PolytopeMap
 from ..options import SequenceOptions
+from .mesh import PortalArrays, RowGather
 from .types import MOVE_GOAL_OTHER_REGION, MOVE_GOAL_OUTSIDE, MOVE_START_OUTSIDE, PointMove
 
-__all__ = ["Endpoints", "PointLocator", "locate_endpoints", "portal_components"]
+__all__ = [
+    "Endpoints",
+    "PointLocator",
+    "PolytopeArrays",
+    "components_of",
+    "locate_endpoints",
+    "portal_components",
+]
 
 # doublings of the inward step of a moved point before it falls back to the centre
 _MOVE_STEPS = 60
 
-
-def _stack(arrays: List[np.ndarray], width: int) -> np.ndarray:
-    if not arrays:
-        return np.zeros((0, width))
-    return np.concatenate(arrays).astype(float)
+_VERTICES, _A, _B = (operator.attrgetter(f) for f in ("vertices", "A", "b"))
+_REGION = operator.attrgetter("region")
 
 
 def portal_components(n: int, portals) -> np.ndarray:
-    """(n,) label of the set of polytopes connected through ``portals`` (labels 0, 1, ...).
+    """(n,) label of the set of polytopes connected through ``portals`` (labels 0, 1, ... in
+    order of each set's lowest polytope index).
 
     This is the search's notion of a region: two polytopes with the same label are joined by
-    a sequence of portals.
+    a sequence of portals. ``portals`` is a list of
+    :class:`~polytope_planner.maps.polytope_map.Portal` or a
+    :class:`~polytope_planner.sequence.mesh.PortalArrays`.
     """
-    parent = list(range(n))
+    if not isinstance(portals, PortalArrays):
+        portals = PortalArrays.of(portals)
+    return components_of(n, portals.i, portals.j)
 
-    def find(x):
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
 
-    for p in portals:
-        ri, rj = find(p.i), find(p.j)
-        if ri != rj:
-            parent[ri] = rj
-    roots = np.array([find(k) for k in range(n)], dtype=np.int64)
-    _, comp = np.unique(roots, return_inverse=True)
-    return comp.astype(np.int64).reshape(-1)
+def components_of(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(n,) label of the connected sets of the graph with edges ``i[r] - j[r]`` (labels in
+    order of each set's lowest node)."""
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    graph = coo_matrix((np.ones(len(i)), (np.asarray(i), np.asarray(j))), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    # first-appearance order, whatever order the graph library numbers the sets in
+    _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(first), dtype=np.int64)
+    return rank[inverse.reshape(-1)]
+
+
+class PolytopeArrays(NamedTuple):
+    """The polytopes of a map stacked (:meth:`of`): their vertices and half-spaces, one row
+    per edge, polytope ``k`` owning the rows ``offsets[k]:offsets[k + 1]``."""
+
+    offsets: np.ndarray  #: (n + 1,) int
+    vertices: np.ndarray  #: (E, 2)
+    A: np.ndarray  #: (E, 2)
+    b: np.ndarray  #: (E,)
+
+    @classmethod
+    def of(cls, polytopes) -> "PolytopeArrays":
+        """The stacked arrays of a list of
+        :class:`~polytope_planner.maps.polytope_map.Polytope` (every one with a vertex)."""
+        verts = list(map(_VERTICES, polytopes))
+        counts = np.fromiter(map(len, verts), np.int64, len(verts))
+        if len(counts) and counts.min() < 1:
+            k = int(np.argmin(counts))
+            raise InvalidMapError("polytope %d has no vertex" % k)
+        offsets = np.zeros(len(counts) + 1, dtype=np.int64)
+        np.cumsum(counts, out=offsets[1:])
+        if not len(counts):
+            return cls(offsets, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
+        return cls(
+            offsets,
+            np.concatenate(verts).astype(float).reshape(-1, 2),
+            np.concatenate(list(map(_A, polytopes))).astype(float).reshape(-1, 2),
+            np.concatenate(list(map(_B, polytopes))).astype(float).reshape(-1),
+        )
+
+
+def _per_polytope(verts: np.ndarray, offsets: np.ndarray):
+    """``(xmin, ymin, xmax, ymax, centre)`` of the polytopes ``verts[offsets[k]:offsets[k +
+    1]]`` (each with a vertex)."""
+    n = len(offsets) - 1
+    if n == 0:
+        empty = np.zeros(0)
+        return empty, empty.copy(), empty.copy(), empty.copy(), np.zeros((0, 2))
+    starts = offsets[:-1]
+    lo = np.minimum.reduceat(verts, starts, axis=0)
+    hi = np.maximum.reduceat(verts, starts, axis=0)
+    centre = np.add.reduceat(verts, starts, axis=0) / np.diff(offsets)[:, None]
+    return lo[:, 0].copy(), lo[:, 1].copy(), hi[:, 0].copy(), hi[:, 1].copy(), centre
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -86,33 +143,78 @@ class PointLocator:
     components: np.ndarray  #: (n,) portal component (:func:`portal_components`)
 
     @classmethod
-    def build(cls, pmap: PolytopeMap) -> "PointLocator":
-        """The locator of ``pmap`` (which may be empty; it is not modified)."""
-        polys = pmap.polytopes
-        n = len(polys)
-        counts = np.array([len(p.vertices) for p in polys], dtype=np.int64)
-        verts = _stack([p.vertices for p in polys], 2)
-        nxt = _stack([np.roll(p.vertices, -1, axis=0) for p in polys], 2)
-        edge_d = nxt - verts
+    def build(cls, pmap: PolytopeMap, portals: Optional[PortalArrays] = None) -> "PointLocator":
+        """The locator of ``pmap`` (which may be empty; it is not modified). ``portals``, the
+        map's portals as arrays, saves reading them again."""
+        stacked = PolytopeArrays.of(pmap.polytopes)
+        per_poly = _per_polytope(stacked.vertices, stacked.offsets)
+        return cls._assemble(pmap, stacked, per_poly, portals)
+
+    def updated(self, reuse, portals: Optional[PortalArrays] = None) -> "PointLocator":
+        """The locator of ``reuse.pmap`` (a :class:`~polytope_planner.maps.reuse.Reuse` of
+        this locator's map): the kept polytopes' rows and boxes are copied from this locator,
+        only the changed polytopes are read; regions and components are those of the new
+        map (a kept polytope is the same object, so it keeps its region). This locator is
+        not modified."""
+        new_polys = reuse.pmap.polytopes
+        fresh_polys = [new_polys[k] for k in reuse.changed.tolist()]
+        fresh = PolytopeArrays.of(fresh_polys)
+        fresh_poly = _per_polytope(fresh.vertices, fresh.offsets)
+        source = reuse.source.copy()
+        source[reuse.changed] = -1 - np.arange(len(reuse.changed), dtype=np.int64)
+        counts = np.empty(len(source), dtype=np.int64)
+        old_rows = source >= 0
+        counts[old_rows] = np.diff(self.offsets)[source[old_rows]]
+        counts[~old_rows] = np.diff(fresh.offsets)[-1 - source[~old_rows]]
+        rows = RowGather(source, self.offsets, fresh.offsets, counts)
+        take = rows.take
+        stacked = PolytopeArrays(
+            rows.offsets,
+            take(self.edge_a, fresh.vertices),
+            take(self.A, fresh.A),
+            take(self.b, fresh.b),
+        )
+        one = np.ones(len(source), dtype=np.int64)
+        per = RowGather(source, np.arange(self.n + 1), np.arange(len(reuse.changed) + 1), one)
+        old_poly = (self.xmin, self.ymin, self.xmax, self.ymax, self.centre)
+        per_poly = tuple(per.take(o, f) for o, f in zip(old_poly, fresh_poly))
+        region = per.take(self.region, np.fromiter(map(_REGION, fresh_polys), np.int64))
+        return self._assemble(reuse.pmap, stacked, per_poly, portals, region)
+
+    @classmethod
+    def _assemble(
+        cls, pmap, stacked: PolytopeArrays, per_poly, portals, region=None
+    ) -> "PointLocator":
+        n = len(stacked.offsets) - 1
+        if portals is None:
+            portals = PortalArrays.of(pmap.portals)
+        counts = np.diff(stacked.offsets)
+        owner = np.repeat(np.arange(n, dtype=np.int64), counts)
+        nxt = np.arange(len(owner), dtype=np.int64) + 1
+        last = nxt == stacked.offsets[1:][owner]
+        nxt[last] = stacked.offsets[:-1][owner[last]]
+        verts = stacked.vertices
+        edge_d = verts[nxt] - verts
         edge_l2 = np.einsum("ij,ij->i", edge_d, edge_d)
         edge_l2[edge_l2 <= 0.0] = 1.0
-        lo = np.array([p.vertices.min(axis=0) for p in polys]).reshape(-1, 2)
-        hi = np.array([p.vertices.max(axis=0) for p in polys]).reshape(-1, 2)
+        xmin, ymin, xmax, ymax, centre = per_poly
         arrays = dict(
-            offsets=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
-            A=_stack([p.A for p in polys], 2),
-            b=_stack([p.b for p in polys], 1).reshape(-1),
-            owner=np.repeat(np.arange(n), counts),
+            offsets=stacked.offsets,
+            A=stacked.A,
+            b=stacked.b,
+            owner=owner,
             edge_a=verts,
             edge_d=edge_d,
             edge_l2=edge_l2,
-            xmin=lo[:, 0].copy(),
-            ymin=lo[:, 1].copy(),
-            xmax=hi[:, 0].copy(),
-            ymax=hi[:, 1].copy(),
-            centre=np.array([p.vertices.mean(axis=0) for p in polys]).reshape(-1, 2),
-            region=np.array([p.region for p in polys], dtype=np.int64),
-            components=portal_components(n, pmap.portals),
+            xmin=xmin,
+            ymin=ymin,
+            xmax=xmax,
+            ymax=ymax,
+            centre=centre.reshape(-1, 2),
+            region=np.fromiter(map(_REGION, pmap.polytopes), np.int64, n)
+            if region is None
+            else region,
+            components=components_of(n, portals.i, portals.j),
         )
         for a in arrays.values():
             a.flags.writeable = False

@@ -6,22 +6,82 @@ counter-clockwise order; the same portal seen from the neighbour is its *twin*. 
 shared between polytopes (merged on a grid of ``_SNAP`` metres), and a vertex is a *corner*,
 where a shortest path may turn, unless the polytopes around it fill a whole neighbourhood
 (their interior angles sum to 2 pi).
+
+The mesh is computed with whole-array operations over all edges, portal sides and sub-edges,
+from the stacked vertices of the polytopes and the portals as arrays (:class:`PortalArrays`):
+first what each polytope determines alone (:func:`sub_edges`: its edges cut at its portals'
+end points, its interior angles), then what links them (twins, shared vertices, corners).
+Only the flat tuples the search reads are Python objects. After a map update
+(:meth:`NavigationMesh.updated`) the first part is copied for the kept polytopes whose
+portals did not change and computed for the others only.
 """
 
 import math
+import operator
 from dataclasses import dataclass
-from typing import Dict, List, Tuple
+from itertools import chain
+from typing import NamedTuple, Tuple
 
 import numpy as np
 
 from ..maps.polytope_map import PolytopeMap
 
-__all__ = ["NavigationMesh"]
+__all__ = ["NavigationMesh", "PolygonView", "PortalArrays", "RowGather", "SubEdges", "sub_edges"]
 
 # portal end points closer than this (m) to an edge end are snapped onto it
 _SNAP = 1e-7
 # a vertex whose interior angles sum to less than 2 pi minus this (rad) is a corner
 _FULL_TURN_EPS = 1e-6
+
+_A, _B = operator.attrgetter("a"), operator.attrgetter("b")
+
+
+class PortalArrays(NamedTuple):
+    """The portals of a map as arrays (:meth:`of`), one row per portal in map order."""
+
+    i: np.ndarray  #: (P,) int, the first polytope
+    j: np.ndarray  #: (P,) int, the second polytope
+    edge_i: np.ndarray  #: (P,) int, the edge of ``i`` that holds the segment
+    edge_j: np.ndarray  #: (P,) int, the edge of ``j``
+    a: np.ndarray  #: (P, 2) first end point
+    b: np.ndarray  #: (P, 2) second end point
+
+    @classmethod
+    def of(cls, portals) -> "PortalArrays":
+        """The arrays of a list of :class:`~polytope_planner.maps.polytope_map.Portal`."""
+        n = len(portals)
+        fields = operator.attrgetter("i", "j", "edge_i", "edge_j")
+        ints = np.fromiter(chain.from_iterable(map(fields, portals)), np.int64, 4 * n)
+        ints = ints.reshape(n, 4)
+        if n:
+            a = np.concatenate(list(map(_A, portals))).astype(float).reshape(n, 2)
+            b = np.concatenate(list(map(_B, portals))).astype(float).reshape(n, 2)
+        else:
+            a = b = np.zeros((0, 2))
+        return cls(ints[:, 0], ints[:, 1], ints[:, 2], ints[:, 3], a, b)
+
+
+class SubEdges(NamedTuple):
+    """The part of the mesh that each polytope determines alone, from its vertices and the
+    portal sides on its edges (:func:`sub_edges`): the sub-edges in global order (polytope,
+    edge, position along the edge)."""
+
+    first: np.ndarray  #: (n + 1,) sub-edges of polytope k are first[k]:first[k + 1]
+    x: np.ndarray  #: (S,) first point of each sub-edge (m)
+    y: np.ndarray
+    side: np.ndarray  #: (S,) portal side (2 portal + 0 for i, + 1 for j) on it, else -1
+    angle: np.ndarray  #: (S,) interior angle of the polytope at the first point (rad)
+
+
+class PolygonView(NamedTuple):
+    """The sub-edges of one polytope (:meth:`NavigationMesh.polygon`), as tuples."""
+
+    xs: Tuple[float, ...]
+    ys: Tuple[float, ...]
+    vertex_ids: Tuple[int, ...]
+    neighbours: Tuple[int, ...]
+    portal_ids: Tuple[int, ...]
+    twins: Tuple[int, ...]
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -29,189 +89,524 @@ class NavigationMesh:
     """Sub-edges, shared vertices, corners and portal adjacency of a polytope map
     (:meth:`build`).
 
-    Per polytope ``k`` (tuples, one entry per sub-edge in counter-clockwise order; sub-edge
-    ``s`` runs from point ``s`` to point ``s + 1``):
+    The sub-edges of all polytopes are stored flat: those of polytope ``k`` are the entries
+    ``first[k]:first[k + 1]`` of the tuples below, in counter-clockwise order (sub-edge ``s``
+    of ``k`` runs from its point ``s`` to point ``s + 1``, cyclically):
 
-    - ``xs[k]``, ``ys[k]``: the coordinates of the sub-edges' first points (m);
-    - ``vertex_ids[k]``: the shared vertex id of those points (``corner[id]`` tells whether a
+    - ``xs``, ``ys``: the coordinates of the sub-edges' first points (m);
+    - ``vertex_ids``: the shared vertex id of those points (``corner[id]`` tells whether a
       path may turn there);
-    - ``neighbours[k]``: the polytope across the sub-edge, -1 for a wall;
-    - ``portal_ids[k]``: the index of its portal in ``pmap.portals``, -1 for a wall;
-    - ``twins[k]``: the index of the same sub-edge in the neighbour's lists, -1 for a wall;
-    - ``exits[k]``: the number of sub-edges of ``k`` that lead to a neighbour.
+    - ``neighbours``: the polytope across the sub-edge, -1 for a wall;
+    - ``portal_ids``: the index of its portal in ``pmap.portals``, -1 for a wall;
+    - ``twins``: the index of the same sub-edge among the neighbour's sub-edges (0 for the
+      neighbour's first one), -1 for a wall;
 
-    For the midpoint rule: ``portal_midpoints`` (P, 2) and ``poly_portals[k]``, the
-    ``(portal index, neighbour)`` pairs of polytope ``k``.
+    and per polytope ``exits[k]``, the number of its sub-edges that lead to a neighbour.
 
-    Frozen, made of tuples and a read-only array, so one mesh may serve several threads.
+    For the midpoint rule: ``portal_midpoints`` (P, 2) and, flat in the same way with the
+    offsets ``poly_portal_first``, the portals ``poly_portal_ids`` of each polytope in map
+    order with the neighbour ``poly_portal_nbrs`` across each.
+
+    Frozen, made of tuples and read-only arrays, so one mesh may serve several threads.
+    :meth:`updated` makes the mesh of an updated map from this one.
     """
 
     n: int
-    xs: Tuple[Tuple[float, ...], ...]
-    ys: Tuple[Tuple[float, ...], ...]
-    vertex_ids: Tuple[Tuple[int, ...], ...]
-    neighbours: Tuple[Tuple[int, ...], ...]
-    portal_ids: Tuple[Tuple[int, ...], ...]
-    twins: Tuple[Tuple[int, ...], ...]
+    first: Tuple[int, ...]
+    xs: Tuple[float, ...]
+    ys: Tuple[float, ...]
+    vertex_ids: Tuple[int, ...]
+    neighbours: Tuple[int, ...]
+    portal_ids: Tuple[int, ...]
+    twins: Tuple[int, ...]
     exits: Tuple[int, ...]
     corner: Tuple[bool, ...]
     n_vertices: int
     portal_midpoints: np.ndarray
-    poly_portals: Tuple[Tuple[Tuple[int, int], ...], ...]
+    poly_portal_first: Tuple[int, ...]
+    poly_portal_ids: Tuple[int, ...]
+    poly_portal_nbrs: Tuple[int, ...]
+
+    arrays: SubEdges  #: the per-polytope part as arrays (read-only), which updates copy
+    portal_arrays: PortalArrays  #: the map's portals as arrays (read-only)
 
     @classmethod
     def build(cls, pmap: PolytopeMap) -> "NavigationMesh":
         """The mesh of ``pmap`` (which may be empty; it is not modified)."""
-        n = len(pmap.polytopes)
-        on_edge = _portals_on_edges(pmap)
-        vertex_of: Dict[Tuple[int, int], int] = {}
-        angle_sum: List[float] = []
-        sub_of_portal: Dict[Tuple[int, int], int] = {}
-        xs, ys, vids, nbrs, pids = [], [], [], [], []
-        for k, poly in enumerate(pmap.polytopes):
-            x, y, nb, pi = _split_edges(k, poly.vertices, on_edge[k], sub_of_portal)
-            xs.append(x)
-            ys.append(y)
-            nbrs.append(nb)
-            pids.append(pi)
-            vids.append(_vertex_ids(x, y, vertex_of, angle_sum))
-        twins, exits = _twins(nbrs, pids, sub_of_portal)
-        mid = np.array([p.midpoint for p in pmap.portals], dtype=float).reshape(-1, 2)
-        mid.flags.writeable = False
-        poly_portals: List[List[Tuple[int, int]]] = [[] for _ in range(n)]
-        for pi, p in enumerate(pmap.portals):
-            poly_portals[p.i].append((pi, p.j))
-            poly_portals[p.j].append((pi, p.i))
+        polys = pmap.polytopes
+        counts = np.array([len(p.vertices) for p in polys], dtype=np.int64)
+        verts = np.concatenate([p.vertices for p in polys]) if polys else np.zeros((0, 2))
+        offsets = np.zeros(len(polys) + 1, dtype=np.int64)
+        np.cumsum(counts, out=offsets[1:])
+        verts = verts.astype(float).reshape(-1, 2)
+        return cls.from_arrays(verts, offsets, PortalArrays.of(pmap.portals))
+
+    @classmethod
+    def from_locator(cls, locator, portals: PortalArrays) -> "NavigationMesh":
+        """The mesh of the polytopes stacked in ``locator`` (a
+        :class:`~polytope_planner.sequence.locate.PointLocator`) and of ``portals``."""
+        return cls.from_arrays(locator.edge_a, locator.offsets, portals)
+
+    @classmethod
+    def from_arrays(
+        cls, verts: np.ndarray, offsets: np.ndarray, portals: PortalArrays
+    ) -> "NavigationMesh":
+        """The mesh of the polytopes whose ccw vertices are ``verts[offsets[k]:offsets[k +
+        1]]`` and of ``portals``."""
+        poly, edge, _, _ = _sides(portals)
+        ids = np.arange(len(poly), dtype=np.int64)
+        pa, pb = np.repeat(portals.a, 2, axis=0), np.repeat(portals.b, 2, axis=0)
+        return cls._assemble(sub_edges(verts, offsets, poly, edge, ids, pa, pb), portals)
+
+    def updated(self, reuse, locator, portals: PortalArrays) -> "NavigationMesh":
+        """The mesh of ``reuse.pmap`` (a :class:`~polytope_planner.maps.reuse.Reuse` of this
+        mesh's map), given the new map's ``locator`` and ``portals``.
+
+        A kept polytope whose portals are the same as before (same neighbours, edges and end
+        points) keeps its sub-edges, copied from this mesh; the others (the changed
+        polytopes and the kept ones next to a change) are cut again. Twins, walls, shared
+        vertices and corners are then linked over the whole new map, as :meth:`build` does,
+        so the result equals the mesh built from scratch. This mesh is not modified.
+        """
+        n = len(locator.offsets) - 1
+        dirty, side_map = _portal_changes(reuse, self.portal_arrays, portals, n)
+        redo = np.flatnonzero(dirty)
+        # -- the polytopes to cut again, as a small stacked map of their own
+        counts = np.diff(locator.offsets)[redo]
+        local_off = np.zeros(len(redo) + 1, dtype=np.int64)
+        np.cumsum(counts, out=local_off[1:])
+        pos = np.arange(int(local_off[-1]), dtype=np.int64) - np.repeat(local_off[:-1], counts)
+        verts = locator.edge_a[np.repeat(locator.offsets[redo], counts) + pos]
+        local = np.full(n, -1, dtype=np.int64)
+        local[redo] = np.arange(len(redo), dtype=np.int64)
+        poly, edge, _, _ = _sides(portals)
+        mine = np.flatnonzero(dirty[poly]) if len(poly) else np.zeros(0, dtype=np.int64)
+        pa = np.repeat(portals.a, 2, axis=0)[mine]
+        pb = np.repeat(portals.b, 2, axis=0)[mine]
+        fresh = sub_edges(verts, local_off, local[poly[mine]], edge[mine], mine, pa, pb)
+        # -- every polytope's sub-edges: copied (kept, same portals) or cut again
+        old = self.arrays
+        source = np.where(dirty, -1 - local, reuse.source)
+        sub_counts = np.where(
+            dirty,
+            np.diff(fresh.first)[np.maximum(local, 0)] if len(redo) else 0,
+            np.diff(old.first)[np.maximum(reuse.source, 0)] if self.n else 0,
+        ).astype(np.int64)
+
+        gather = RowGather(source, old.first, fresh.first, sub_counts)
+        rows = gather.take
+        old_side = np.full(len(old.side), -1, dtype=np.int64)
+        has = old.side >= 0
+        old_side[has] = side_map[old.side[has]]
+        arrays = SubEdges(
+            np.cumsum(np.concatenate([[0], sub_counts])).astype(np.int64),
+            rows(old.x, fresh.x),
+            rows(old.y, fresh.y),
+            rows(old_side, fresh.side),
+            rows(old.angle, fresh.angle),
+        )
+        xs = gather.take_tuple(self.xs, arrays.x)
+        ys = gather.take_tuple(self.ys, arrays.y)
+        return self._assemble(arrays, portals, xs, ys)
+
+    @classmethod
+    def _assemble(cls, arr: SubEdges, portals: PortalArrays, xs=None, ys=None) -> "NavigationMesh":
+        """The mesh from its per-polytope part: twins, walls, exits, shared vertices,
+        corners and the midpoint rule's portal lists, as tuples (``xs`` and ``ys``, those of
+        ``arr.x`` and ``arr.y``, when the caller has them)."""
+        n = len(arr.first) - 1
+        neighbour, portal, twin, exits = _link(arr, portals, n)
+        vertex_id, n_vertices = _vertex_ids(arr.x, arr.y)
+        angle_sum = np.bincount(vertex_id, weights=arr.angle, minlength=n_vertices)
+        corner = angle_sum < 2.0 * math.pi - _FULL_TURN_EPS
+        side_poly, _, side_nbr, side_pid = _sides(portals)
+        order = np.argsort(side_poly, kind="stable")
+        pp_first = np.searchsorted(side_poly[order], np.arange(n + 1), side="left")
+        mid = 0.5 * (portals.a + portals.b)
+        for a in tuple(arr) + tuple(portals) + (mid,):
+            a.flags.writeable = False
         return cls(
             n=n,
-            xs=_tuples(xs),
-            ys=_tuples(ys),
-            vertex_ids=_tuples(vids),
-            neighbours=_tuples(nbrs),
-            portal_ids=_tuples(pids),
-            twins=_tuples(twins),
-            exits=tuple(exits),
-            corner=tuple(s < 2.0 * math.pi - _FULL_TURN_EPS for s in angle_sum),
-            n_vertices=len(angle_sum),
+            first=tuple(arr.first.tolist()),
+            xs=tuple(arr.x.tolist()) if xs is None else xs,
+            ys=tuple(arr.y.tolist()) if ys is None else ys,
+            vertex_ids=tuple(vertex_id.tolist()),
+            neighbours=tuple(neighbour.tolist()),
+            portal_ids=tuple(portal.tolist()),
+            twins=tuple(twin.tolist()),
+            exits=tuple(exits.tolist()),
+            corner=tuple(corner.tolist()),
+            n_vertices=n_vertices,
             portal_midpoints=mid,
-            poly_portals=_tuples(poly_portals),
+            poly_portal_first=tuple(pp_first.tolist()),
+            poly_portal_ids=tuple(side_pid[order].tolist()),
+            poly_portal_nbrs=tuple(side_nbr[order].tolist()),
+            arrays=arr,
+            portal_arrays=portals,
         )
 
+    def polygon(self, k: int) -> PolygonView:
+        """The sub-edges of polytope ``k`` as per-polytope tuples (indices ``0..m-1``)."""
+        lo, hi = self.first[k], self.first[k + 1]
+        return PolygonView(
+            self.xs[lo:hi],
+            self.ys[lo:hi],
+            self.vertex_ids[lo:hi],
+            self.neighbours[lo:hi],
+            self.portal_ids[lo:hi],
+            self.twins[lo:hi],
+        )
 
-def _tuples(lists) -> tuple:
-    return tuple(tuple(x) for x in lists)
-
-
-def _portals_on_edges(pmap: PolytopeMap) -> List[Dict[int, list]]:
-    """Per polytope: edge index -> ``[(portal index, neighbour, a, b), ...]`` on that edge."""
-    on_edge: List[Dict[int, list]] = [dict() for _ in range(len(pmap.polytopes))]
-    for pi, p in enumerate(pmap.portals):
-        for k, e, nb in ((p.i, p.edge_i, p.j), (p.j, p.edge_j, p.i)):
-            on_edge[k].setdefault(int(e), []).append((pi, nb, p.a, p.b))
-    return on_edge
-
-
-def _edge_cuts(a: np.ndarray, d: np.ndarray, portals) -> Tuple[List[float], list]:
-    """Parameters ``t`` in [0, 1] where the edge ``a + t d`` is cut (snapped within
-    ``_SNAP``), and the ``(t0, t1, portal, neighbour)`` spans of its portals."""
-    length = float(math.hypot(d[0], d[1]))
-    l2 = length * length if length > 0 else 1.0
-    snap = _SNAP / length if length > 0 else 0.0
-    spans = []
-    cuts = [0.0, 1.0]
-    for pi, nb, pa, pb in portals:
-        ta = float(np.dot(pa - a, d)) / l2
-        tb = float(np.dot(pb - a, d)) / l2
-        t0, t1 = (ta, tb) if ta <= tb else (tb, ta)
-        t0 = min(max(t0, 0.0), 1.0)
-        t1 = min(max(t1, 0.0), 1.0)
-        spans.append((t0, t1, pi, nb))
-        cuts.extend((t0, t1))
-    cuts.sort()
-    ts = [cuts[0]]
-    for t in cuts[1:]:
-        if t - ts[-1] > snap:
-            ts.append(t)
-    ts[-1] = 1.0
-    if len(ts) < 2:
-        ts = [0.0, 1.0]
-    return ts, spans
+    def poly_portals(self, k: int) -> Tuple[Tuple[int, int], ...]:
+        """The ``(portal index, neighbour)`` pairs of polytope ``k``, in map order."""
+        lo, hi = self.poly_portal_first[k], self.poly_portal_first[k + 1]
+        return tuple(zip(self.poly_portal_ids[lo:hi], self.poly_portal_nbrs[lo:hi]))
 
 
-def _split_edges(k: int, v: np.ndarray, on_edge: Dict[int, list], sub_of_portal: Dict):
-    """The sub-edges of polytope ``k`` (vertices ``v``, ccw): first points, neighbours and
-    portal indices; records ``sub_of_portal[(k, portal)] = sub-edge index``."""
-    m = len(v)
-    xs: List[float] = []
-    ys: List[float] = []
-    nbrs: List[int] = []
-    pids: List[int] = []
-    for e in range(m):
-        a = v[e]
-        d = v[(e + 1) % m] - a
-        ts, spans = _edge_cuts(a, d, on_edge.get(e, ()))
-        for s in range(len(ts) - 1):
-            t = ts[s]
-            if s == 0:
-                x, y = float(a[0]), float(a[1])
+# ----------------------------------------------------------------------------- arrays
+class RowGather:
+    """Where the stacked rows of each polytope of a new map come from: new polytope ``k``
+    takes the rows ``old_off[s]:old_off[s + 1]`` of an old stacked array for
+    ``s = source[k] >= 0``, else those of polytope ``-1 - s`` of a fresh one (row offsets
+    ``fresh_off``); ``counts[k]`` is its number of rows. Built once, applied to every stacked
+    array of the same polytopes (:meth:`take`, :meth:`take_tuple`).
+
+    Polytopes that follow each other in both maps make one run of rows, copied as a slice;
+    when the rows come in many short runs they are gathered by index instead.
+    """
+
+    #: at most this many runs (and at most one per this many rows) are copied as slices
+    MAX_RUNS, ROWS_PER_RUN = 512, 16
+
+    def __init__(self, source, old_off, fresh_off, counts):
+        self.offsets = np.zeros(len(counts) + 1, dtype=np.int64)
+        np.cumsum(counts, out=self.offsets[1:])
+        self._parts = []  # per part: (runs or None, dest rows, source rows)
+        for mask, off, s in ((source >= 0, old_off, source), (source < 0, fresh_off, -1 - source)):
+            ks = np.flatnonzero(mask & (counts > 0))
+            c = counts[ks]
+            d0, s0 = self.offsets[ks], off[s[ks]]
+            # a run goes on while both the destination and the source rows are contiguous
+            cont = (d0[1:] == d0[:-1] + c[:-1]) & (s0[1:] == s0[:-1] + c[:-1])
+            starts = np.concatenate([[0], np.flatnonzero(~cont) + 1]).astype(np.int64)
+            if len(ks) and len(starts) <= min(self.MAX_RUNS, len(ks) // self.ROWS_PER_RUN + 1):
+                ends = np.concatenate([starts[1:], [len(ks)]]) - 1
+                runs = list(
+                    zip(
+                        d0[starts].tolist(),
+                        (d0[ends] + c[ends]).tolist(),
+                        s0[starts].tolist(),
+                    )
+                )
+                self._parts.append((runs, None, None))
             else:
-                x, y = float(a[0] + t * d[0]), float(a[1] + t * d[1])
-            xs.append(x)
-            ys.append(y)
-            tm = 0.5 * (ts[s] + ts[s + 1])
-            nb_here, pi_here = -1, -1
-            for t0, t1, pi, nb in spans:
-                if t0 < tm < t1:
-                    nb_here, pi_here = int(nb), int(pi)
-                    break
-            if pi_here >= 0:
-                sub_of_portal[(k, pi_here)] = len(nbrs)
-            nbrs.append(nb_here)
-            pids.append(pi_here)
-    return xs, ys, nbrs, pids
+                pos = np.arange(int(c.sum()), dtype=np.int64) - np.repeat(np.cumsum(c) - c, c)
+                self._parts.append((None, np.repeat(d0, c) + pos, np.repeat(s0, c) + pos))
+
+    def take(self, old: np.ndarray, fresh: np.ndarray) -> np.ndarray:
+        """The new stacked array from the ``old`` and ``fresh`` ones."""
+        out = np.empty((int(self.offsets[-1]),) + old.shape[1:], dtype=old.dtype)
+        for (runs, dest, src), rows in zip(self._parts, (old, fresh)):
+            if runs is not None:
+                for d0, d1, s0 in runs:
+                    out[d0:d1] = rows[s0 : s0 + d1 - d0]
+            elif len(dest):
+                out[dest] = rows[src]
+        return out
+
+    def take_tuple(self, old: tuple, new: np.ndarray) -> tuple:
+        """``tuple(new.tolist())`` for ``new``, the result of :meth:`take` of an old array
+        whose values ``old`` holds as a tuple: the runs copied from the old array are sliced
+        from ``old``, which saves making new Python objects for them."""
+        runs = self._parts[0][0]
+        if runs is None or len(old) == 0:
+            return tuple(new.tolist())
+        pieces = [(d0, old[s0 : s0 + d1 - d0]) for d0, d1, s0 in runs]
+        fresh_runs, dest, _ = self._parts[1]
+        if fresh_runs is not None:
+            pieces += [(d0, tuple(new[d0:d1].tolist())) for d0, d1, _ in fresh_runs]
+        elif len(dest):
+            breaks = np.flatnonzero(np.diff(dest) != 1) + 1
+            for chunk in np.split(dest, breaks):
+                pieces.append((int(chunk[0]), tuple(new[chunk[0] : chunk[-1] + 1].tolist())))
+        pieces.sort(key=lambda piece: piece[0])
+        out: list = []
+        for _, piece in pieces:
+            out.extend(piece)
+        return tuple(out)
 
 
-def _vertex_ids(xs: List[float], ys: List[float], vertex_of: Dict, angle_sum: List[float]):
-    """Shared ids of the points ``(xs, ys)`` of one ccw convex polygon; adds each point's
-    interior angle to ``angle_sum[id]`` (new ids are appended)."""
-    mm = len(xs)
-    vids = []
-    for r in range(mm):
-        key = (int(round(xs[r] / _SNAP)), int(round(ys[r] / _SNAP)))
-        vid = vertex_of.get(key)
-        if vid is None:
-            vid = len(angle_sum)
-            vertex_of[key] = vid
-            angle_sum.append(0.0)
-        vids.append(vid)
-        px, py = xs[r - 1] - xs[r], ys[r - 1] - ys[r]
-        qx, qy = xs[(r + 1) % mm] - xs[r], ys[(r + 1) % mm] - ys[r]
-        # interior angle of a ccw convex polygon at r: angle from (next - v) to (prev - v)
-        ang = math.atan2(qx * py - qy * px, qx * px + qy * py)
-        if ang < 0.0:
-            ang += 2.0 * math.pi
-        angle_sum[vid] += ang
-    return vids
+def _sides(portals: PortalArrays):
+    """``(polytope, edge, neighbour, portal)`` of each portal side, side ``2 p + 0`` being
+    portal ``p`` seen from ``i`` and ``2 p + 1`` from ``j``."""
+    poly = np.stack([portals.i, portals.j], axis=1).reshape(-1)
+    edge = np.stack([portals.edge_i, portals.edge_j], axis=1).reshape(-1)
+    nbr = np.stack([portals.j, portals.i], axis=1).reshape(-1)
+    pid = np.repeat(np.arange(len(portals.i), dtype=np.int64), 2)
+    return poly, edge, nbr, pid
 
 
-def _twins(nbrs: List[List[int]], pids: List[List[int]], sub_of_portal: Dict):
-    """``(twins, exits)``; a portal sub-edge whose neighbour lost it while snapping becomes a
-    wall (its entries in ``nbrs`` and ``pids`` are set to -1)."""
-    twins: List[List[int]] = []
-    exits: List[int] = []
-    for k in range(len(nbrs)):
-        tw = []
-        ex = 0
-        for nb, pi in zip(nbrs[k], pids[k]):
-            t = sub_of_portal.get((nb, pi), -1) if nb >= 0 else -1
-            tw.append(t)
-            if t >= 0:
-                ex += 1
-        twins.append(tw)
-        exits.append(ex)
-    for k in range(len(nbrs)):
-        for s, t in enumerate(twins[k]):
-            if t < 0:
-                nbrs[k][s] = -1
-                pids[k][s] = -1
-    return twins, exits
+def sub_edges(verts, offsets, side_poly, side_edge, side_id, pa, pb) -> SubEdges:
+    """The sub-edges of the polytopes ``verts[offsets[k]:offsets[k + 1]]`` (ccw) cut by the
+    portal sides ``side_id`` (ascending), side ``r`` lying on edge ``side_edge[r]`` of
+    polytope ``side_poly[r]`` from ``pa[r]`` to ``pb[r]``.
+
+    Each side cuts its edge at the parameters of its end points; cuts closer than ``_SNAP``
+    along an edge merge (:func:`_cuts`); each piece takes the first side (lowest id) on its
+    edge whose span holds its middle. A side on an edge the polytope does not have is
+    ignored. An edge with no side, or with one side over all of it (within ``_SNAP``), is
+    one piece without going through those steps (they give the same).
+    """
+    n = len(offsets) - 1
+    counts = np.diff(offsets)
+    n_edges = int(offsets[-1])
+    owner = np.repeat(np.arange(n, dtype=np.int64), counts)
+    nxt = np.arange(n_edges, dtype=np.int64) + 1
+    last = nxt == offsets[1:][owner]
+    nxt[last] = offsets[:-1][owner[last]]
+    d = verts[nxt] - verts
+
+    # -- the spans of the sides along their edges
+    ok = np.flatnonzero((side_edge >= 0) & (side_edge < counts[side_poly]))
+    row = offsets[side_poly[ok]] + side_edge[ok]
+    a, dd = verts[row], d[row]
+    ln = np.hypot(dd[:, 0], dd[:, 1])
+    l2 = np.where(ln > 0, ln * ln, 1.0)
+    ta = ((pa[ok, 0] - a[:, 0]) * dd[:, 0] + (pa[ok, 1] - a[:, 1]) * dd[:, 1]) / l2
+    tb = ((pb[ok, 0] - a[:, 0]) * dd[:, 0] + (pb[ok, 1] - a[:, 1]) * dd[:, 1]) / l2
+    t0 = np.clip(np.minimum(ta, tb), 0.0, 1.0)
+    t1 = np.clip(np.maximum(ta, tb), 0.0, 1.0)
+
+    # -- an edge without a span, or with one span over all of it (as in an edge-to-edge
+    #    partition), is one sub-edge; the other edges are cut by the general rule
+    sr = np.where(ln > 0, _SNAP / np.where(ln > 0, ln, 1.0), 0.0)
+    whole = (np.bincount(row, minlength=n_edges)[row] == 1) & (t0 <= sr) & (t1 >= 1.0 - sr)
+    whole &= sr < 0.25
+    part = np.flatnonzero(~whole)
+    if len(part) == 0:  # every edge is one sub-edge: the points are the vertices
+        side = np.full(n_edges, -1, dtype=np.int64)
+        side[row] = side_id[ok]
+        first = offsets.astype(np.int64)
+        x, y = verts[:, 0].copy(), verts[:, 1].copy()
+        prev = np.empty(n_edges, dtype=np.int64)
+        prev[nxt] = np.arange(n_edges, dtype=np.int64)
+        px, py = -d[prev, 0], -d[prev, 1]
+        qx, qy = d[:, 0], d[:, 1]
+    else:
+        first, x, y, side = _split(verts, d, owner, n, row, t0, t1, whole, side_id[ok])
+        n_sub = len(x)
+        sub_poly = np.repeat(np.arange(n, dtype=np.int64), np.diff(first))
+        idx = np.arange(n_sub, dtype=np.int64)
+        lo, hi = first[:-1][sub_poly], first[1:][sub_poly] - 1
+        prev = np.where(idx == lo, hi, idx - 1)
+        nx = np.where(idx == hi, lo, idx + 1)
+        px, py = x[prev] - x, y[prev] - y
+        qx, qy = x[nx] - x, y[nx] - y
+    # -- interior angle at each first point: from (next - v) to (prev - v), ccw
+    ang = np.arctan2(qx * py - qy * px, qx * px + qy * py)
+    ang = np.where(ang < 0.0, ang + 2.0 * math.pi, ang)
+    return SubEdges(first, x, y, side, ang)
+
+
+def _split(verts, d, owner, n, row, t0, t1, whole, span_side):
+    """``(first, x, y, side)`` of the sub-edges when some edges are cut: the edges with a
+    ``whole`` span or none are one sub-edge, the others are cut by :func:`_cut_edges`."""
+    n_edges = len(verts)
+    length = np.hypot(d[:, 0], d[:, 1])
+    snap = np.where(length > 0, _SNAP / np.where(length > 0, length, 1.0), 0.0)
+    part = np.flatnonzero(~whole)
+    cut = np.zeros(n_edges, dtype=bool)
+    cut[row[part]] = True
+    c_edge, c_ts, c_span = _cut_edges(np.flatnonzero(cut), row[part], t0[part], t1[part], snap)
+    per_edge = np.where(cut, np.bincount(c_edge, minlength=n_edges), 1)
+    edge_first = np.zeros(n_edges + 1, dtype=np.int64)
+    np.cumsum(per_edge, out=edge_first[1:])
+    n_sub = int(edge_first[-1])
+    sub_edge = np.repeat(np.arange(n_edges, dtype=np.int64), per_edge)
+    ts = np.zeros(n_sub)
+    side = np.full(n_sub, -1, dtype=np.int64)
+    w = np.flatnonzero(whole)
+    side[edge_first[row[w]]] = span_side[w]
+    dest = edge_first[c_edge] + np.arange(len(c_edge)) - np.searchsorted(c_edge, c_edge)
+    ts[dest] = c_ts
+    hit = c_span >= 0
+    side[dest[hit]] = span_side[part[c_span[hit]]]
+    sub_poly = owner[sub_edge]
+    first = np.searchsorted(sub_poly, np.arange(n + 1), side="left").astype(np.int64)
+    e0 = verts[sub_edge]
+    ed = d[sub_edge]
+    x = np.where(ts == 0.0, e0[:, 0], e0[:, 0] + ts * ed[:, 0])
+    y = np.where(ts == 0.0, e0[:, 1], e0[:, 1] + ts * ed[:, 1])
+    return first, x, y, side
+
+
+def _link(arr: SubEdges, portals: PortalArrays, n: int):
+    """``(neighbour, portal, twin, exits)``: a portal sub-edge's twin is the last sub-edge
+    of the same portal in the neighbour; one without a twin (lost while snapping) is a wall."""
+    _, _, side_nbr, side_pid = _sides(portals)
+    n_sub = len(arr.x)
+    sub_poly = np.repeat(np.arange(n, dtype=np.int64), np.diff(arr.first))
+    local = np.arange(n_sub, dtype=np.int64) - arr.first[:-1][sub_poly]
+    last_sub = np.full(len(side_pid), -1, dtype=np.int64)
+    hs = np.flatnonzero(arr.side >= 0)
+    if len(hs):
+        by_side = arr.side[hs]
+        order = np.lexsort((hs, by_side))
+        grp_last = np.ones(len(order), dtype=bool)
+        grp_last[:-1] = by_side[order][1:] != by_side[order][:-1]
+        sel = order[grp_last]
+        last_sub[by_side[sel]] = local[hs[sel]]
+    twin = np.full(n_sub, -1, dtype=np.int64)
+    twin[hs] = last_sub[arr.side[hs] ^ 1]
+    linked = twin >= 0
+    neighbour = np.full(n_sub, -1, dtype=np.int64)
+    neighbour[linked] = side_nbr[arr.side[linked]]
+    portal = np.full(n_sub, -1, dtype=np.int64)
+    portal[linked] = side_pid[arr.side[linked]]
+    exits = np.bincount(sub_poly[linked], minlength=n).astype(np.int64)
+    return neighbour, portal, twin, exits
+
+
+def _portal_changes(reuse, old: PortalArrays, new: PortalArrays, n: int):
+    """``(dirty, side_map)``: the new polytopes whose sub-edges must be cut again (changed,
+    or kept with a portal that is not the same as before), and the new side of each old
+    portal side between two kept polytopes whose portal is unchanged (-1 otherwise)."""
+    kept, source = reuse.kept, reuse.source
+    dirty = np.zeros(n, dtype=bool)
+    dirty[reuse.changed] = True
+    side_map = np.full(2 * len(old.i), -1, dtype=np.int64)
+    oi, oj = kept[old.i], kept[old.j]
+    both_old = np.flatnonzero((oi >= 0) & (oj >= 0))
+    lost = np.flatnonzero((oi < 0) | (oj < 0))  # portals to a removed polytope
+    dirty[oi[lost][oi[lost] >= 0]] = True
+    dirty[oj[lost][oj[lost] >= 0]] = True
+    both_new = np.flatnonzero((source[new.i] >= 0) & (source[new.j] >= 0))
+    # pair keys in the new numbering; a pair named twice is treated as changed
+    ok_key = np.minimum(oi, oj)[both_old] * n + np.maximum(oi, oj)[both_old]
+    nk_key = np.minimum(new.i, new.j)[both_new] * n + np.maximum(new.i, new.j)[both_new]
+    order = np.argsort(ok_key, kind="stable")
+    sk = ok_key[order]
+    dup = np.zeros(len(sk), dtype=bool)
+    dup[1:] = sk[1:] == sk[:-1]
+    dup[:-1] |= dup[1:]
+    pos = np.minimum(np.searchsorted(sk, nk_key), max(len(sk) - 1, 0))
+    found = (sk[pos] == nk_key) & ~dup[pos] if len(sk) else np.zeros(len(nk_key), dtype=bool)
+    q = both_old[order[pos]] if len(sk) else np.zeros(len(nk_key), dtype=np.int64)
+    p = both_new
+    # the old side seen from the new portal's i: 0 if it is the old portal's i
+    flip = oi[q] != new.i[p]
+    same_edges = np.where(
+        flip,
+        (old.edge_j[q] == new.edge_i[p]) & (old.edge_i[q] == new.edge_j[p]),
+        (old.edge_i[q] == new.edge_i[p]) & (old.edge_j[q] == new.edge_j[p]),
+    )
+    same_ab = np.all(old.a[q] == new.a[p], axis=1) & np.all(old.b[q] == new.b[p], axis=1)
+    same_ba = np.all(old.a[q] == new.b[p], axis=1) & np.all(old.b[q] == new.a[p], axis=1)
+    match = found & same_edges & (same_ab | same_ba)
+    side_map[2 * q[match] + flip[match]] = 2 * p[match]
+    side_map[2 * q[match] + 1 - flip[match]] = 2 * p[match] + 1
+    # every portal of a kept polytope must have matched, from both maps' side
+    unmatched_new = np.concatenate(
+        [np.flatnonzero((source[new.i] < 0) | (source[new.j] < 0)), p[~match]]
+    )
+    dirty[new.i[unmatched_new]] = True
+    dirty[new.j[unmatched_new]] = True
+    seen = np.zeros(len(old.i), dtype=bool)
+    seen[q[match]] = True
+    stale = both_old[~seen[both_old]]
+    dirty[oi[stale]] = True
+    dirty[oj[stale]] = True
+    return dirty, side_map
+
+
+def _cut_edges(edges, row, t0, t1, snap):
+    """``(edge, t, span)`` of the sub-edges of ``edges`` (sorted, each with a span; span
+    ``r`` on edge ``row[r]`` from ``t0[r]`` to ``t1[r]``), sorted by edge then ``t``: ``t``
+    where each starts and ``span`` the first span holding its middle (-1: none)."""
+    cut_edge, cut_t = _cuts(edges, row, t0, t1, snap)
+    is_last = np.ones(len(cut_edge), dtype=bool)
+    is_last[:-1] = cut_edge[1:] != cut_edge[:-1]
+    sub = np.flatnonzero(~is_last)  # every cut but an edge's last starts a sub-edge
+    sub_edge, ts, te = cut_edge[sub], cut_t[sub], cut_t[sub + 1]
+    return sub_edge, ts, _sub_edge_spans(sub_edge, 0.5 * (ts + te), row, t0, t1)
+
+
+def _cuts(edges, row, t0, t1, snap):
+    """``(edge, t)`` of the kept cuts of ``edges``, sorted by edge then ``t``: per edge 0, 1
+    and the spans' ends, a cut dropped when it is within ``snap[edge]`` of the last kept
+    one, the last kept one moved to 1 (an edge left with one cut gets 0 and 1)."""
+    ce = np.concatenate([edges, edges, row, row]).astype(np.int64)
+    ct = np.concatenate([np.zeros(len(edges)), np.ones(len(edges)), t0, t1])
+    order = np.lexsort((ct, ce))
+    ce, ct = ce[order], ct[order]
+    start = np.ones(len(ce), dtype=bool)
+    start[1:] = ce[1:] != ce[:-1]
+    gap = np.zeros(len(ce))
+    gap[1:] = ct[1:] - ct[:-1]
+    drop = ~start & (gap <= snap[ce])
+    keep = ~drop
+    # where two cuts in a row are dropped, "the last kept one" is not the previous cut:
+    # those (rare) edges are merged one cut at a time
+    runs = drop[1:] & drop[:-1]
+    if runs.any():
+        for e in np.unique(ce[1:][runs]).tolist():
+            rows = np.flatnonzero(ce == e)
+            kept_t = ct[rows[0]]
+            for r in rows[1:].tolist():
+                keep[r] = ct[r] - kept_t > snap[e]
+                if keep[r]:
+                    kept_t = ct[r]
+    ce, ct = ce[keep], ct[keep]
+    # an edge left with one cut (shorter than _SNAP) keeps 0 and 1
+    single = np.bincount(ce)[ce] == 1 if len(ce) else np.zeros(0, dtype=bool)
+    ce = np.concatenate([ce, ce[single]])
+    ct = np.concatenate([ct, np.ones(int(single.sum()))])
+    order = np.lexsort((ct, ce))
+    ce, ct = ce[order], ct[order]
+    end = np.ones(len(ce), dtype=bool)
+    end[:-1] = ce[1:] != ce[:-1]
+    ct[end] = 1.0
+    return ce, ct
+
+
+def _sub_edge_spans(sub_edge, tm, row, t0, t1) -> np.ndarray:
+    """Per sub-edge (``sub_edge`` sorted), the first span (index into ``row``, the spans'
+    edges) on its edge with ``t0 < tm < t1``, else -1."""
+    out = np.full(len(sub_edge), -1, dtype=np.int64)
+    if len(row) == 0:
+        return out
+    lo = np.searchsorted(sub_edge, row, side="left")
+    hi = np.searchsorted(sub_edge, row, side="right")
+    reps = hi - lo
+    span = np.repeat(np.arange(len(row), dtype=np.int64), reps)
+    s = np.repeat(lo - (np.cumsum(reps) - reps), reps) + np.arange(len(span), dtype=np.int64)
+    hit = (t0[span] < tm[s]) & (tm[s] < t1[span])
+    span, s = span[hit], s[hit]
+    order = np.lexsort((span, s))  # per sub-edge, the lowest span first
+    span, s = span[order], s[order]
+    firsts = np.ones(len(s), dtype=bool)
+    firsts[1:] = s[1:] != s[:-1]
+    out[s[firsts]] = span[firsts]
+    return out
+
+
+def _vertex_ids(x: np.ndarray, y: np.ndarray) -> Tuple[np.ndarray, int]:
+    """Shared ids of the points, merged on a grid of ``_SNAP`` metres (the rank of each
+    grid cell among the occupied ones, in x then y order), and their number."""
+    if len(x) == 0:
+        return np.zeros(0, dtype=np.int64), 0
+    kx = np.rint(x / _SNAP)
+    ky = np.rint(y / _SNAP)
+    x0, y0 = kx.min(), ky.min()
+    wx, wy = kx.max() - x0 + 1.0, ky.max() - y0 + 1.0
+    if wx * wy < 2.0**62:  # one exact integer key per cell
+        key = (kx - x0).astype(np.int64) * np.int64(wy) + (ky - y0).astype(np.int64)
+        cells, ids = np.unique(key, return_inverse=True)
+        return ids.reshape(-1).astype(np.int64), len(cells)
+    order = np.lexsort((ky, kx))
+    sx, sy = kx[order], ky[order]
+    new = np.ones(len(x), dtype=bool)
+    new[1:] = (sx[1:] != sx[:-1]) | (sy[1:] != sy[:-1])
+    ids = np.empty(len(x), dtype=np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return ids, int(new.sum())

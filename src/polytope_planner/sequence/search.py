@@ -24,6 +24,7 @@ between calls.
 
 import heapq
 import math
+from itertools import chain
 from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
@@ -114,9 +115,9 @@ def remove_loops(chain: Chain) -> Chain:
 #   (g, rx, ry, rv, lx, ly, qx, qy, l_at_vertex, q_at_vertex, poly, entry, parent, portal)
 # root r = (rx, ry) with vertex id rv (-1: the start) and g = |path to r|; the interval runs
 # from its right end q to its left end l as seen from r, ``*_at_vertex`` when that end is a
-# sub-edge end point; poly is the polytope the interval leads into, entry its sub-edge there,
-# parent the index of the parent node (-1 - polytope for a start node), portal the index into
-# pmap.portals the interval lies on.
+# sub-edge end point; poly is the polytope the interval leads into, entry its sub-edge there
+# (counted from poly's first sub-edge, mesh.first[poly]), parent the index of the parent node
+# (-1 - polytope for a start node), portal the index into pmap.portals the interval lies on.
 _POLY, _PARENT, _PORTAL = 10, 12, 13
 
 
@@ -144,6 +145,8 @@ def search_shortest(
     final, final_cost = -1, math.inf
     pop, push, hyp, inf = heapq.heappop, heapq.heappush, math.hypot, math.inf
     tiny, rel = _TINY, _REL_EPS
+    first, xs, ys, vs = mesh.first, mesh.xs, mesh.ys, mesh.vertex_ids
+    nbs, tws, pis = mesh.neighbours, mesh.twins, mesh.portal_ids
     while heap:
         # -- pop; stop at the goal; prune
         f, _, ni = pop(heap)
@@ -170,11 +173,10 @@ def search_shortest(
             continue
         # -- child nodes: snap near-end parameters, drop empty intervals, root turned nodes
         #    at the interval end they turn around, prune roots a cheaper path reached
-        xs, ys, vs = mesh.xs[P], mesh.ys[P], mesh.vertex_ids[P]
-        nbs, tws, pis = mesh.neighbours[P], mesh.twins[P], mesh.portal_ids[P]
-        m = len(xs)
+        o, end = first[P], first[P + 1]  # P's sub-edges in the mesh's flat tuples
+        m = end - o
         for kind, j, t0, t1 in succ:
-            j1 = j + 1 if j + 1 < m else 0
+            j1 = j + 1 if j + 1 < end else o
             ax, ay, bx, by = xs[j], ys[j], xs[j1], ys[j1]
             ex, ey = bx - ax, by - ay
             elen = hyp(ex, ey)
@@ -187,9 +189,9 @@ def search_shortest(
             if kind == 0:
                 ng, nrx, nry, nrv = g, rx, ry, rv
             elif kind == 1:
-                ng, nrx, nry, nrv = g + nq, qx, qy, vs[(e + 1) % m]
+                ng, nrx, nry, nrv = g + nq, qx, qy, vs[o + (e + 1) % m]
             else:
-                ng, nrx, nry, nrv = g + nl, lx, ly, vs[e]
+                ng, nrx, nry, nrv = g + nl, lx, ly, vs[o + e]
             if kind != 0 and nrv >= 0:
                 old = best_root.get(nrv)
                 if old is not None and old * (1.0 + rel) + rel < ng:
@@ -235,17 +237,16 @@ def _push_start_nodes(mesh, start, target, start_polys, goal_set, nodes, heap) -
     sx, sy = float(start[0]), float(start[1])
     tx, ty = target
     oeps = _ORIENT_EPS
-    exits = mesh.exits
+    exits, first, xs, ys = mesh.exits, mesh.first, mesh.xs, mesh.ys
+    nbs, tws, pis = mesh.neighbours, mesh.twins, mesh.portal_ids
     for sp in start_polys:
-        xs, ys, nbs = mesh.xs[sp], mesh.ys[sp], mesh.neighbours[sp]
-        tws, pis = mesh.twins[sp], mesh.portal_ids[sp]
-        m = len(xs)
-        for j in range(m):
+        o, end = first[sp], first[sp + 1]
+        for j in range(o, end):
             nb = nbs[j]
             # a dead end (one exit) is entered only if it holds the goal
             if nb < 0 or not (exits[nb] > 1 or nb in goal_set):
                 continue
-            j1 = j + 1 if j + 1 < m else 0
+            j1 = j + 1 if j + 1 < end else o
             ax, ay, bx, by = xs[j], ys[j], xs[j1], ys[j1]
             ex, ey = bx - ax, by - ay
             el = math.hypot(ex, ey)
@@ -268,22 +269,23 @@ def _push_start_nodes(mesh, start, target, start_polys, goal_set, nodes, heap) -
 def _edge_on_intervals(mesh, P, e, nq, nl, lv, qv, goal_set) -> list:
     """Successors when the root sees the interval edge-on: the whole of every other portal
     sub-edge of ``P``, rooted at the interval's nearer end point (if it is a corner) or at the
-    root itself (when the root is that end point)."""
-    vs, nbs, exits = mesh.vertex_ids[P], mesh.neighbours[P], mesh.exits
-    m = len(vs)
+    root itself (when the root is that end point). Sub-edges as in
+    :func:`_visible_intervals`."""
+    vs, nbs, exits = mesh.vertex_ids, mesh.neighbours, mesh.exits
+    o, end = mesh.first[P], mesh.first[P + 1]
+    m = end - o
     if nl <= _TINY or (nq > _TINY and nl <= nq):
-        kind, at_v, vtx = 2, lv, vs[e]
+        kind, at_v, vtx = 2, lv, vs[o + e]
         if nl <= _TINY:
             kind = 0  # the root is that end point
     else:
-        kind, at_v, vtx = 1, qv, vs[(e + 1) % m]
+        kind, at_v, vtx = 1, qv, vs[o + (e + 1) % m]
         if nq <= _TINY:
             kind = 0
     if kind != 0 and not (at_v and mesh.corner[vtx]):
         return []
     succ = []
-    for s in range(1, m):
-        j = (e + s) % m
+    for j in chain(range(o + e + 1, end), range(o, o + e)):
         nb = nbs[j]
         if nb >= 0 and (exits[nb] > 1 or nb in goal_set):
             succ.append((kind, j, 0.0, 1.0))
@@ -296,21 +298,24 @@ def _visible_intervals(mesh, P, e, rx, ry, lv, qv, rays, goal_set) -> list:
     between the root's rays through the interval's ends (kind 0, same root), and the parts
     beyond the right ray (kind 1, rooted at the right end) or the left ray (kind 2, rooted at
     the left end) when that end is a corner (``qv`` / ``lv``: the end is a sub-edge end
-    point). ``rays`` are the unit directions from the root to the right and the left end."""
-    xs, ys, vs, nbs = mesh.xs[P], mesh.ys[P], mesh.vertex_ids[P], mesh.neighbours[P]
+    point). ``rays`` are the unit directions from the root to the right and the left end.
+    The successors' sub-edges are indices into the mesh's flat tuples, ``e`` counts from
+    ``P``'s first sub-edge."""
+    xs, ys, vs, nbs = mesh.xs, mesh.ys, mesh.vertex_ids, mesh.neighbours
     exits = mesh.exits
-    m = len(xs)
+    o, end = mesh.first[P], mesh.first[P + 1]
+    m = end - o
     uqx, uqy, ulx, uly = rays
-    turn_r = qv and mesh.corner[vs[(e + 1) % m]]
-    turn_l = lv and mesh.corner[vs[e]]
+    turn_r = qv and mesh.corner[vs[o + (e + 1) % m]]
+    turn_l = lv and mesh.corner[vs[o + e]]
     oeps = _ORIENT_EPS
     succ = []
-    for s in range(1, m):
-        j = (e + s) % m
+    # the other sub-edges of P, from the one after e round to the one before it
+    for j in chain(range(o + e + 1, end), range(o, o + e)):
         nb = nbs[j]
         if nb < 0 or not (exits[nb] > 1 or nb in goal_set):
             continue
-        j1 = j + 1 if j + 1 < m else 0
+        j1 = j + 1 if j + 1 < end else o
         ax, ay, bx, by = xs[j], ys[j], xs[j1], ys[j1]
         # signed distances to the right ray (> 0: inside) and to the left ray (< 0: inside)
         sra = uqx * (ay - ry) - uqy * (ax - rx)
@@ -424,6 +429,7 @@ def search_midpoint(
     """The corridor of the shortest polyline start -> portal midpoints -> goal (Dijkstra over
     directed portals); ``cost`` is that polyline's length."""
     mid = mesh.portal_midpoints
+    pp_first, pp_ids, pp_nbrs = mesh.poly_portal_first, mesh.poly_portal_ids, mesh.poly_portal_nbrs
     goal_set = set(goal_polys)
     sx, sy = float(start[0]), float(start[1])
     tx, ty = float(goal[0]), float(goal[1])
@@ -432,7 +438,8 @@ def search_midpoint(
     heap: list = []
     counter = 0
     for sp in start_polys:
-        for pi, nb in mesh.poly_portals[sp]:
+        for r in range(pp_first[sp], pp_first[sp + 1]):
+            pi, nb = pp_ids[r], pp_nbrs[r]
             state = (pi, nb)
             d = math.hypot(mid[pi, 0] - sx, mid[pi, 1] - sy)
             if d < dist.get(state, math.inf):
@@ -454,7 +461,8 @@ def search_midpoint(
             tot = d + math.hypot(tx - mx, ty - my)
             if tot < best:
                 best, best_state = tot, state
-        for pj, nb in mesh.poly_portals[P]:
+        for r in range(pp_first[P], pp_first[P + 1]):
+            pj, nb = pp_ids[r], pp_nbrs[r]
             if pj == pi:
                 continue
             nd = d + math.hypot(mid[pj, 0] - mx, mid[pj, 1] - my)

@@ -1,0 +1,125 @@
+"""What a map update keeps: the checked correspondence between an old and a new polytope map.
+
+A map update (for instance from an incremental rebuild of a window of the grid) is any object
+with three attributes:
+
+``polytope_map``
+    the new :class:`~polytope_planner.maps.polytope_map.PolytopeMap` (the old map is not
+    modified);
+``kept``
+    an int array over the *old* polytopes: the index in the new map of each polytope that
+    was kept (the same :class:`~polytope_planner.maps.polytope_map.Polytope` object), -1 for
+    a polytope removed or rebuilt;
+``changed``
+    an int array of the *new* indices of the polytopes that are new or rebuilt.
+
+:func:`reuse_of` checks such an object against the old map and returns a :class:`Reuse`,
+which the per-map indexes (:meth:`polytope_planner.planner.MapIndex.updated` and the parts
+it is made of) use to copy what they know of the kept polytopes.
+
+>>> from polytope_planner.maps.polytope_map import Polytope, PolytopeMap
+>>> a = Polytope.from_vertices([[0, 0], [1, 0], [1, 1], [0, 1]])
+>>> b = Polytope.from_vertices([[1, 0], [2, 0], [2, 1], [1, 1]])
+>>> old, new = PolytopeMap([a], []), PolytopeMap([a, b], [])
+>>> class Update:  # any object with these three attributes
+...     polytope_map, kept, changed = new, [0], [1]
+>>> reuse_of(old, Update()).source.tolist()
+[0, -1]
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import InvalidParameterError
+from .polytope_map import PolytopeMap
+
+__all__ = ["Reuse", "reuse_of"]
+
+
+class Reuse(NamedTuple):
+    """A map update checked against its old map (:func:`reuse_of`)."""
+
+    old: PolytopeMap  #: the map before the update
+    pmap: PolytopeMap  #: the map after it
+    kept: np.ndarray  #: (n_old,) int, new index of each old polytope, -1 if not kept
+    changed: np.ndarray  #: (c,) int, sorted new indices of the new or rebuilt polytopes
+    source: np.ndarray  #: (n_new,) int, old index of each new polytope, -1 if changed
+
+
+def _int_vector(value, name: str) -> np.ndarray:
+    arr = np.asarray(value)
+    if arr.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    if arr.ndim != 1 or not np.issubdtype(arr.dtype, np.integer):
+        raise InvalidParameterError(
+            "update.%s must be a 1-D integer array, got %s of shape %r"
+            % (name, arr.dtype, arr.shape)
+        )
+    return arr.astype(np.int64)
+
+
+def reuse_of(old: PolytopeMap, update) -> Reuse:
+    """``update`` (see the module) checked against ``old``, the map it updates.
+
+    A :class:`Reuse` of ``old`` is returned as it is. Raises
+    :class:`~polytope_planner.errors.InvalidParameterError` when an attribute is missing,
+    ``kept`` does not have one entry per old polytope, an index is out of range or
+    repeated, the kept and changed polytopes do not make up the new map exactly once each,
+    or a kept polytope is not the old polytope object.
+    """
+    if isinstance(update, Reuse):
+        if update.old is not old:
+            raise InvalidParameterError("the update was checked against another map")
+        return update
+    try:
+        pmap, kept, changed = update.polytope_map, update.kept, update.changed
+    except AttributeError as exc:
+        raise InvalidParameterError(
+            "an update needs the attributes polytope_map, kept and changed: %s" % exc
+        ) from None
+    if not isinstance(pmap, PolytopeMap):
+        raise InvalidParameterError(
+            "update.polytope_map must be a PolytopeMap, got %s" % type(pmap).__name__
+        )
+    kept = _int_vector(kept, "kept")
+    changed = np.sort(_int_vector(changed, "changed"))
+    n_old, n_new = len(old.polytopes), len(pmap.polytopes)
+    if len(kept) != n_old:
+        raise InvalidParameterError(
+            "update.kept has %d entries, the old map %d polytopes" % (len(kept), n_old)
+        )
+    bad = (kept < -1) | (kept >= n_new)
+    if bad.any():
+        raise InvalidParameterError(
+            "update.kept holds %d, not -1 or a polytope of the new map (0..%d)"
+            % (kept[bad][0], n_new - 1)
+        )
+    bad = (changed < 0) | (changed >= n_new)
+    if bad.any():
+        raise InvalidParameterError(
+            "update.changed holds %d, not a polytope of the new map (0..%d)"
+            % (changed[bad][0], n_new - 1)
+        )
+    old_idx = np.flatnonzero(kept >= 0)
+    targets = np.concatenate([kept[old_idx], changed])
+    hits = np.bincount(targets, minlength=n_new)
+    if len(targets) != n_new or (hits != 1).any():
+        k = int(np.flatnonzero(hits != 1)[0]) if (hits != 1).any() else n_new
+        raise InvalidParameterError(
+            "new polytope %d is named %d times by update.kept and update.changed (once "
+            "each expected; %d kept + %d changed for %d polytopes)"
+            % (k, hits[k] if k < n_new else 0, len(old_idx), len(changed), n_new)
+        )
+    new_polys, old_polys = pmap.polytopes, old.polytopes
+    for i, j in zip(old_idx.tolist(), kept[old_idx].tolist()):
+        if new_polys[j] is not old_polys[i]:
+            raise InvalidParameterError(
+                "update.kept[%d] = %d, but new polytope %d is not old polytope %d (a kept "
+                "polytope keeps its Polytope object)" % (i, j, j, i)
+            )
+    source = np.full(n_new, -1, dtype=np.int64)
+    source[kept[old_idx]] = old_idx
+    for a in (kept, changed, source):
+        a.flags.writeable = False
+    return Reuse(old, pmap, kept, changed, source)
