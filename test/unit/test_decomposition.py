@@ -230,3 +230,29 @@ def test_convex_partition_of_the_cases(name):
     polys = np.array([CASES[name]], dtype=object)
     coords, pieces, part = convex_partition(polys)
     check_partition(polys, coords, pieces, part)
+
+
+@pytest.mark.parametrize("shuffle", [False, True])
+def test_t_junctions_are_split_in_as_many_passes_as_needed(shuffle):
+    """A triangle whose two edges run through vertices (a bottom and a left midpoint) is
+    split edge-to-edge: the first pass splits one edge, the next the other (looking only at
+    the triangles the first added). With the coordinates in x order the candidates of an
+    edge are a slice of them; shuffled, every vertex is a candidate."""
+    from polytope_planner.maps.decomposition import _split_t_junctions
+
+    pts = np.array([[0.0, 0.0], [0.0, 2.0], [0.0, 4.0], [2.0, 0.0], [4.0, 0.0]])
+    ring = [0, 3, 4, 2, 1]  # ccw: (0,0) (2,0) (4,0) (0,4) (0,2)
+    perm = np.random.default_rng(1).permutation(5) if shuffle else np.arange(5)
+    coords = pts[perm]
+    new_id = np.argsort(perm)  # old id -> new id
+    n = len(coords)
+    ids = new_id[ring]
+    boundary = np.sort(
+        [min(a, b) * n + max(a, b) for a, b in zip(ids.tolist(), np.roll(ids, -1).tolist())]
+    )
+    tris = np.array([new_id[[0, 4, 2]]], dtype=np.int64)  # the big triangle, edges through
+    out, owner = _split_t_junctions(coords, tris, np.zeros(1, dtype=np.int64), boundary)
+    assert (owner == 0).all()
+    poly = shapely.Polygon(pts[ring])
+    check_triangulation([poly], coords, out, owner)
+    assert len(out) == 3  # the first pass's two triangles, one of them split again

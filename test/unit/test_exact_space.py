@@ -456,3 +456,39 @@ def test_hidden_caps_change_nothing_of_the_free_space(monkeypatch):
     monkeypatch.setattr(X, "covered_caps", none)
     fine = shapely.union_all(exact_regions(grid, opts).regions)
     assert shapely.symmetric_difference(coarse, fine).area <= 1e-6 * fine.area
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_fanned_rings_enclose_their_obstacles_and_their_offsets_keep_r(seed):
+    """The fans have no end points on the edges: each ring's edge into a corner ends at the
+    fan's first vertex. The fanned obstacle still holds the original one (free rings: the
+    fanned free polygon lies in the original one) and every point of its mitre offset by r
+    is at least r from the original obstacle; the fans stay within FAN_CELLS / cos(step / 2)
+    (< 2 FAN_CELLS) of their corners."""
+    from polytope_planner.maps import exact_space as X
+    from polytope_planner.maps.cracks import crack_rings
+
+    rng = np.random.default_rng(seed)
+    cr = crack_rings(cv2_open(rng.random((60, 80)) < 0.3))
+    r, tol = 2.0, 0.04
+    fans = X._fanned(cr.rings, r, tol)
+    kw = dict(join_style="mitre", mitre_limit=X.MITRE_LIMIT)
+    for ring, fan, ccw in zip(cr.rings, fans, cr.ccw.tolist()):
+        orig = shapely.Polygon(ring)
+        if not orig.is_valid or len(ring) < 4:
+            continue
+        got = shapely.Polygon(fan)
+        assert got.is_valid
+        inner, outer = (orig, got) if ccw else (got, orig)  # obstacle left: inside a ccw ring
+        assert shapely.covers(shapely.buffer(outer, 1e-9), inner)
+        assert shapely.distance(shapely.points(fan), orig.exterior).max() < 2 * X.FAN_CELLS
+        # the mitre offset into the free space keeps r from the original ring
+        grown = shapely.buffer(got, r if ccw else -r, **kw)
+        if grown.is_empty:
+            continue
+        pts = shapely.get_coordinates(
+            shapely.line_interpolate_point(
+                shapely.boundary(grown), np.linspace(0, 1, 4000), normalized=True
+            )
+        )
+        assert shapely.distance(orig.exterior, shapely.points(pts)).min() >= r - 1e-9

@@ -60,9 +60,11 @@ def boundary_keys(parts, coords: np.ndarray) -> np.ndarray:
     rings, _ = get_rings(parts)
     xy, rid = shapely.get_coordinates(rings, return_index=True)
     n = len(coords)
-    # lexicographic search of each ring vertex among the sorted unique coordinates
-    view = np.ascontiguousarray(coords).view([("x", float), ("y", float)]).ravel()
-    q = np.ascontiguousarray(xy).view([("x", float), ("y", float)]).ravel()
+    # lexicographic search of each ring vertex among the sorted unique coordinates (a
+    # complex view sorts like rows, x first, and is searched several times faster than a
+    # structured one)
+    view = np.ascontiguousarray(coords, dtype=float).view(np.complex128).ravel()
+    q = np.ascontiguousarray(xy, dtype=float).view(np.complex128).ravel()
     ids = np.searchsorted(view, q)
     ids = np.minimum(ids, n - 1)
     found = (coords[ids] == xy).all(axis=1)

@@ -255,19 +255,31 @@ def delaunay_flips(coords: np.ndarray, tris: np.ndarray) -> np.ndarray:
     return tris
 
 
+class _LazyRows(dict):
+    """Rows of a 2-d array as lists, each converted when first asked for (the sequential
+    flips touch a few hundred of tens of thousands)."""
+
+    def __init__(self, arr: np.ndarray):
+        super().__init__()
+        self.arr = arr
+
+    def __missing__(self, k):
+        row = self.arr[k].tolist()
+        self[k] = row
+        return row
+
+
 def _sequential_flips(X, Y, weight, tris, nb, slot, seed_t, seed_i) -> None:
     """Lawson's flips one edge at a time, from the edges ``(seed_t[k], seed_i[k])`` on, with
     the same predicate as :func:`_incircle` and the same flips as :func:`delaunay_flips`
     (``tris`` is updated in place). A round of vectorised flips costs ~0.1 ms of array calls
     whatever its size; with few candidate edges left, plain Python is faster."""
-    T = tris.tolist()
-    NB = nb.tolist()
-    SL = slot.tolist()
+    T, NB, SL = _LazyRows(tris), _LazyRows(nb), _LazyRows(slot)
     Xs, Ys, Ws = X.tolist(), Y.tolist(), weight.tolist()
     tol = INCIRCLE_TOL
     stack = list(zip(seed_t.tolist(), seed_i.tolist()))
     changed = set()
-    budget = MAX_SEQUENTIAL_CHECKS_PER_TRIANGLE * len(T) + len(stack)
+    budget = MAX_SEQUENTIAL_CHECKS_PER_TRIANGLE * len(tris) + len(stack)
     while stack and budget > 0:
         budget -= 1
         t, i = stack.pop()
@@ -337,13 +349,17 @@ def _split_t_junctions(coords: np.ndarray, tris: np.ndarray, owner: np.ndarray, 
     """Split triangles whose edge runs through another vertex (ear clipping can bridge a hole
     along a line of collinear vertices); ``boundary`` holds the undirected keys
     ``min * n + max`` of the polygons' own edges. Returns the triangles, edge-to-edge, and
-    their owners."""
+    their owners. Where the coordinates are sorted by x (as :func:`triangulate`'s), each
+    edge looks only at the vertices in its x range; after the first pass only the triangles
+    a pass added are looked at (a split leaves the other edges matched)."""
     n = len(coords)
     X, Y = coords[:, 0], coords[:, 1]
+    by_x = bool(np.all(X[1:] >= X[:-1]))
+    first = 0  # the rows to look at: all, then the ones a pass added (the others stay matched)
     for _ in range(8):
-        u = tris.ravel()
-        v = tris[:, [1, 2, 0]].ravel()
-        key = np.sort(u * n + v)
+        key = np.sort(tris.ravel() * n + tris[:, [1, 2, 0]].ravel())
+        u = tris[first:].ravel()
+        v = tris[first:, [1, 2, 0]].ravel()
         rkey = v * n + u
         pos = np.minimum(np.searchsorted(key, rkey), len(key) - 1)
         lone = key[pos] != rkey
@@ -356,11 +372,20 @@ def _split_t_junctions(coords: np.ndarray, tris: np.ndarray, owner: np.ndarray, 
             a, b = int(u[e]), int(v[e])
             dx, dy = X[b] - X[a], Y[b] - Y[a]
             L2 = dx * dx + dy * dy
-            t = ((X - X[a]) * dx + (Y - Y[a]) * dy) / L2
-            off = ((X - X[a]) * dy - (Y - Y[a]) * dx) ** 2 / L2
+            # the vertices within the edge's x range (and a margin far above the tolerance):
+            # a slice where the coordinates are sorted by x, as triangulate's are
+            lo, hi = 0, n
+            if by_x:
+                pad = 1e-6 * L2**0.5
+                lo = int(np.searchsorted(X, min(X[a], X[b]) - pad, side="left"))
+                hi = int(np.searchsorted(X, max(X[a], X[b]) + pad, side="right"))
+            Xs, Ys = X[lo:hi], Y[lo:hi]
+            t = ((Xs - X[a]) * dx + (Ys - Y[a]) * dy) / L2
+            off = ((Xs - X[a]) * dy - (Ys - Y[a]) * dx) ** 2 / L2
             on = np.nonzero((t > 1e-12) & (t < 1 - 1e-12) & (off <= 1e-18 * L2))[0]
             if len(on):
-                split.setdefault(e // 3, []).append((e % 3, on[np.argsort(t[on])].tolist()))
+                cuts = (on[np.argsort(t[on])] + lo).tolist()
+                split.setdefault(first + e // 3, []).append((e % 3, cuts))
         if not split:
             break
         rows, row_owner = [], []
@@ -374,6 +399,7 @@ def _split_t_junctions(coords: np.ndarray, tris: np.ndarray, owner: np.ndarray, 
             row_owner += [owner[k]] * (len(chain) - 1)
         keep = np.ones(len(tris), dtype=bool)
         keep[list(split)] = False
+        first = int(keep.sum())
         tris = np.concatenate([tris[keep], np.array(rows, dtype=np.int64)])
         owner = np.concatenate([owner[keep], np.array(row_owner, dtype=np.int64)])
     return tris, owner

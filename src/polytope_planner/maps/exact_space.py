@@ -49,6 +49,7 @@ from .free_space import CellFreeSpace, _clean, _threshold, no_region_error, subt
 from .gridmap import GridMap
 
 __all__ = [
+    "NeckDirs",
     "Necks",
     "arc_loss",
     "arc_segments",
@@ -93,6 +94,14 @@ _ANGLE_TOL = 1e-9
 #: the bounds of a corner's cone (:func:`necks`) grown by this much (cells), for the
 #: directions that :data:`_ANGLE_TOL` lets in
 CONE_MARGIN = 1e-6
+
+
+class NeckDirs(NamedTuple):
+    """Directions of the necks at convex corners (:func:`_neck_corners`): one row per corner
+    and direction, by corner."""
+
+    key: np.ndarray  # (k,) sorted packed (ring, vertex) keys of the corners (:func:`_key`)
+    angle: np.ndarray  # (k,) a neck's direction from the corner (radians)
 
 
 class Necks(NamedTuple):
@@ -264,13 +273,25 @@ def _key_ring(key, shape):
     return key // (h + 3) // (w + 3)
 
 
-def _fans(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), scale=None, segments=None):
+def _fans(
+    rings,
+    r: float,
+    arc_tol: float,
+    neck_dirs=None,
+    shape=(0, 0),
+    scale=None,
+    segments=None,
+    with_ends: bool = True,
+):
     """The tangent fans of the convex corners (left turns) of ``rings``: per corner the
     points ``v + r n1``, the vertices of the tangents of the circle of radius ``r`` around
     ``v`` (at most ``arc_tol`` beyond it) and ``v + r n2``; a corner of one tangent segment
     has only its mitre tip (the mitre corner of its edges offset by ``r``: 2 points fewer per
-    hidden corner, :func:`covered_caps`, in the offsets). ``neck_dirs`` (packed corner key,
-    see :func:`_key`, -> directions in radians) adds a tangent at each given direction.
+    hidden corner, :func:`covered_caps`, in the offsets). Without ``with_ends`` no corner has
+    the points ``v + r n1``, ``v + r n2``: they lie on the lines of its first and last
+    tangent (the offset edges), so the fans keep their lines with 2 points fewer per corner.
+    ``neck_dirs`` (:class:`NeckDirs`: packed corner keys, see :func:`_key`, with directions
+    in radians) adds a tangent at each given direction.
     ``segments`` (per ring, an int per vertex, as :func:`arc_segments`) sets the number of
     tangent segments of a corner without neck directions where it is > 0 (fewer than
     ``arc_tol`` asks for: a coarser arc).
@@ -303,27 +324,31 @@ def _fans(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), scale=N
     lo = np.zeros(len(k))
     hi = sweep.copy()
     sub_corner = np.arange(len(k))
-    if neck_dirs:
+    if neck_dirs is not None and len(neck_dirs.key):
         keys = _key(ring_of[k], v[k], shape)
-        dk = np.array(sorted(neck_dirs), dtype=np.int64)
-        pos = np.minimum(np.searchsorted(dk, keys), len(dk) - 1)
-        hit = np.nonzero(dk[pos] == keys)[0]
+        first = np.searchsorted(neck_dirs.key, keys, side="left")
+        n_dir = np.searchsorted(neck_dirs.key, keys, side="right") - first
+        hit = np.nonzero(n_dir > 0)[0]
         if len(hit):
-            extra_lo: List[float] = []
-            extra_hi: List[float] = []
-            extra_c: List[int] = []
-            for c in hit.tolist():
-                cuts = sorted((y - a1[c]) % (2 * math.pi) for y in neck_dirs[int(keys[c])])
-                cuts = [x for x in cuts if 1e-9 < x < sweep[c] - 1e-9]
-                bounds = [0.0] + cuts + [float(sweep[c])]
-                extra_lo += bounds[:-1]
-                extra_hi += bounds[1:]
-                extra_c += [c] * (len(bounds) - 1)
+            # each corner's cuts (its neck directions from n1, inside its sweep), between 0
+            # and the sweep: the bounds of its sub-sweeps, corner by corner
+            n_dir = n_dir[hit]
+            cut_c = np.repeat(hit, n_dir)
+            rank = np.arange(len(cut_c)) - np.repeat(np.cumsum(n_dir) - n_dir, n_dir)
+            cut = neck_dirs.angle[np.repeat(first[hit], n_dir) + rank]
+            cut = np.mod(cut - a1[cut_c], 2 * math.pi)
+            inside = (cut > 1e-9) & (cut < sweep[cut_c] - 1e-9)
+            b_c = np.concatenate([hit, cut_c[inside], hit])
+            bound = np.concatenate([np.zeros(len(hit)), cut[inside], sweep[hit]])
+            order = np.lexsort((bound, b_c))
+            b_c, bound = b_c[order], bound[order]
+            pair = np.nonzero(b_c[1:] == b_c[:-1])[0]
+            extra_lo, extra_hi, extra_c = bound[pair], bound[pair + 1], b_c[pair]
             plain = np.ones(len(k), dtype=bool)
             plain[hit] = False
             lo = np.concatenate([lo[plain], extra_lo])
             hi = np.concatenate([hi[plain], extra_hi])
-            sub_corner = np.concatenate([np.nonzero(plain)[0], np.array(extra_c, np.int64)])
+            sub_corner = np.concatenate([np.nonzero(plain)[0], extra_c])
             order = np.lexsort((lo, sub_corner))
             lo, hi, sub_corner = lo[order], hi[order], sub_corner[order]
     m = np.maximum(1, np.ceil((hi - lo) / step - 1e-12)).astype(np.int64)
@@ -344,6 +369,8 @@ def _fans(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), scale=N
     # a corner of one segment is its mitre tip alone (the end points are on its edges)
     nc = len(k)
     ends = np.nonzero(np.bincount(sub_corner, weights=m, minlength=nc) > 1)[0]
+    if not with_ends:
+        ends = ends[:0]
     ne = len(ends)
     ang = np.concatenate([a1[ends], ang_arc, a1[ends] + sweep[ends]])
     rad = np.concatenate([np.full(ne, rr), rad_arc, np.full(ne, rr)])
@@ -360,10 +387,13 @@ def _fanned(rings, r: float, arc_tol: float, neck_dirs=None, shape=(0, 0), segme
     the radius ``FAN_CELLS`` (:func:`_fans`): the ring moves out of its obstacle by at most
     ``FAN_CELLS / cos(half step)``, and its mitre offset by ``r`` has, at that corner, the
     tangents of the circle of radius ``r + FAN_CELLS`` in the fan's directions (the offsets
-    of the fan's tiny edges), within ``arc_tol`` of it: a cap built by the buffer itself."""
+    of the fan's tiny edges), within ``arc_tol`` of it: a cap built by the buffer itself.
+    The fans have no end points (``with_ends=False``): the ring's edge into a corner ends at
+    the fan's first vertex, at least as far out of the obstacle as the edge's own end (its
+    offset by ``r`` then is too; willow_2010: 26 000 vertices into the offsets, not 37 000)."""
     lens = np.array([len(x) for x in rings], dtype=np.int64)
     pts, cid, _, _, _, k = _fans(
-        rings, r, arc_tol, neck_dirs, shape, scale=FAN_CELLS, segments=segments
+        rings, r, arc_tol, neck_dirs, shape, scale=FAN_CELLS, segments=segments, with_ends=False
     )
     use = np.nonzero(lens >= 3)[0]
     out = [np.asarray(x, dtype=float) for x in rings]
@@ -634,8 +664,8 @@ def exact_regions(
         if sum(n_hid):
             ring_ids = np.repeat(np.arange(len(live)), n_hid)
             xy = np.concatenate([x[h] for x, h in zip(live, hidden) if len(x)])
-            for c in _key(ring_ids, xy, shape).tolist():
-                neck_dirs.pop(c, None)
+            drop = np.isin(neck_dirs.key, _key(ring_ids, xy, shape))
+            neck_dirs = NeckDirs(neck_dirs.key[~drop], neck_dirs.angle[~drop])
         segments = arc_segments(
             live,
             r,
@@ -713,9 +743,17 @@ def grown_convex(
     per ring a polygon, its straight sides offset by ``r + FAN_CELLS`` joined by the tangents
     of the circles of that radius around its corners (:func:`_fans`, with the neck tangents
     of ``neck_dirs``), at most ``arc_tol`` (scaled) beyond them: the mitre offset by ``r``
-    of the ring fanned by :func:`_fanned`, built without an offset."""
+    of the ring fanned by :func:`_fanned`, built without an offset. No end points on the
+    offset sides (``with_ends=False``: they lie on the lines of the neighbouring tangents)."""
     pts, cid, c_ring, _, _, _ = _fans(
-        rings, r, arc_tol, neck_dirs, shape, scale=r + FAN_CELLS, segments=segments
+        rings,
+        r,
+        arc_tol,
+        neck_dirs,
+        shape,
+        scale=r + FAN_CELLS,
+        segments=segments,
+        with_ends=False,
     )
     if len(pts) == 0:
         return np.zeros(0, dtype=object)
@@ -746,11 +784,11 @@ def eroded_tiles(shell, r: float, n_vertices: int, kw: dict):
     return shapely.union_all(np.array(parts, dtype=object))
 
 
-def _neck_corners(orig, nk: Necks, shape) -> dict:
-    """Packed ``(ring, vertex)`` key (:func:`_key`) -> neck directions, for the neck corners
-    of ``nk`` (vertex indices into the stacked ``orig`` rings)."""
+def _neck_corners(orig, nk: Necks, shape) -> NeckDirs:
+    """The neck directions of the neck corners of ``nk`` (vertex indices into the stacked
+    ``orig`` rings), by packed ``(ring, vertex)`` key (:func:`_key`)."""
     if len(nk.corner) == 0:
-        return {}
+        return NeckDirs(np.zeros(0, dtype=np.int64), np.zeros(0))
     lens = np.array([len(x) for x in orig], dtype=np.int64)
     ring_of = np.repeat(np.arange(len(orig)), lens)
     keys = _key(ring_of[nk.corner], np.concatenate(orig)[nk.corner], shape)
@@ -760,13 +798,10 @@ def _neck_corners(orig, nk: Necks, shape) -> dict:
     keys, ang = keys[order], ang[order]
     new = np.ones(len(keys), dtype=bool)
     new[1:] = (keys[1:] != keys[:-1]) | (ang[1:] != ang[:-1])
-    out: dict = {}
-    for c, a in zip(keys[new].tolist(), ang[new].tolist()):
-        out.setdefault(c, set()).add(a)
-    return out
+    return NeckDirs(keys[new], ang[new])
 
 
-def _at_necks(orig, nk: Necks, rings, neck_dirs: dict, shape) -> List[np.ndarray]:
+def _at_necks(orig, nk: Necks, rings, neck_dirs: NeckDirs, shape) -> List[np.ndarray]:
     """Per ring of ``rings`` (the simplified ``orig``), a boolean per vertex: a protected
     vertex of ``nk`` or a neck corner (found by their coordinates)."""
     lens = np.array([len(x) for x in orig], dtype=np.int64)
@@ -776,7 +811,7 @@ def _at_necks(orig, nk: Necks, rings, neck_dirs: dict, shape) -> List[np.ndarray
     ring_of = np.repeat(np.arange(len(orig)), lens)
     prot = np.concatenate(nk.protect) if len(nk.protect) else np.zeros(0, dtype=bool)
     keys = _key(ring_of[prot], np.concatenate(orig)[prot], shape)
-    keys = np.unique(np.concatenate([keys, np.array(sorted(neck_dirs), dtype=np.int64)]))
+    keys = np.unique(np.concatenate([keys, neck_dirs.key]))
     keys = keys[keys >= 0]
     if len(keys) == 0:
         return out
