@@ -8,6 +8,8 @@ global_costmap:
   robot_base_frame: base_link
   update_frequency: 5.0
   publish_frequency: 1.0       # for rviz only: the plugin sends the costmap itself
+  track_unknown_space: true    # the map's unknown cells stay unknown (255), as on /map: the node
+                               # takes them for obstacles (unknown_as_obstacle) instead of free space
   plugins:
     - {name: static_layer, type: "costmap_2d::StaticLayer"}
     - {name: obstacle_layer, type: "costmap_2d::ObstacleLayer"}

@@ -49,7 +49,7 @@ def test_grid_ranges_match_marching(seed):
 def test_axis_aligned_wall_and_no_return():
     blocked = np.zeros((10, 10), dtype=bool)
     blocked[:, 7] = True  # cells x in [0.7, 0.8)
-    r = simulate_scan(blocked, (0.0, 0.0), 0.1, (0.25, 0.55, 0.0), [0.0, math.pi], 3.0)
+    r = simulate_scan(blocked, (0.0, 0.0), 0.1, (0.25, 0.55, 0.0), [0.0, math.pi], 3.0, depth=0)
     assert r[0] == pytest.approx(0.45)
     assert np.isinf(r[1])  # off the grid: free, nothing within range
     # range_max cuts the return
@@ -69,7 +69,7 @@ def test_polygon_box_and_yaw():
         5.0,
         polygons=[box],
     )
-    assert r[0] == pytest.approx(2.0)  # yaw + angle = 0: straight at the box
+    assert r[0] == pytest.approx(2.0 + 1e-3)  # yaw + angle = 0: at the box, 1 mm inside it
     assert np.isinf(r[1])
     # a beam through the corner region at 45 degrees from (1.5, -1) hits the bottom edge
     d = np.array([[math.cos(math.pi / 4), math.sin(math.pi / 4)]])
@@ -83,3 +83,14 @@ def test_range_min_and_inside_obstacle():
     assert r[0] == 0.0
     r = simulate_scan(blocked, (0, 0), 1.0, (1.5, 1.5, 0.0), [0.0], 10.0, range_min=0.1)
     assert np.isinf(r[0])
+
+
+def test_returns_mark_the_obstacle_cell_from_either_side():
+    """The return point is in the blocked cell whichever face the beam hits (a point on the
+    far face of a cell would be in the free neighbour)."""
+    blocked = np.zeros((10, 10), dtype=bool)
+    blocked[5, 5] = True  # the square [0.5, 0.6) x [0.5, 0.6)
+    for x, angle in ((0.2, 0.0), (0.9, math.pi)):
+        r = simulate_scan(blocked, (0.0, 0.0), 0.1, (x, 0.55, 0.0), [angle], 3.0)
+        hit_x = x + r[0] * math.cos(angle)
+        assert int(math.floor(hit_x / 0.1 + 1e-12)) == 5, hit_x

@@ -111,16 +111,22 @@ def simulate_scan(
     range_max,
     range_min=0.0,
     polygons=(),
+    depth=1e-3,
 ) -> np.ndarray:
     """Ranges of a planar lidar at ``pose`` = (x, y, yaw) (the grid's frame), beam ``angles``
     in the sensor frame. Returns (n,) float: the nearest of the grid and the polygons, ``inf``
     for no return within ``range_max``; returns nearer than ``range_min`` are ``inf`` too
-    (a real sensor reports nothing there)."""
+    (a real sensor reports nothing there).
+
+    Each return lies ``depth`` m beyond the surface, inside the obstacle: a point exactly on a
+    cell square's far face would fall in the free cell next to it, and a costmap's obstacle
+    layer would mark that cell, one cell beyond the obstacle."""
     x, y, yaw = (float(v) for v in pose)
     a = yaw + np.asarray(angles, dtype=float)
     directions = np.column_stack([np.cos(a), np.sin(a)])
     r = grid_ranges(blocked, origin, resolution, x, y, directions, range_max)
     if polygons:
         r = np.minimum(r, polygon_ranges(polygons, x, y, directions, range_max))
-    r[r < range_min] = np.inf
+    r = r + depth
+    r[(r < range_min) | (r > range_max)] = np.inf
     return r
