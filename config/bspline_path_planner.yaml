@@ -47,6 +47,7 @@ max_cells: 25000000         # grids (map or costmap) with more cells are refused
 use_polytope_map_topic: false # take poly_map_construct's polytope map instead of building one
 polytope_map_topic: poly_map_construct/polytope_map # topic of that polytope map
 polytope_map_timeout: 3.0   # without that polytope map of the current grid by then, build our own, s
+goal_topic: /move_base_simple/goal # goals to plan to and publish (rviz 2D Nav Goal); empty: none (under move_base, which takes the rviz goals itself: a parameter, so a node restarted with rosrun keeps it)
 replan_on_map_change: false # plan the last goal again when a new map is ready
 use_start_heading: false    # goals and make_plan leave along the robot's yaw (plan_path: per request)
 use_goal_heading: false     # goals and make_plan arrive along the goal's yaw (plan_path: per request)

@@ -51,7 +51,6 @@
         output="screen">
     <rosparam command="load" file="$(arg planner_config)"/>
     <rosparam command="load" file="$(arg config_dir)/bspline_path_planner.yaml"/>
-    <remap from="/move_base_simple/goal" to="/bspline_path_planner_node/unused_goal"/>
   </node>
 
   <node pkg="move_base" type="move_base" name="move_base" respawn="false" output="screen">

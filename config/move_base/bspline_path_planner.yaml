@@ -9,3 +9,5 @@ costmap_topic: /move_base/PolytopeGlobalPlanner/costmap
 # sends the costmap's inscribed radius), so the robot is not inflated twice
 obstacle_cost: 254
 costmap_timeout: 2.0       # s; keep PolytopeGlobalPlanner/timeout above it plus a plan
+# rviz goals go to move_base only (a parameter, not a remap: a node restarted with rosrun keeps it)
+goal_topic: ""

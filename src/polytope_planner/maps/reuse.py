@@ -66,7 +66,8 @@ def reuse_of(old: PolytopeMap, update) -> Reuse:
     :class:`~polytope_planner.errors.InvalidParameterError` when an attribute is missing,
     ``kept`` does not have one entry per old polytope, an index is out of range or
     repeated, the kept and changed polytopes do not make up the new map exactly once each,
-    or a kept polytope is not the old polytope object.
+    or a kept polytope is not the old polytope object (nor, relabelled to another region, made
+    of its vertex array).
     """
     if isinstance(update, Reuse):
         if update.old is not old:
@@ -113,10 +114,12 @@ def reuse_of(old: PolytopeMap, update) -> Reuse:
         )
     new_polys, old_polys = pmap.polytopes, old.polytopes
     for i, j in zip(old_idx.tolist(), kept[old_idx].tolist()):
-        if new_polys[j] is not old_polys[i]:
+        a, b = new_polys[j], old_polys[i]
+        if a is not b and a.vertices is not b.vertices:
             raise InvalidParameterError(
                 "update.kept[%d] = %d, but new polytope %d is not old polytope %d (a kept "
-                "polytope keeps its Polytope object)" % (i, j, j, i)
+                "polytope keeps its Polytope object, or its vertex array when only its region "
+                "label changed)" % (i, j, j, i)
             )
     source = np.full(n_new, -1, dtype=np.int64)
     source[kept[old_idx]] = old_idx

@@ -98,7 +98,8 @@ class BSplinePathPlannerNode:
         good map stays.
         ``poly_map_construct/polytope_map`` (polytope_planner/PolytopeMap; parameter
         ``~polytope_map_topic``) - used instead of building, with ``~use_polytope_map_topic``.
-        ``/move_base_simple/goal`` (geometry_msgs/PoseStamped, rviz "2D Nav Goal") - plan
+        ``~goal_topic`` (default ``/move_base_simple/goal``; geometry_msgs/PoseStamped, rviz
+        "2D Nav Goal"; empty: not subscribed, as under move_base) - plan
         from the robot pose to it and publish the result.
         ``/initialpose`` (geometry_msgs/PoseWithCovarianceStamped, rviz "2D Pose Estimate") -
         the start when tf has no ``~global_frame`` -> ``~robot_base_frame`` transform.
@@ -175,9 +176,11 @@ class BSplinePathPlannerNode:
                 self._on_polytope_map,
                 queue_size=1,
             )
-        self.sub_goal = rospy.Subscriber(
-            "/move_base_simple/goal", PoseStamped, self._on_goal, queue_size=1
-        )
+        self.sub_goal = None
+        if self.params.goal_topic:
+            self.sub_goal = rospy.Subscriber(
+                self.params.goal_topic, PoseStamped, self._on_goal, queue_size=1
+            )
         self.sub_init = rospy.Subscriber(
             "/initialpose", PoseWithCovarianceStamped, self._on_initial_pose, queue_size=1
         )

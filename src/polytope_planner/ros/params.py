@@ -97,6 +97,12 @@ def _name(value, name):
     return value
 
 
+def _topic_or_empty(value, name):
+    if not isinstance(value, str):
+        raise InvalidParameterError("%s must be a string, got %r" % (name, value))
+    return value
+
+
 def _seconds(lo_open):
     return lambda value, name: number(value, name, lo=0.0, lo_open=lo_open, unit="s")
 
@@ -192,6 +198,13 @@ class PlannerNodeParams(FrameParams):
         _seconds(True),
         "without that polytope map of the current grid by then, build our own",
         "s",
+        cli=False,
+    )
+    goal_topic: str = option(
+        "/move_base_simple/goal",
+        _topic_or_empty,
+        "goals to plan to and publish (rviz 2D Nav Goal); empty: none (under move_base, which "
+        "takes the rviz goals itself: a parameter, so a node restarted with rosrun keeps it)",
         cli=False,
     )
     replan_on_map_change: bool = option(

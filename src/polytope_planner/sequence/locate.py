@@ -154,8 +154,8 @@ class PointLocator:
         """The locator of ``reuse.pmap`` (a :class:`~polytope_planner.maps.reuse.Reuse` of
         this locator's map): the kept polytopes' rows and boxes are copied from this locator,
         only the changed polytopes are read; regions and components are those of the new
-        map (a kept polytope is the same object, so it keeps its region). This locator is
-        not modified."""
+        map (a kept polytope may be relabelled to another region). This locator is not
+        modified."""
         new_polys = reuse.pmap.polytopes
         fresh_polys = [new_polys[k] for k in reuse.changed.tolist()]
         fresh = PolytopeArrays.of(fresh_polys)
@@ -178,7 +178,8 @@ class PointLocator:
         per = RowGather(source, np.arange(self.n + 1), np.arange(len(reuse.changed) + 1), one)
         old_poly = (self.xmin, self.ymin, self.xmax, self.ymax, self.centre)
         per_poly = tuple(per.take(o, f) for o, f in zip(old_poly, fresh_poly))
-        region = per.take(self.region, np.fromiter(map(_REGION, fresh_polys), np.int64))
+        # read from the new map: an update may relabel kept polytopes (a region split or joined)
+        region = np.fromiter(map(_REGION, new_polys), np.int64, len(new_polys))
         return self._assemble(reuse.pmap, stacked, per_poly, portals, region)
 
     @classmethod
