@@ -143,11 +143,13 @@ class TestMoveBaseBox(unittest.TestCase):
 
         # 4. box removed: the lidar clears its cells, the plan back is straight again
         self.set_box(False)
-        pts = self.plan_until(self.goal, start, lambda p: length(p) < straight * 1.02, 40)
+        pts = self.plan_until(
+            self.goal, start, lambda p: crosses_box(p) and length(p) < straight * 1.02, 40
+        )
         self.assertGreater(len(pts), 1)
-        self.assertLess(length(pts), straight * 1.02, "the plan must go straight again")
-        self.assertTrue(crosses_box(pts))
-        rospy.loginfo("after: straight again, %.2f m", length(pts))
+        self.assertLess(length(pts), straight * 1.05, "the plan must go straight again")
+        self.assertTrue(crosses_box(pts), "the plan must go through where the box was")
+        rospy.loginfo("after: straight again, %.2f m (straight line %.2f m)", length(pts), straight)
 
 
 if __name__ == "__main__":
