@@ -16,7 +16,7 @@ from typing import Dict, Optional
 
 import numpy as np
 
-from .errors import PolytopePlannerError
+from .errors import InvalidParameterError, PolytopePlannerError
 from .maps.builder import build_polytope_map
 from .maps.gridmap import GridMap, load_map_yaml
 from .maps.polytope_map import PolytopeMap
@@ -132,6 +132,13 @@ class PolytopePlanner:
     config : pipeline parameters.
     pmap : a polytope map already built for ``grid`` (e.g. loaded from a file or received from
         poly_map_construct); built here when None.
+    index : the :class:`MapIndex` of ``pmap`` (built here when None).
+
+    Attributes
+    ----------
+    map_ms, index_ms : what building (or updating) the polytope map and its index took, ms.
+    update : the :class:`~polytope_planner.maps.incremental.MapUpdate` that made this planner's
+        map from the previous one (:meth:`updated`), None for a full build.
     """
 
     def __init__(
@@ -139,14 +146,48 @@ class PolytopePlanner:
         grid: GridMap,
         config: Optional[PlannerConfig] = None,
         pmap: Optional[PolytopeMap] = None,
+        index: Optional[MapIndex] = None,
     ):
         self.grid = grid
         self.config = config or PlannerConfig()
         watch = Stopwatch()
         self.pmap = pmap if pmap is not None else build_polytope_map(grid, self.config.map)
         self.map_ms = watch.lap("map") if pmap is None else 0.0
-        self.index = MapIndex(self.pmap)  # so that no query pays for it
+        if index is not None and index.pmap is not self.pmap:
+            raise InvalidParameterError("index is not the index of pmap")
+        self.index = index if index is not None else MapIndex(self.pmap)  # no query pays for it
         self.index_ms = watch.lap("index")
+        self.update = None
+
+    def updated(self, grid: GridMap, window=None) -> "PolytopePlanner":
+        """The planner of ``grid``, a new version of this planner's grid (same size, origin
+        and resolution) that differs from it only in ``window`` (``(row0, col0, rows, cols)``
+        cells; None: wherever the obstacle masks differ).
+
+        The polytope map is updated around the change only
+        (:func:`~polytope_planner.maps.incremental.update_polytope_map`, which falls back to a
+        full build when it must) and the index reuses what it knows of the kept polytopes
+        (:meth:`MapIndex.updated`). This planner, its map and its index are not modified: a
+        plan in flight on them goes on unaffected.
+        """
+        from .maps.incremental import update_polytope_map
+
+        watch = Stopwatch()
+        arrays = self.update.arrays if self.update is not None else None
+        update = update_polytope_map(
+            self.pmap, self.grid, grid, self.config.map, window=window, arrays=arrays
+        )
+        map_ms = watch.lap("map")
+        index = None
+        if not update.full_rebuild:
+            try:
+                index = self.index.updated(update)
+            except InvalidParameterError:  # an update the index cannot reuse: index it afresh
+                index = None
+        planner = PolytopePlanner(grid, self.config, pmap=update.polytope_map, index=index)
+        planner.map_ms, planner.index_ms = map_ms, watch.lap("index") + planner.index_ms
+        planner.update = update
+        return planner
 
     @classmethod
     def from_yaml(cls, path: str, config: Optional[PlannerConfig] = None) -> "PolytopePlanner":

@@ -11,6 +11,8 @@ MODULES = [
     "decomposition",
     "free_space",
     "gridmap",
+    "incremental",
+    "map_arrays",
     "mapgen",
     "polytope_map",
     "reuse",

@@ -149,10 +149,10 @@ class PolytopeMap:
             self.safety_offset = number(self.safety_offset, "safety_offset", lo=0.0, unit="m")
         except InvalidParameterError as exc:
             raise InvalidMapError(str(exc)) from None
+        # filled on the first call of neighbours() (the same dict object all along): a map
+        # made by an incremental update (maps/incremental.py) costs no pass over its
+        # portals until someone asks
         self._neighbours: Dict[int, List[Tuple[int, int]]] = {}
-        for k, p in enumerate(self.portals):
-            self._neighbours.setdefault(p.i, []).append((p.j, k))
-            self._neighbours.setdefault(p.j, []).append((p.i, k))
 
     def __len__(self) -> int:
         return len(self.polytopes)
@@ -164,7 +164,14 @@ class PolytopeMap:
 
     def neighbours(self, k: int) -> List[Tuple[int, int]]:
         """``[(neighbour index, portal index), ...]`` of polytope ``k``."""
-        return self._neighbours.get(k, [])
+        table = self._neighbours
+        if not table and self.portals:
+            full: Dict[int, List[Tuple[int, int]]] = {}
+            for n, p in enumerate(self.portals):
+                full.setdefault(p.i, []).append((p.j, n))
+                full.setdefault(p.j, []).append((p.i, n))
+            table.update(full)  # complete at once: another thread sees all of it or none
+        return table.get(k, [])
 
     def portal_between(self, i: int, j: int) -> Optional[Portal]:
         """The portal of polytopes ``i`` and ``j`` (in either order), or None."""

@@ -338,11 +338,17 @@ class BSplinePathPlannerNode:
             return
         first = self._state is None or self._state.planner is None
         warm_ms = planner.warm_up() if first else 0.0
+        update = planner.update
         rospy.loginfo(
-            "%s: %d polytopes in %.1f ms (map of %s, %s, safety offset %.3f m; solver "
+            "%s: %d polytopes%s in %.1f ms (map of %s, %s, safety offset %.3f m; solver "
             "warm-up %.1f ms)",
             rospy.get_name(),
             len(planner.pmap),
+            ""
+            if update is None
+            else " (full rebuild: %s)" % update.reason
+            if update.full_rebuild
+            else " (%d rebuilt, index %.1f ms)" % (update.n_rebuilt, planner.index_ms),
             planner.map_ms,
             stamp,
             "whole grid"

@@ -280,8 +280,20 @@ def updated_planner(
     """The planner of ``grid``, the next version of ``planner``'s grid (None: the first one).
 
     ``window`` bounds the changed cells (``(x0, y0, x1, y1)``, x1/y1 exclusive; None: a new
-    grid, or unknown changes). The single seam between a map change and the polytope map: it
-    builds the whole map today; an incremental update (``maps/incremental.py``) may keep the
-    polytopes away from ``window`` where ``planner`` has the same geometry and options.
+    grid, or unknown changes). The single seam between a map change and the polytope map:
+    with a previous planner of the same options and grid geometry and a window, the polytope
+    map and its index are updated around the window only (:meth:`PolytopePlanner.updated`,
+    ``maps/incremental.py``, which rebuilds the whole map itself when it must); otherwise the
+    whole map is built.
     """
-    return PolytopePlanner(grid, config)
+    if (
+        planner is None
+        or window is None
+        or planner.config != config
+        or planner.grid.shape != grid.shape
+        or planner.grid.resolution != grid.resolution
+        or tuple(planner.grid.origin) != tuple(grid.origin)
+    ):
+        return PolytopePlanner(grid, config)
+    x0, y0, x1, y1 = (int(v) for v in window)
+    return planner.updated(grid, window=(y0, x0, y1 - y0, x1 - x0))

@@ -1,0 +1,956 @@
+"""Incremental polytope map: rebuild only the polytopes that a change of the grid touches.
+
+:func:`update_polytope_map` turns the polytope map of ``old_grid`` into one of ``new_grid``
+when the two differ in a window of cells (a live costmap under move_base changes in small
+windows at several Hz). With the change ``C`` (the cells whose obstacle state differs, as a
+box) and ``r = o_p`` in cells:
+
+1. *window*: ``C`` is grown by the margin ``m`` (:func:`margin_cells`) into the box ``Z``,
+   and ``Z`` by ``m`` again into the sub-grid ``S``;
+2. *touched*: the old polytopes that meet ``Z`` grown by ``TOUCH_CELLS`` (one numpy pass over
+   their bounding boxes, then an exact test of the few candidates); the others are kept as
+   they are (the same :class:`~polytope_planner.maps.polytope_map.Polytope` objects, unless
+   their region label changes);
+3. *free space*: the new free space in the touched area is ``N = (D \\ Z) u (L n Z)``: ``D``
+   the union of the touched polytopes, ``L`` the exact eroded free space of ``S`` alone
+   (:func:`~polytope_planner.maps.exact_space.exact_regions`, everything outside ``S`` an
+   obstacle), snapped to the ``SNAP_CELLS`` lattice of the full build. When cells only
+   became obstacles (none was freed) and no other obstacle cell (nor the grid's edge) is
+   within the reach of a neck of them (:func:`_near_obstacles`), the new exact eroded free
+   space is the old one minus the added cells grown by ``r``, so instead ``N = D \\ G``:
+   ``G`` the added cells' rectangles grown by ``r`` from outside (the arcs within
+   ``arc_tolerance``), the touched polytopes those within ``TOUCH_CELLS`` of ``G`` (no
+   sub-grid construction: a few ms less, and fewer polytopes touched). Nearer to other
+   obstacles the new passage is a neck, which a full build keeps exact while the old
+   polytopes' boundary there may be simplified: the sub-grid is rebuilt;
+4. *partition* and *adjacency*: ``N`` is partitioned as in a full build
+   (:func:`~polytope_planner.maps.decomposition.convex_partition`, slivers dropped,
+   :func:`~polytope_planner.maps.adjacency.find_portals`); the boundary between rebuilt and
+   kept polytopes is an edge of a kept polytope on both sides (its vertices are vertices of
+   ``N``, matched by their lattice coordinates), so the portals across it are found by
+   vertex pairs and the partition stays edge-to-edge;
+5. *regions*: the connected components of the new portal graph, labelled by decreasing
+   area as in a full build (a change may split or join regions); new components smaller than
+   ``min_region_area`` are dropped; the primary region as in a full build.
+
+Why the margin suffices. Clearance: the kept polytopes and ``D \\ Z`` lie outside ``Z``, at
+least ``m > r`` (Chebyshev, so Euclidean too) from every changed cell, so their distance to
+the obstacle squares is what it was, ``>= r``; ``L`` keeps ``r`` from every obstacle square of
+``S`` and from everything outside ``S``, a superset of the grid's obstacles. Coverage: the
+exact eroded free space changes only within ``r`` of ``C``; the full build's conservative
+boundary is moved into the free space by at most the simplification (``SIMPLIFY_CELLS`` +
+``PUSH_CELLS``) and the coarse arcs (``COARSE_ARC r``) beyond that, so outside ``Z`` the old
+boundary is one of the new free space too (one cell more for the cell squares' round-off);
+inside ``Z``, ``L`` is the full construction of a grid whose artificial frame is ``m`` away
+from ``Z``, farther than anything the frame moves (its erosion ``r``, its simplification, its
+arcs, the necks it forms with obstacles: a neck only keeps more detail). The budgets that a
+full build shares over the map (the loss bound of the simplification, the arcs' area
+budget) are those of ``S``: the same rules on a smaller map, not the same choices, so ``L``
+differs from what a full build would give in the window by a few mm^2, never in clearance.
+With cells only added, ``D \\ G`` keeps ``r`` from the old obstacles (``D`` did) and from the
+added ones (``G`` holds every point nearer than ``r`` to them), and loses nothing of the
+exact eroded free space that ``D`` held: its new boundary is the exact one within
+``arc_tolerance``.
+
+Falls back to a full build (:func:`~polytope_planner.maps.builder.build_polytope_map`,
+``full_rebuild`` True, ``reason`` says why) when the grids differ in size, resolution, origin
+or frame; when the options are not those the map was built with or not ``free_space:
+exact``; when ``S`` covers more than ``MAX_LOCAL_SHARE`` of the grid (a full build is then
+about as cheap); or when the local construction cannot guarantee the invariants (a kept
+polytope's edge on the boundary of the rebuilt area is not an edge of a rebuilt one, the
+local construction failed, or the old map is not edge-to-edge there).
+
+The result is a new :class:`~polytope_planner.maps.polytope_map.PolytopeMap`; the old one is
+never modified. Its polytopes are the kept ones in their old order, then the rebuilt ones;
+its portals the kept ones (both polytopes kept) in their old order, then the new ones sorted
+by ``(i, j)`` (:class:`MapUpdate`: ``kept``, ``changed``, ``kept_portals``). A kept polytope
+whose region label changes (labels follow the areas) is a new object with the same arrays.
+``stats`` as a full build's, where ``eroded_area`` is the old one corrected by the rebuilt
+area's change, ``region_areas`` the polytopes' areas per region, and the counts of the
+construction (``n_boundary_vertices``, ``n_dropped_obstacles``, ``n_vertices``) those of the
+last full build; ``n_updates`` counts the updates since it.
+
+Cost. The local steps cost what the sub-grid costs (a 1 m change at 0.1 m: 34 x 34 cells);
+what is left is linear in the map but vectorised: the bounding boxes, the region
+components (scipy), the lists of the new map and the portals whose indices move (the
+kept polytopes after the first removed one shift down). The flat arrays of the map
+(:class:`MapArrays`: vertices, bounds, regions, areas, portal pairs) come with each update
+for the next one, so a chain of updates makes no pass over the whole map in Python; the
+first update of a map builds them (a few ms on willow_2010).
+"""
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Dict, Optional, Tuple
+
+import cv2
+import numpy as np
+import shapely
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ..errors import InvalidParameterError, MapError
+from ..options import MapBuildOptions
+from .adjacency import find_portals
+from .builder import PORTAL_TOL_CELLS, _without_slivers, build_polytope_map
+from .decomposition import convex_partition
+from .exact_space import COARSE_ARC, PUSH_CELLS, SIMPLIFY_CELLS, exact_regions, grown_convex
+from .free_space import SNAP_CELLS
+from .gridmap import GridMap
+from .map_arrays import MapArrays, vertex_rows, world_to_cells
+from .polytope_map import Polytope, PolytopeMap, Portal
+
+__all__ = [
+    "MAX_LOCAL_SHARE",
+    "MapArrays",
+    "MapUpdate",
+    "TOUCH_CELLS",
+    "changed_window",
+    "margin_cells",
+    "update_polytope_map",
+]
+
+#: a change whose sub-grid ``S`` covers more than this share of the grid is rebuilt in full
+MAX_LOCAL_SHARE = 0.25
+#: old polytopes within this distance (cells) of the box ``Z`` (of the grown added cells
+#: ``G``) count as touched: the kept ones stay strictly outside it, so no vertex of the local
+#: construction lands on them
+TOUCH_CELLS = 1e-3
+
+Window = Tuple[int, int, int, int]  # (row0, col0, rows, cols)
+
+
+@dataclass(frozen=True)
+class MapUpdate:
+    """The polytope map of a changed grid, made by :func:`update_polytope_map`.
+
+    Attributes
+    ----------
+    polytope_map : PolytopeMap
+        The new map (a new object; the old one is unchanged).
+    kept : (n_old,) int array
+        Per polytope of the old map, its index in the new map, or -1 where it was removed
+        or rebuilt. A kept polytope has the same vertices and half-spaces (the same object
+        unless its region label changed).
+    changed : (k,) int array
+        The indices of the new map's new or rebuilt polytopes (increasing).
+    full_rebuild : bool
+        The map was built from scratch (``kept`` all -1, ``changed`` every polytope).
+    reason : str
+        Why the update was a full build, or what the local update did.
+    window : (row0, col0, rows, cols) or None
+        The changed cell window (None when no cell changed).
+    kept_portals : (m_old,) int array
+        Per portal of the old map, its index in the new map, or -1 (removed or replaced).
+    timings_ms : dict
+        Wall time of each step, milliseconds (``total`` included).
+    arrays : MapArrays or None
+        The flat arrays of the new map, for the next update (None after a full build).
+    """
+
+    polytope_map: PolytopeMap
+    kept: np.ndarray
+    changed: np.ndarray
+    full_rebuild: bool
+    reason: str
+    window: Optional[Window]
+    kept_portals: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    timings_ms: Dict[str, float] = field(default_factory=dict)
+    arrays: Optional["MapArrays"] = field(default=None, repr=False)
+
+    @property
+    def n_rebuilt(self) -> int:
+        """Number of new or rebuilt polytopes."""
+        return int(len(self.changed))
+
+
+def margin_cells(options: MapBuildOptions, resolution: float) -> int:
+    """The margin (whole cells) by which the change is grown into the rebuilt box ``Z``,
+    and ``Z`` into the sub-grid ``S`` (see the module docstring): the offset ``r``, the
+    simplification's reach (``SIMPLIFY_CELLS + PUSH_CELLS``), the coarse arcs
+    (``COARSE_ARC r``) and the arc tolerance, rounded up, plus one cell."""
+    prm = options.resolved(resolution)
+    r = prm["safety_offset"] / resolution
+    arc = prm["arc_tolerance"] / resolution
+    return int(math.ceil(r * (1.0 + COARSE_ARC) + SIMPLIFY_CELLS + PUSH_CELLS + arc)) + 1
+
+
+def changed_window(old_grid: GridMap, new_grid: GridMap, unknown_as_obstacle: bool = True):
+    """The smallest window ``(row0, col0, rows, cols)`` that holds every cell whose obstacle
+    state (:meth:`~polytope_planner.maps.gridmap.GridMap.obstacle_mask`) differs between
+    the two grids (of one shape), or None when none does.
+
+    >>> a = GridMap(np.zeros((4, 5), bool), np.zeros((4, 5), bool), 0.1)
+    >>> occ = np.zeros((4, 5), bool); occ[1, 2] = occ[2, 3] = True
+    >>> changed_window(a, GridMap(occ, np.zeros((4, 5), bool), 0.1))
+    (1, 2, 2, 2)
+    """
+    diff = old_grid.obstacle_mask(unknown_as_obstacle) != new_grid.obstacle_mask(
+        unknown_as_obstacle
+    )
+    rows = np.nonzero(diff.any(axis=1))[0]
+    if len(rows) == 0:
+        return None
+    cols = np.nonzero(diff.any(axis=0))[0]
+    r0, r1, c0, c1 = int(rows[0]), int(rows[-1]), int(cols[0]), int(cols[-1])
+    return (r0, c0, r1 - r0 + 1, c1 - c0 + 1)
+
+
+# ---------------------------------------------------------------------- helpers
+class _Lookup:
+    """Exact world coordinates of the old vertices by their lattice key (cell coordinates
+    on the ``SNAP_CELLS`` lattice)."""
+
+    def __init__(self, cells: np.ndarray, world: np.ndarray):
+        key = _lattice_keys(cells)
+        self.keys, first = np.unique(key, return_index=True)
+        self.world = world[first]
+
+    def find(self, cells: np.ndarray) -> np.ndarray:
+        """Per point, the row of :attr:`world` with its key, or -1."""
+        key = _lattice_keys(cells)
+        if len(self.keys) == 0:
+            return np.full(len(key), -1, dtype=np.int64)
+        pos = np.minimum(np.searchsorted(self.keys, key), len(self.keys) - 1)
+        return np.where(self.keys[pos] == key, pos, -1)
+
+
+def _lattice_keys(cells: np.ndarray) -> np.ndarray:
+    """One key per point: its cell coordinates in ``SNAP_CELLS`` lattice steps (whole
+    numbers, exact in floating point below 2^53 steps), as a complex number, which numpy
+    sorts and searches lexicographically."""
+    q = np.rint(np.asarray(cells, dtype=float).reshape(-1, 2) / SNAP_CELLS)
+    key = np.empty(len(q), dtype=np.complex128)
+    key.real, key.imag = q[:, 0], q[:, 1]
+    return key
+
+
+class _LocalFailure(Exception):
+    """The local construction cannot guarantee the invariants (the message says why)."""
+
+
+# ---------------------------------------------------------------------- entry point
+def update_polytope_map(
+    pmap: PolytopeMap,
+    old_grid: GridMap,
+    new_grid: GridMap,
+    options: Optional[MapBuildOptions] = None,
+    window: Optional[Window] = None,
+    arrays: Optional["MapArrays"] = None,
+) -> MapUpdate:
+    """The polytope map of ``new_grid``, rebuilt only around where it differs from
+    ``old_grid`` (see the module docstring).
+
+    Parameters
+    ----------
+    pmap : PolytopeMap
+        The map of ``old_grid`` (built by :func:`~polytope_planner.maps.builder.
+        build_polytope_map` with ``options``, or by an earlier update); never modified.
+    old_grid, new_grid : GridMap
+    options : MapBuildOptions, optional
+        The options ``pmap`` was built with (default ``MapBuildOptions()``).
+    window : (row0, col0, rows, cols), optional
+        The cells that changed (clipped to the grid); None: the difference of the grids'
+        obstacle masks (:func:`changed_window`). Cells outside it must not differ.
+    arrays : MapArrays, optional
+        ``pmap``'s arrays (:attr:`MapUpdate.arrays` of the update that made it): spares a
+        pass over the whole map; ignored unless :meth:`MapArrays.is_for` ``pmap``.
+
+    Returns
+    -------
+    MapUpdate
+
+    Raises
+    ------
+    InvalidParameterError
+        A grid is not a :class:`GridMap`, ``pmap`` not a :class:`PolytopeMap`, ``options``
+        not :class:`MapBuildOptions`, or ``window`` malformed.
+    NoFreeSpaceError, OffsetTooLargeError
+        As :func:`~polytope_planner.maps.builder.build_polytope_map` on ``new_grid``.
+    """
+    t0 = time.perf_counter()
+    if options is None:
+        options = MapBuildOptions()
+    for g, name in ((old_grid, "old_grid"), (new_grid, "new_grid")):
+        if not isinstance(g, GridMap):
+            raise InvalidParameterError("%s must be a GridMap, got %r" % (name, type(g).__name__))
+    if not isinstance(pmap, PolytopeMap):
+        raise InvalidParameterError("pmap must be a PolytopeMap, got %r" % (type(pmap).__name__,))
+    if not isinstance(options, MapBuildOptions):
+        raise InvalidParameterError(
+            "options must be MapBuildOptions, got %r" % (type(options).__name__,)
+        )
+    why = _incompatible(pmap, old_grid, new_grid, options)
+    if why:
+        return _full(pmap, new_grid, options, why, None, t0)
+    uao = bool(options.unknown_as_obstacle)
+    if window is None:
+        window = changed_window(old_grid, new_grid, uao)
+    else:
+        window = _clip_window(window, new_grid.shape)
+    if window is None:
+        return _unchanged(pmap, new_grid, arrays, t0)
+    m = margin_cells(options, new_grid.resolution)
+    h, w = new_grid.shape
+    r0, c0, nr, nc = window
+    z = (max(r0 - m, 0), max(c0 - m, 0), min(r0 + nr + m, h), min(c0 + nc + m, w))
+    s = (max(z[0] - m, 0), max(z[1] - m, 0), min(z[2] + m, h), min(z[3] + m, w))
+    share = (s[2] - s[0]) * (s[3] - s[1]) / float(h * w)
+    if share > MAX_LOCAL_SHARE:
+        why = "the change's sub-grid covers %.0f %% of the grid (> %.0f %%)" % (
+            100 * share,
+            100 * MAX_LOCAL_SHARE,
+        )
+        return _full(pmap, new_grid, options, why, window, t0)
+    try:
+        return _local(pmap, old_grid, new_grid, options, window, z, s, arrays, t0)
+    except _LocalFailure as exc:
+        return _full(pmap, new_grid, options, str(exc), window, t0)
+
+
+def _incompatible(pmap, old_grid, new_grid, options) -> str:
+    """Why the map cannot be updated locally, or ''."""
+    if old_grid.shape != new_grid.shape:
+        return "the grid's size changed (%r -> %r)" % (old_grid.shape, new_grid.shape)
+    if old_grid.resolution != new_grid.resolution:
+        return "the grid's resolution changed (%r -> %r)" % (
+            old_grid.resolution,
+            new_grid.resolution,
+        )
+    if tuple(old_grid.origin) != tuple(new_grid.origin):
+        return "the grid's origin changed (%r -> %r)" % (old_grid.origin, new_grid.origin)
+    if old_grid.frame_id != new_grid.frame_id:
+        return "the grid's frame changed (%r -> %r)" % (old_grid.frame_id, new_grid.frame_id)
+    if options.free_space != "exact":
+        return "free_space %r has no local update (only 'exact')" % (options.free_space,)
+    if pmap.params and pmap.params != options.resolved(new_grid.resolution):
+        return "the options differ from those the map was built with"
+    if pmap.stats.get("n_portals_by_tolerance", 0):
+        return "the map is not edge-to-edge (portals found by tolerance)"
+    return ""
+
+
+def _clip_window(window, shape) -> Optional[Window]:
+    try:
+        r0, c0, nr, nc = (int(v) for v in window)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(
+            "window must be (row0, col0, rows, cols) integers, got %r" % (window,)
+        ) from None
+    if nr < 0 or nc < 0:
+        raise InvalidParameterError("window must have rows, cols >= 0, got %r" % (window,))
+    h, w = shape
+    a0, b0 = max(r0, 0), max(c0, 0)
+    a1, b1 = min(r0 + nr, h), min(c0 + nc, w)
+    if a1 <= a0 or b1 <= b0:
+        return None
+    return (a0, b0, a1 - a0, b1 - b0)
+
+
+def _ms(t: float) -> float:
+    return 1e3 * (time.perf_counter() - t)
+
+
+def _full(pmap, new_grid, options, reason, window, t0) -> MapUpdate:
+    """The full build of ``new_grid`` as an update."""
+    new = build_polytope_map(new_grid, options)
+    timings = dict(new.timings_ms)
+    timings["total"] = _ms(t0)
+    return MapUpdate(
+        polytope_map=new,
+        kept=np.full(len(pmap.polytopes), -1, dtype=np.int64),
+        changed=np.arange(len(new.polytopes), dtype=np.int64),
+        full_rebuild=True,
+        reason=reason,
+        window=window,
+        kept_portals=np.full(len(pmap.portals), -1, dtype=np.int64),
+        timings_ms=timings,
+    )
+
+
+def _unchanged(pmap, grid, arrays, t0, window=None) -> MapUpdate:
+    """No cell changed (in ``window``): a new map object holding the same polytopes and
+    portals."""
+    new = dataclasses.replace(
+        pmap, polytopes=list(pmap.polytopes), portals=list(pmap.portals), timings_ms={}
+    )
+    if arrays is not None and arrays.is_for(pmap, grid):
+        arrays = MapArrays.from_parts(
+            new, grid, arrays.counts, arrays.world, arrays.region, arrays.area, arrays.pi, arrays.pj
+        )
+    else:
+        arrays = None
+    new.timings_ms["total"] = _ms(t0)
+    return MapUpdate(
+        polytope_map=new,
+        kept=np.arange(len(pmap.polytopes), dtype=np.int64),
+        changed=np.zeros(0, dtype=np.int64),
+        full_rebuild=False,
+        reason="no cell changed",
+        window=window,
+        kept_portals=np.arange(len(pmap.portals), dtype=np.int64),
+        timings_ms=dict(new.timings_ms),
+        arrays=arrays,
+    )
+
+
+# ---------------------------------------------------------------------- the local update
+def _obstacles(grid: GridMap, unknown_as_obstacle: bool, box) -> np.ndarray:
+    """The obstacle mask of the cells ``box`` (row0, col0, row1, col1) of ``grid``, as
+    :meth:`~polytope_planner.maps.gridmap.GridMap.obstacle_mask` gives it."""
+    occ = grid.occupied[box[0] : box[2], box[1] : box[3]]
+    unk = grid.unknown[box[0] : box[2], box[1] : box[3]]
+    return occ | unk if unknown_as_obstacle else occ & ~unk
+
+
+def _local_free_space(grid: GridMap, options: MapBuildOptions, s) -> np.ndarray:
+    """The exact eroded free space of the sub-grid ``s`` (row0, col0, row1, col1) of
+    ``grid`` alone, in the grid's cell units: its regions, none dropped for their size."""
+    obst = _obstacles(grid, options.unknown_as_obstacle, s)
+    sub = GridMap(np.ascontiguousarray(obst), np.zeros_like(obst), grid.resolution)
+    local = dataclasses.replace(options, min_region_area=0.0, robot=None)
+    try:
+        regions = exact_regions(sub, local).regions
+    except MapError:  # no free cell, or no region left: no free space in the sub-grid
+        return np.zeros(0, dtype=object)
+    shift = np.array([float(s[1]), float(s[0])])
+    return shapely.transform(regions, lambda c: c + shift)
+
+
+def _new_polytopes(grid: GridMap, part, lookup: _Lookup, region: np.ndarray):
+    """The rebuilt pieces (``part``, cell units) as polytopes in the map frame, and the
+    world coordinates of ``part.coords``: the vertices of old polytopes keep their old
+    world coordinates exactly (found by their lattice key), the others are converted."""
+    edges = part.edges
+    world = grid.cells_to_world(part.coords)
+    hit = lookup.find(part.coords)
+    world[hit >= 0] = lookup.world[hit[hit >= 0]]
+    vx = world[edges.u]
+    ed = world[edges.v] - vx
+    nrm = np.column_stack([ed[:, 1], -ed[:, 0]])
+    nrm /= np.hypot(nrm[:, 0], nrm[:, 1])[:, None]
+    bb = np.einsum("ij,ij->i", nrm, vx)
+    lo = edges.starts.tolist()
+    hi = (edges.starts + edges.counts).tolist()
+    polys = [
+        Polytope(vertices=vx[a:b], A=nrm[a:b], b=bb[a:b], region=r)
+        for a, b, r in zip(lo, hi, region.tolist())
+    ]
+    return polys, world
+
+
+def _touched(arr: MapArrays, z) -> Tuple[np.ndarray, np.ndarray]:
+    """The old polytopes within ``TOUCH_CELLS`` of the box ``z`` (row0, col0, row1, col1):
+    their indices and their polygons (cell units). One pass over the bounds, then an exact
+    test of the candidates."""
+    zx0, zy0, zx1, zy1 = float(z[1]), float(z[0]), float(z[3]), float(z[2])
+    e = TOUCH_CELLS
+    cand = np.nonzero(
+        (arr.lo[:, 0] <= zx1 + e)
+        & (arr.hi[:, 0] >= zx0 - e)
+        & (arr.lo[:, 1] <= zy1 + e)
+        & (arr.hi[:, 1] >= zy0 - e)
+    )[0]
+    if len(cand) == 0:
+        return cand, np.zeros(0, dtype=object)
+    geoms = arr.polygons(cand)
+    near = shapely.intersects(geoms, shapely.box(zx0 - e, zy0 - e, zx1 + e, zy1 + e))
+    return cand[near], geoms[near]
+
+
+def _polygon_parts(geom) -> np.ndarray:
+    """The polygons of ``geom`` with a positive area."""
+    parts = shapely.get_parts(geom)
+    return parts[(shapely.get_type_id(parts) == 3) & (shapely.area(parts) > 0)]
+
+
+def _rebuilt_area(arr: MapArrays, grid: GridMap, options, z, s, timings):
+    """Cells were freed: the touched polytopes are those that meet the box ``z``, and the
+    new free space of the area ``N = (D \\ Z) u (L n Z)`` (see the module docstring).
+    Returns ``(touched, their polygons, the polygons of N)``."""
+    t = time.perf_counter()
+    box = shapely.box(float(z[1]), float(z[0]), float(z[3]), float(z[2]))
+    hit, tg = _touched(arr, z)
+    outside = np.zeros(0, dtype=object)
+    if len(hit):
+        outside = np.array([shapely.difference(shapely.union_all(tg), box)], dtype=object)
+    timings["touched"] = _ms(t)
+    t = time.perf_counter()
+    free = _local_free_space(grid, options, s)
+    timings["free_space"] = _ms(t)
+    t = time.perf_counter()
+    inside = shapely.intersection(free, box) if len(free) else free
+    both = np.concatenate([outside, inside])
+    both = both[~shapely.is_empty(both)] if len(both) else both
+    parts = np.zeros(0, dtype=object)
+    if len(both):
+        parts = _polygon_parts(shapely.union_all(both, grid_size=SNAP_CELLS))
+    timings["merge"] = _ms(t)
+    return hit, tg, parts
+
+
+def _cell_rectangles(mask: np.ndarray) -> np.ndarray:
+    """``mask`` (rows, cols) as disjoint rectangles of cells ``(x0, y0, x1, y1)``: the runs
+    of each row, merged with the same run of the rows below."""
+    pad = np.zeros((mask.shape[0], mask.shape[1] + 2), dtype=np.int8)
+    pad[:, 1:-1] = mask
+    step = np.diff(pad, axis=1)
+    y, x0 = np.nonzero(step == 1)
+    _, x1 = np.nonzero(step == -1)
+    order = np.lexsort((y, x1, x0))
+    y, x0, x1 = y[order], x0[order], x1[order]
+    new = np.ones(len(y), dtype=bool)
+    new[1:] = (x0[1:] != x0[:-1]) | (x1[1:] != x1[:-1]) | (y[1:] != y[:-1] + 1)
+    first = np.nonzero(new)[0]
+    last = np.append(first[1:], len(y)) - 1
+    return np.column_stack([x0[first], y[first], x1[first], y[last] + 1]).astype(float)
+
+
+def _near_obstacles(old_grid: GridMap, uao: bool, added: np.ndarray, corner, prm) -> bool:
+    """Whether an old obstacle cell (or the outside of the grid) is within the reach of a
+    neck of the ``added`` cells (the window's mask, its cell (0, 0) at ``corner``): within
+    ``2 r + 2 arc_tolerance + SIMPLIFY_CELLS + PUSH_CELLS`` (cells, Chebyshev, rounded up).
+    A full build keeps such a passage exact (no simplification, a tangent across it); the
+    old polytopes' boundary there may be simplified by up to ``SIMPLIFY_CELLS +
+    PUSH_CELLS``, which may narrow or close the new passage, so it is rebuilt from the
+    sub-grid instead of cut."""
+    res = prm["resolution"]
+    r = prm["safety_offset"] / res
+    reach = 2 * r + 2 * prm["arc_tolerance"] / res + SIMPLIFY_CELLS + PUSH_CELLS
+    k = int(math.ceil(reach)) + 1
+    h, w = old_grid.shape
+    r0, c0 = corner
+    nr, nc = added.shape
+    box = (r0 - k, c0 - k, r0 + nr + k, c0 + nc + k)
+    if box[0] < 0 or box[1] < 0 or box[2] > h or box[3] > w:
+        return True  # the outside of the grid is an obstacle
+    mask = np.zeros((nr + 2 * k, nc + 2 * k), dtype=np.uint8)
+    mask[k : k + nr, k : k + nc] = added
+    grown = cv2.dilate(mask, np.ones((2 * k + 1, 2 * k + 1), dtype=np.uint8)).astype(bool)
+    return bool(np.any(grown & _obstacles(old_grid, uao, box)))
+
+
+def _cut_area(arr: MapArrays, added: np.ndarray, corner, prm, timings):
+    """Cells became obstacles (``added``: the window's mask, its cell (0, 0) at ``corner``
+    (row, col)) and none was freed: the new exact eroded free space is the old one minus
+    the added cells grown by ``r``, so ``N = D \\ G`` with ``G`` their rectangles grown
+    by ``r`` from outside (:func:`~polytope_planner.maps.exact_space.grown_convex`: the
+    arcs within ``arc_tolerance``), ``D`` the union of the polytopes within ``TOUCH_CELLS``
+    of ``G`` (the others keep their clearance: ``G`` holds every point nearer than ``r``
+    to an added cell). Returns ``(touched, their polygons, the polygons of N)``."""
+    t = time.perf_counter()
+    res = prm["resolution"]
+    r = prm["safety_offset"] / res
+    rect = _cell_rectangles(added)
+    rect[:, [0, 2]] += corner[1]
+    rect[:, [1, 3]] += corner[0]
+    x0, y0, x1, y1 = rect.T
+    rings = [
+        np.array([[a, b], [c, b], [c, d], [a, d]]) for a, b, c, d in rect.tolist()
+    ]  # counter-clockwise: the obstacle on the left
+    if r > 0:
+        grown = grown_convex(rings, r, prm["arc_tolerance"] / res)
+    else:
+        grown = shapely.box(x0, y0, x1, y1)
+    cut = shapely.union_all(grown)
+    timings["free_space"] = _ms(t)
+    t = time.perf_counter()
+    e = TOUCH_CELLS
+    bx0, by0, bx1, by1 = shapely.bounds(cut).tolist()
+    cand = np.nonzero(
+        (arr.lo[:, 0] <= bx1 + e)
+        & (arr.hi[:, 0] >= bx0 - e)
+        & (arr.lo[:, 1] <= by1 + e)
+        & (arr.hi[:, 1] >= by0 - e)
+    )[0]
+    hit, tg = cand, np.zeros(0, dtype=object)
+    if len(cand):
+        geoms = arr.polygons(cand)
+        near = shapely.dwithin(geoms, cut, e)
+        hit, tg = cand[near], geoms[near]
+    timings["touched"] = _ms(t)
+    t = time.perf_counter()
+    parts = np.zeros(0, dtype=object)
+    if len(hit):
+        parts = _polygon_parts(shapely.difference(shapely.union_all(tg), cut, grid_size=SNAP_CELLS))
+    timings["merge"] = _ms(t)
+    return hit, tg, parts
+
+
+def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> MapUpdate:
+    """The local update (see the module docstring); raises :class:`_LocalFailure`."""
+    timings: Dict[str, float] = {}
+    t = time.perf_counter()
+    res = grid.resolution
+    prm = options.resolved(res)
+    arr = arrays if arrays is not None and arrays.is_for(pmap, grid) else MapArrays(pmap, grid)
+    n_old = len(pmap.polytopes)
+    timings["arrays"] = _ms(t)
+
+    # -- the touched polytopes and the new free space N of the area they cover
+    uao = options.unknown_as_obstacle
+    r0, c0, nr, nc = window
+    wbox = (r0, c0, r0 + nr, c0 + nc)
+    before, after = _obstacles(old_grid, uao, wbox), _obstacles(grid, uao, wbox)
+    if np.array_equal(before, after):
+        return _unchanged(pmap, grid, arr, t0, window)
+    added = after & ~before
+    if np.any(before & ~after):  # cells freed: the exact free space of the sub-grid
+        hit, tg, parts = _rebuilt_area(arr, grid, options, z, s, timings)
+        how = "cells freed: the sub-grid's free space"
+    elif _near_obstacles(old_grid, uao, added, (r0, c0), prm):
+        hit, tg, parts = _rebuilt_area(arr, grid, options, z, s, timings)
+        how = "cells added near obstacles: the sub-grid's free space"
+    else:  # cells added away from the others: the grown cells cut out of the touched area
+        hit, tg, parts = _cut_area(arr, added, (r0, c0), prm, timings)
+        how = "cells added: the grown cells cut out"
+    touched = np.zeros(n_old, dtype=bool)
+    touched[hit] = True
+    rows = vertex_rows(arr.starts, arr.counts, hit)
+    lookup = _Lookup(arr.cells[rows], arr.world[rows])
+    old_area = float(shapely.area(tg).sum()) if len(hit) else 0.0
+    new_area = float(shapely.area(parts).sum()) if len(parts) else 0.0
+
+    # -- partition and portals of the rebuilt area, as in a full build
+    t = time.perf_counter()
+    part = seg = None
+    n_new = 0
+    if len(parts):
+        coords, pieces, part_of = convex_partition(parts, options.decomposition)
+        if len(pieces):
+            part = _without_slivers(parts, coords, pieces, part_of)
+            seg = find_portals(
+                part.edges, part.coords, tol=PORTAL_TOL_CELLS, boundary=part.boundary
+            )
+            if seg.n_by_tolerance or seg.n_unmatched:
+                raise _LocalFailure("the rebuilt partition is not edge-to-edge")
+            n_new = len(part.edges.counts)
+    timings["partition"] = _ms(t)
+
+    # -- the seam: each portal between a kept and a touched polytope becomes one between the
+    # kept polytope and the rebuilt one that has its edge
+    t = time.perf_counter()
+    ti, tj = touched[arr.pi], touched[arr.pj]
+    keep_idx = np.nonzero(~touched)[0]
+    n_keep = len(keep_idx)
+    prov = np.full(n_old, -1, dtype=np.int64)  # old index -> index among kept + rebuilt
+    prov[keep_idx] = np.arange(n_keep)
+    seam = _seam(pmap, arr, part, np.nonzero(ti != tj)[0], tj)
+    seam_i = prov[seam[0]]
+    seam_j = n_keep + seam[1]
+    both_kept = np.nonzero(~ti & ~tj)[0]
+    timings["seam"] = _ms(t)
+
+    # -- regions: connected components of the new portal graph, by decreasing area
+    t = time.perf_counter()
+    n_tot = n_keep + n_new
+    if n_tot == 0:
+        raise _LocalFailure("no free space left")
+    gi = [prov[arr.pi[both_kept]], seam_i]
+    gj = [prov[arr.pj[both_kept]], seam_j]
+    new_piece_area = np.zeros(0)
+    if seg is not None:
+        gi.append(n_keep + seg.i)
+        gj.append(n_keep + seg.j)
+        e = part.edges
+        c = part.coords
+        x0, y0, x1, y1 = c[e.u, 0], c[e.u, 1], c[e.v, 0], c[e.v, 1]
+        new_piece_area = 0.5 * np.bincount(e.piece, weights=x0 * y1 - x1 * y0) * res * res
+    gi, gj = np.concatenate(gi), np.concatenate(gj)
+    graph = coo_matrix((np.ones(len(gi), dtype=np.int8), (gi, gj)), shape=(n_tot, n_tot))
+    n_comp, comp = connected_components(graph, directed=False)
+    area = np.concatenate([arr.area[keep_idx], new_piece_area])
+    comp_area = np.bincount(comp, weights=area, minlength=n_comp)
+    has_new = np.zeros(n_comp, dtype=bool)
+    has_new[comp[n_keep:]] = True
+    alive = ~(has_new & (comp_area < max(prm["min_region_area"], 1e-9 * res * res)))
+    if not alive.any():
+        raise _LocalFailure("no free region left")
+    _, first = np.unique(comp, return_index=True)  # each component's first node
+    live = np.nonzero(alive)[0]
+    order = live[np.lexsort((first[live], -comp_area[live]))]
+    label = np.full(n_comp, -1, dtype=np.int64)
+    label[order] = np.arange(len(order))
+    node_label = label[comp]
+    node_alive = node_label >= 0
+    final = np.full(n_tot, -1, dtype=np.int64)
+    final[node_alive] = np.arange(int(node_alive.sum()))
+    timings["regions"] = _ms(t)
+
+    # -- output: the kept polytopes (the same objects where their label holds), the rebuilt
+    t = time.perf_counter()
+    polys = pmap.polytopes
+    alive_k = node_alive[:n_keep]
+    src = keep_idx[alive_k]
+    labs = node_label[:n_keep][alive_k]
+    out = [polys[o] for o in src.tolist()]
+    for k in np.nonzero(labs != arr.region[src])[0].tolist():
+        p = out[k]
+        out[k] = Polytope(vertices=p.vertices, A=p.A, b=p.b, region=int(labs[k]))
+    kept = np.full(n_old, -1, dtype=np.int64)
+    kept[keep_idx] = final[:n_keep]
+    n_out_kept = len(out)
+    alive_new = node_alive[n_keep:]
+    new_world = np.zeros((0, 2))
+    if n_new:
+        new_polys, new_world = _new_polytopes(grid, part, lookup, node_label[n_keep:])
+        out.extend(p for p, a in zip(new_polys, alive_new.tolist()) if a)
+    changed = np.arange(n_out_kept, len(out), dtype=np.int64)
+    ports, kept_portals, pi, pj = _new_portals(
+        pmap, arr, part, seg, seam, both_kept, prov, final, n_keep, new_world
+    )
+    timings["output"] = _ms(t)
+
+    # -- primary region, stats, the arrays of the new map
+    t = time.perf_counter()
+    primary, robot_region = _primary(grid, options, arr, src, labs, part, node_label[n_keep:])
+    stats = _stats(pmap, old_grid, grid, options, window, out, ports)
+    _region_stats(stats, area[node_alive], node_label[node_alive])
+    eroded = pmap.stats.get("eroded_area", 0.0) + (new_area - old_area) * res * res
+    stats["eroded_area"] = float(max(eroded, 0.0))
+    covered = stats["covered_area"]
+    stats["coverage_ratio"] = covered / stats["eroded_area"] if stats["eroded_area"] > 0 else 0.0
+    stats["robot_region"] = robot_region
+    stats["n_dropped_slivers"] = int(pmap.stats.get("n_dropped_slivers", 0)) + (
+        part.n_slivers if part is not None else 0
+    )
+    new_map = PolytopeMap(
+        polytopes=out,
+        portals=ports,
+        primary_region=primary,
+        frame_id=grid.frame_id,
+        safety_offset=options.safety_offset,
+        params=prm,
+        stats=stats,
+    )
+    timings["stats"] = _ms(t)
+    t = time.perf_counter()
+    counts = arr.counts[src]
+    vrows = vertex_rows(arr.starts, arr.counts, src)
+    # np.take: a tenth of the cost of fancy indexing of (k, 2) rows
+    world, cells = np.take(arr.world, vrows, axis=0), np.take(arr.cells, vrows, axis=0)
+    lo, hi = np.take(arr.lo, src, axis=0), np.take(arr.hi, src, axis=0)
+    if n_new and alive_new.any():
+        e = part.edges
+        counts = np.concatenate([counts, e.counts[alive_new]])
+        w_new = new_world[e.u[alive_new[e.piece]]]
+        c_new = world_to_cells(grid, w_new)
+        st = np.cumsum(e.counts[alive_new]) - e.counts[alive_new]
+        world = np.concatenate([world, w_new])
+        cells = np.concatenate([cells, c_new])
+        lo = np.concatenate([lo, np.minimum.reduceat(c_new, st)])
+        hi = np.concatenate([hi, np.maximum.reduceat(c_new, st)])
+    new_arrays = MapArrays.from_parts(
+        new_map,
+        grid,
+        counts,
+        world,
+        node_label[node_alive],
+        area[node_alive],
+        pi,
+        pj,
+        cells,
+        (lo, hi),
+    )
+    timings["arrays"] += _ms(t)
+    timings["total"] = _ms(t0)
+    new_map.timings_ms.update(timings)
+    return MapUpdate(
+        polytope_map=new_map,
+        kept=kept,
+        changed=changed,
+        full_rebuild=False,
+        reason="local (%s): %d of %d polytopes rebuilt into %d"
+        % (how, len(hit), n_old, len(changed)),
+        window=window,
+        kept_portals=kept_portals,
+        timings_ms=timings,
+        arrays=new_arrays,
+    )
+
+
+def _seam(pmap, arr: MapArrays, part, seam: np.ndarray, tj: np.ndarray):
+    """For the old portals ``seam`` between a kept and a touched polytope (``tj``: the
+    second one is touched): ``(kept polytope, rebuilt piece, its edge in the kept one, in
+    the piece, edge start, edge end)`` arrays; the segment runs along the kept polytope's
+    edge. Raises :class:`_LocalFailure` where a seam edge is not exactly a boundary edge of
+    one rebuilt piece."""
+    empty = np.zeros(0, dtype=np.int64)
+    if len(seam) == 0:
+        return empty, empty, empty, empty, np.zeros((0, 2)), np.zeros((0, 2))
+    if part is None:
+        raise _LocalFailure("a kept polytope's edge on the rebuilt area has no neighbour")
+    u = np.where(tj[seam], arr.pi[seam], arr.pj[seam])
+    eu = np.array(
+        [pmap.portals[k].edge_of(int(x)) for k, x in zip(seam.tolist(), u.tolist())],
+        dtype=np.int64,
+    )
+    ra = arr.starts[u] + eu
+    rb = arr.starts[u] + (eu + 1) % arr.counts[u]
+    wa, wb = arr.world[ra], arr.world[rb]
+    pa = np.array([pmap.portals[k].a for k in seam.tolist()])
+    pb = np.array([pmap.portals[k].b for k in seam.tolist()])
+    full = (np.all(pa == wa, axis=1) & np.all(pb == wb, axis=1)) | (
+        np.all(pa == wb, axis=1) & np.all(pb == wa, axis=1)
+    )
+    if not full.all():
+        raise _LocalFailure("the map is not edge-to-edge at the rebuilt area")
+    vkeys = _lattice_keys(part.coords)
+    vorder = np.argsort(vkeys)
+    sk = vkeys[vorder]
+
+    def vertex(cells):
+        q = _lattice_keys(cells)
+        pos = np.minimum(np.searchsorted(sk, q), len(sk) - 1)
+        if not np.all(sk[pos] == q):
+            raise _LocalFailure("a vertex of the rebuilt area's boundary was lost")
+        return vorder[pos]
+
+    ia, ib = vertex(arr.cells[ra]), vertex(arr.cells[rb])
+    edges = part.edges
+    n_c = len(part.coords)
+    ekey = edges.keys(n_c)
+    korder = np.argsort(ekey, kind="stable")
+    ks = ekey[korder]
+    key = np.minimum(ia, ib) * n_c + np.maximum(ia, ib)
+    pos = np.searchsorted(ks, key)
+    ok = pos < len(ks)
+    ok[ok] = ks[pos[ok]] == key[ok]
+    if not ok.all():
+        raise _LocalFailure("a kept polytope's edge is not an edge of a rebuilt one")
+    twice = (pos + 1 < len(ks)) & (ks[np.minimum(pos + 1, len(ks) - 1)] == key)
+    if twice.any():
+        raise _LocalFailure("a seam edge lies inside the rebuilt area")
+    row = korder[pos]
+    return u, edges.piece[row], eu, edges.local[row], wa, wb
+
+
+def _reindexed(q: Portal, i: int, j: int) -> Portal:
+    """``dataclasses.replace(q, i=i, j=j)`` at half its cost: a copy of the frozen
+    dataclass's fields with the new polytope indices (while Portal has no ``__post_init__``
+    and no ``__slots__``). The kept portals after the first removed polytope all move (half
+    of them on average: thousands on willow_2010), the update's largest pass."""
+    if not _PLAIN_PORTAL:
+        return dataclasses.replace(q, i=i, j=j)
+    out = object.__new__(Portal)
+    out.__dict__.update(q.__dict__, i=i, j=j)
+    return out
+
+
+#: Portal's fields are its instance dict and nothing checks them (see :func:`_reindexed`)
+_PLAIN_PORTAL = not hasattr(Portal, "__post_init__") and not hasattr(Portal, "__slots__")
+
+
+def _new_portals(pmap, arr, part, seg, seam, both_kept, prov, final, n_keep, new_world):
+    """The portals of the new map: the kept ones (both polytopes kept) in their old order,
+    the same objects where their indices hold, then the new ones sorted by ``(i, j)``;
+    with the old -> new portal index map and the new ``i``, ``j`` arrays."""
+    old = pmap.portals
+    fi, fj = final[prov[arr.pi[both_kept]]], final[prov[arr.pj[both_kept]]]
+    live = fi >= 0
+    src, fi, fj = both_kept[live], fi[live], fj[live]
+    ports = [old[k] for k in src.tolist()]
+    moved = np.nonzero((fi != arr.pi[src]) | (fj != arr.pj[src]))[0]
+    for k, a, b in zip(moved.tolist(), fi[moved].tolist(), fj[moved].tolist()):
+        ports[k] = _reindexed(ports[k], a, b)
+    kept_portals = np.full(len(old), -1, dtype=np.int64)
+    kept_portals[src] = np.arange(len(src))
+    u, piece, eu, ep, wa, wb = seam
+    ni = [final[prov[u]]]
+    nj = [final[n_keep + piece]]
+    nei, nej, na, nb = [eu], [ep], [wa], [wb]
+    if seg is not None:
+        ni.append(final[n_keep + seg.i])
+        nj.append(final[n_keep + seg.j])
+        nei.append(seg.edge_i)
+        nej.append(seg.edge_j)
+        na.append(new_world[_coord_rows(part.coords, seg.a)])
+        nb.append(new_world[_coord_rows(part.coords, seg.b)])
+    ni, nj = np.concatenate(ni), np.concatenate(nj)
+    nei, nej = np.concatenate(nei), np.concatenate(nej)
+    na, nb = np.concatenate(na), np.concatenate(nb)
+    ok = np.nonzero((ni >= 0) & (nj >= 0))[0]
+    ok = ok[np.lexsort((nj[ok], ni[ok]))]
+    ports.extend(
+        Portal(a, b, pa, pb, ea, eb)
+        for a, b, pa, pb, ea, eb in zip(
+            ni[ok].tolist(), nj[ok].tolist(), na[ok], nb[ok], nei[ok].tolist(), nej[ok].tolist()
+        )
+    )
+    return ports, kept_portals, np.concatenate([fi, ni[ok]]), np.concatenate([fj, nj[ok]])
+
+
+def _coord_rows(coords: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Row of each of ``pts`` in the lexicographically sorted unique ``coords``."""
+    view = np.ascontiguousarray(coords).view([("x", float), ("y", float)]).ravel()
+    q = np.ascontiguousarray(pts, dtype=float).view([("x", float), ("y", float)]).ravel()
+    return np.searchsorted(view, q)
+
+
+def _primary(grid, options, arr: MapArrays, src, labs, part, new_label):
+    """``(primary region, robot region)`` as a full build chooses them: the region of the
+    polytope nearest to the robot when it is within ``o_p + 1 cell`` of it, else 0 and
+    None. ``src``, ``labs``: the kept polytopes and their labels; ``new_label``: per
+    rebuilt piece its label (-1: dropped)."""
+    if options.robot is None:
+        return 0, None
+    rc = world_to_cells(grid, np.asarray(options.robot, dtype=float).reshape(1, 2))[0]
+    reach = options.safety_offset / grid.resolution + 1.0
+    pt = shapely.Point(rc)
+    best, best_label = math.inf, -1
+    gap = np.maximum(np.maximum(arr.lo[src] - rc, rc - arr.hi[src]), 0.0)
+    cand = np.nonzero(np.hypot(gap[:, 0], gap[:, 1]) <= reach)[0]
+    if len(cand):
+        d = shapely.distance(arr.polygons(src[cand]), pt)
+        k = int(np.argmin(d))
+        best, best_label = float(d[k]), int(labs[cand[k]])
+    if part is not None:
+        e = part.edges
+        d = shapely.distance(
+            shapely.polygons(shapely.linearrings(part.coords[e.u], indices=e.piece)), pt
+        )
+        d = np.where(new_label >= 0, d, np.inf)
+        k = int(np.argmin(d))
+        if d[k] < best:
+            best, best_label = float(d[k]), int(new_label[k])
+    if best <= reach:
+        return best_label, best_label
+    return 0, None
+
+
+def _stats(pmap, old_grid, grid, options, window, polys, ports) -> dict:
+    """The figures of :attr:`PolytopeMap.stats` after an update (see the module docstring):
+    the free area corrected by the changed window's free cells."""
+    res = grid.resolution
+    stats = dict(pmap.stats)
+    uao = options.unknown_as_obstacle
+    if "free_area" in stats:
+        r0, c0, nr, nc = window
+        box = (r0, c0, r0 + nr, c0 + nc)
+        diff = np.count_nonzero(_obstacles(old_grid, uao, box)) - np.count_nonzero(
+            _obstacles(grid, uao, box)
+        )
+        free_area = stats["free_area"] + float(diff) * res * res
+    else:
+        obst = grid.obstacle_mask(uao)
+        free_area = float(obst.size - np.count_nonzero(obst)) * res * res
+    stats.update(
+        free_area=free_area,
+        n_polytopes=len(polys),
+        n_portals=len(ports),
+        n_updates=int(pmap.stats.get("n_updates", 0)) + 1,
+    )
+    return stats
+
+
+def _region_stats(stats: dict, area: np.ndarray, label: np.ndarray) -> None:
+    """``covered_area``, ``n_regions`` and ``region_areas`` of the polytopes' ``area`` (m^2)
+    and region ``label``."""
+    n_regions = int(label.max()) + 1 if len(label) else 0
+    stats.update(
+        covered_area=float(area.sum()),
+        n_regions=n_regions,
+        region_areas=np.bincount(label, weights=area, minlength=n_regions).tolist(),
+    )

@@ -1,0 +1,77 @@
+"""PolytopePlanner.updated and the costmap seam: an updated planner plans as a fresh one."""
+
+import numpy as np
+import pytest
+
+from polytope_planner.errors import PolytopePlannerError
+from polytope_planner.maps.gridmap import GridMap
+from polytope_planner.maps.mapgen import random_map
+from polytope_planner.planner import PlannerConfig, PolytopePlanner
+from polytope_planner.ros.costmap import updated_planner
+
+
+def _with_box(grid, r0, c0, n):
+    occ = grid.occupied.copy()
+    occ[r0 : r0 + n, c0 : c0 + n] = True
+    return GridMap(occ, grid.unknown.copy(), grid.resolution, grid.origin)
+
+
+def _pairs(planner, rng, n):
+    polys = [p for p in planner.pmap.polytopes if p.region == planner.pmap.primary_region]
+    out = []
+    for _ in range(n):
+        a, b = rng.choice(len(polys), 2, replace=False)
+        out.append((polys[a].centroid, polys[b].centroid))
+    return out
+
+
+def _length(planner, s, t):
+    try:
+        return planner.plan(s, t).sequence.length
+    except PolytopePlannerError as exc:
+        return type(exc).__name__
+
+
+@pytest.mark.parametrize("seed", [3, 11])
+def test_updated_planner_plans_as_a_fresh_one(seed):
+    grid = random_map(seed)
+    old = PolytopePlanner(grid)
+    old_polys = list(old.pmap.polytopes)
+    new_grid = _with_box(grid, 50, 70, 8)
+    # the seam's window: (x0, y0, x1, y1), x1 / y1 exclusive
+    updated = updated_planner(old, new_grid, old.config, (70, 50, 78, 58))
+    fresh = PolytopePlanner(new_grid)
+    assert updated.update is not None and not updated.update.full_rebuild
+    assert updated.update.window == (50, 70, 8, 8)
+    assert 0 < updated.update.n_rebuilt < len(updated.pmap)
+    assert updated.index.pmap is updated.pmap
+    # the old planner is untouched (a plan in flight keeps its map)
+    assert old.pmap.polytopes == old_polys and old.index.pmap is old.pmap
+    rng = np.random.default_rng(seed)
+    for s, t in _pairs(fresh, rng, 12):
+        a, b = _length(updated, s, t), _length(fresh, s, t)
+        if isinstance(a, str) or isinstance(b, str):
+            assert a == b
+        else:
+            assert a == pytest.approx(b, rel=2e-3, abs=1e-6)
+    # and the path clears the box by the offset
+    box = np.zeros_like(new_grid.occupied)
+    box[50:58, 70:78] = True
+    only_box = GridMap(box, np.zeros_like(box), grid.resolution, grid.origin)
+    for s, t in _pairs(fresh, rng, 6):
+        try:
+            pts = updated.plan(s, t).path.points
+        except PolytopePlannerError:
+            continue
+        assert only_box.clearance(pts).min() >= updated.config.map.safety_offset - 1e-6
+
+
+def test_seam_builds_afresh_without_a_window_or_with_other_options():
+    grid = random_map(5)
+    old = PolytopePlanner(grid)
+    new_grid = _with_box(grid, 40, 40, 6)
+    assert updated_planner(old, new_grid, old.config, None).update is None
+    other = PlannerConfig.from_dict({"safety_offset": 0.25})
+    rebuilt = updated_planner(old, new_grid, other, (40, 40, 46, 46))
+    assert rebuilt.update is None and rebuilt.config.map.safety_offset == 0.25
+    assert updated_planner(None, new_grid, old.config, (40, 40, 46, 46)).update is None
