@@ -85,8 +85,12 @@ def _without_slivers(regions, coords, pieces, part_of) -> _Partition:
 
 def _polytopes(grid: GridMap, part: _Partition) -> List[Polytope]:
     """Polytopes in the map frame with their unit-normal half-spaces (all edges at once)."""
-    edges = part.edges
-    world = grid.cells_to_world(part.coords)
+    return polytopes_of(grid.cells_to_world(part.coords), part.edges, part.region)
+
+
+def polytopes_of(world: np.ndarray, edges: EdgeTable, region: np.ndarray) -> List[Polytope]:
+    """The pieces of ``edges`` (an :class:`EdgeTable` over vertices at ``world``, map frame)
+    as polytopes with their unit-normal half-spaces, all edges at once; ``region`` per piece."""
     vx = world[edges.u]
     ed = world[edges.v] - vx
     nrm = np.column_stack([ed[:, 1], -ed[:, 0]])
@@ -96,7 +100,7 @@ def _polytopes(grid: GridMap, part: _Partition) -> List[Polytope]:
     hi = (edges.starts + edges.counts).tolist()
     return [
         Polytope(vertices=vx[a:b], A=nrm[a:b], b=bb[a:b], region=r)
-        for a, b, r in zip(lo, hi, part.region.tolist())
+        for a, b, r in zip(lo, hi, np.asarray(region).tolist())
     ]
 
 

@@ -94,7 +94,7 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import InvalidParameterError, MapError
 from ..options import MapBuildOptions
 from .adjacency import find_portals
-from .builder import PORTAL_TOL_CELLS, _without_slivers, build_polytope_map
+from .builder import PORTAL_TOL_CELLS, _without_slivers, build_polytope_map, polytopes_of
 from .decomposition import convex_partition
 from .exact_space import COARSE_ARC, PUSH_CELLS, SIMPLIFY_CELLS, exact_regions, grown_convex
 from .free_space import SNAP_CELLS
@@ -427,17 +427,7 @@ def _new_polytopes(grid: GridMap, part, lookup: _Lookup, region: np.ndarray):
     world = grid.cells_to_world(part.coords)
     hit = lookup.find(part.coords)
     world[hit >= 0] = lookup.world[hit[hit >= 0]]
-    vx = world[edges.u]
-    ed = world[edges.v] - vx
-    nrm = np.column_stack([ed[:, 1], -ed[:, 0]])
-    nrm /= np.hypot(nrm[:, 0], nrm[:, 1])[:, None]
-    bb = np.einsum("ij,ij->i", nrm, vx)
-    lo = edges.starts.tolist()
-    hi = (edges.starts + edges.counts).tolist()
-    polys = [
-        Polytope(vertices=vx[a:b], A=nrm[a:b], b=bb[a:b], region=r)
-        for a, b, r in zip(lo, hi, region.tolist())
-    ]
+    polys = polytopes_of(world, edges, region)
     return polys, world
 
 
