@@ -75,3 +75,35 @@ def test_seam_builds_afresh_without_a_window_or_with_other_options():
     rebuilt = updated_planner(old, new_grid, other, (40, 40, 46, 46))
     assert rebuilt.update is None and rebuilt.config.map.safety_offset == 0.25
     assert updated_planner(None, new_grid, old.config, (40, 40, 46, 46)).update is None
+
+
+def test_far_apart_changes_are_updated_one_window_at_a_time():
+    grid = random_map(7)
+    old = PolytopePlanner(grid)
+    new_grid = _with_box(_with_box(grid, 10, 10, 6), 100, 140, 6)
+    windows = ((10, 10, 16, 16), (140, 100, 146, 106))
+    bounding = (10, 10, 146, 106)
+    updated = updated_planner(old, new_grid, old.config, bounding, windows)
+    assert updated.update is not None and not updated.update.full_rebuild
+    assert updated.update.window == (100, 140, 6, 6)  # the last step: the second window
+    assert updated.grid is new_grid
+    fresh = PolytopePlanner(new_grid)
+    rng = np.random.default_rng(7)
+    for s, t in _pairs(fresh, rng, 10):
+        a, b = _length(updated, s, t), _length(fresh, s, t)
+        if isinstance(a, str) or isinstance(b, str):
+            assert a == b
+        else:
+            assert a == pytest.approx(b, rel=2e-3, abs=1e-6)
+
+
+def test_add_window_merges_near_windows_only():
+    from polytope_planner.ros.costmap import add_window
+
+    w = add_window((), (0, 0, 2, 2))
+    w = add_window(w, (100, 100, 102, 102))
+    assert w == ((0, 0, 2, 2), (100, 100, 102, 102))
+    w = add_window(w, (5, 5, 7, 7), gap=8)  # near the first: merged with it
+    assert w == ((100, 100, 102, 102), (0, 0, 7, 7))
+    w = add_window(w, (50, 50, 51, 51), gap=8, limit=2)  # a third: all merged
+    assert w == ((0, 0, 102, 102),)

@@ -313,7 +313,10 @@ class BSplinePathPlannerNode:
                     self.params.obstacle_cost, self.config.map.unknown_as_obstacle
                 )
                 window = None if snap.full or not same else snap.window
-                self._build(grid, snap.stamp, offset, state.planner if same else None, window)
+                windows = () if window is None else snap.windows
+                self._build(
+                    grid, snap.stamp, offset, state.planner if same else None, window, windows
+                )
                 return
         else:
             with self._pending_lock:
@@ -324,14 +327,14 @@ class BSplinePathPlannerNode:
         if state is not None and state.grid is not None and state.offset != offset:
             self._build(state.grid, state.stamp, offset)
 
-    def _build(self, grid, stamp, offset, previous=None, window=None):
+    def _build(self, grid, stamp, offset, previous=None, window=None, windows=()):
         config = self.config
         if offset != config.map.safety_offset:
             config = dataclasses.replace(
                 config, map=dataclasses.replace(config.map, safety_offset=offset)
             )
         try:
-            planner = updated_planner(previous, grid, config, window)
+            planner = updated_planner(previous, grid, config, window, windows)
         except PolytopePlannerError as exc:
             rospy.logerr("%s: cannot build the polytope map: %s", rospy.get_name(), exc)
             self._set_state(MapState(None, stamp, grid, offset, str(exc)))
@@ -353,7 +356,14 @@ class BSplinePathPlannerNode:
             stamp,
             "whole grid"
             if window is None
-            else "cells x %d..%d, y %d..%d changed" % (window[0], window[2], window[1], window[3]),
+            else "cells x %d..%d, y %d..%d changed%s"
+            % (
+                window[0],
+                window[2],
+                window[1],
+                window[3],
+                " in %d windows" % len(windows) if len(windows) > 1 else "",
+            ),
             offset,
             warm_ms,
         )

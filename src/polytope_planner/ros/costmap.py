@@ -42,6 +42,7 @@ __all__ = [
     "obstacle_value",
     "translate_costs",
     "updated_planner",
+    "add_window",
 ]
 
 #: costmap_2d's cost values (cost_values.h)
@@ -104,6 +105,45 @@ def merge_windows(a, b):
     return (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
 
 
+#: windows closer than this (cells) are merged into one (a local update has a margin anyway)
+WINDOW_GAP_CELLS = 8
+#: more separate windows than this are merged into their bounding window
+MAX_WINDOWS = 16
+
+
+def add_window(windows, window, gap: int = WINDOW_GAP_CELLS, limit: int = MAX_WINDOWS):
+    """``windows`` (a tuple of ``(x0, y0, x1, y1)``) with ``window`` added: merged with every
+    window within ``gap`` cells of it (repeatedly, so the result's windows are pairwise more
+    than ``gap`` apart), the merged one last; all merged into one beyond ``limit`` windows.
+
+    >>> add_window(((0, 0, 2, 2),), (50, 50, 52, 52))
+    ((0, 0, 2, 2), (50, 50, 52, 52))
+    >>> add_window(((0, 0, 2, 2), (50, 50, 52, 52)), (4, 0, 6, 2))
+    ((50, 50, 52, 52), (0, 0, 6, 2))
+    """
+    rest, cur = list(windows), tuple(window)
+    merged = True
+    while merged:
+        merged = False
+        for k, w in enumerate(rest):
+            if (
+                w[0] - gap <= cur[2]
+                and cur[0] - gap <= w[2]
+                and w[1] - gap <= cur[3]
+                and cur[1] - gap <= w[3]
+            ):
+                cur = merge_windows(cur, rest.pop(k))
+                merged = True
+                break
+    rest.append(cur)
+    if len(rest) > limit:
+        total = None
+        for w in rest:
+            total = merge_windows(total, w)
+        rest = [total]
+    return tuple(rest)
+
+
 class CostmapSnapshot(NamedTuple):
     """One version of the costmap, handed from the subscriber threads to the map build.
 
@@ -111,8 +151,10 @@ class CostmapSnapshot(NamedTuple):
     corner of cell (0, 0), ``stamp`` the stamp of the newest full grid or update in it,
     ``full`` whether a full grid arrived since the previous snapshot (then everything may
     have changed), else ``window`` bounds the cells updates changed (``(x0, y0, x1, y1)``,
-    x1/y1 exclusive; None: none, only the stamp moved on), and ``merged`` is how many messages
-    (full grids and updates) it gathers.
+    x1/y1 exclusive; None: none, only the stamp moved on), ``merged`` is how many messages
+    (full grids and updates) it gathers, and ``windows`` the changed cells as separate windows
+    (their union, in the order of arrival; windows near each other merged, see
+    :func:`add_window`), so that changes far apart are each updated locally.
     """
 
     values: np.ndarray
@@ -123,6 +165,7 @@ class CostmapSnapshot(NamedTuple):
     full: bool
     window: Optional[Tuple[int, int, int, int]]
     merged: int
+    windows: Tuple[Tuple[int, int, int, int], ...] = ()
 
     def to_gridmap(self, obstacle_cost: int = COST_LETHAL, unknown_as_obstacle: bool = True):
         """The core's GridMap: cells of cost >= ``obstacle_cost`` are obstacles, no-information
@@ -171,6 +214,7 @@ class CostmapTracker:
         self._frame_id = ""
         self._stamp = None
         self._window = None  # changed cells since the last take
+        self._windows = ()  # the same as separate windows (add_window)
         self._full = False  # a full grid since the last take
         self._merged = 0
 
@@ -203,7 +247,7 @@ class CostmapTracker:
             self._values = values
             self._resolution, self._origin, self._frame_id = res, org, frame_id
             self._stamp = stamp
-            self._window, self._full = None, True
+            self._window, self._full, self._windows = None, True, ()
             self._merged += 1
 
     def apply_update(self, x, y, width, height, data, stamp) -> None:
@@ -232,6 +276,7 @@ class CostmapTracker:
                 self._values[y : y + h, x : x + w] = cells.reshape(h, w)
                 if not self._full:
                     self._window = merge_windows(self._window, (x, y, x + w, y + h))
+                    self._windows = add_window(self._windows, (x, y, x + w, y + h))
             self._stamp = stamp
             self._merged += 1
 
@@ -249,8 +294,9 @@ class CostmapTracker:
                 self._full,
                 None if self._full else self._window,
                 self._merged,
+                () if self._full else self._windows,
             )
-            self._window, self._full, self._merged = None, False, 0
+            self._window, self._full, self._merged, self._windows = None, False, 0, ()
             return snap
 
 
@@ -276,6 +322,7 @@ def updated_planner(
     grid: GridMap,
     config: PlannerConfig,
     window: Optional[Tuple[int, int, int, int]] = None,
+    windows=(),
 ) -> PolytopePlanner:
     """The planner of ``grid``, the next version of ``planner``'s grid (None: the first one).
 
@@ -284,7 +331,9 @@ def updated_planner(
     with a previous planner of the same options and grid geometry and a window, the polytope
     map and its index are updated around the window only (:meth:`PolytopePlanner.updated`,
     ``maps/incremental.py``, which rebuilds the whole map itself when it must); otherwise the
-    whole map is built.
+    whole map is built. ``windows`` (optional, within ``window``): the changed cells as
+    separate windows, updated one after the other (the intermediate grids take the new cells
+    of one window at a time), so that changes far apart do not make one large window.
     """
     if (
         planner is None
@@ -295,5 +344,18 @@ def updated_planner(
         or tuple(planner.grid.origin) != tuple(grid.origin)
     ):
         return PolytopePlanner(grid, config)
-    x0, y0, x1, y1 = (int(v) for v in window)
-    return planner.updated(grid, window=(y0, x0, y1 - y0, x1 - x0))
+    windows = list(windows) or [window]
+    current, map_ms, index_ms = planner, 0.0, 0.0
+    for k, w in enumerate(windows):
+        x0, y0, x1, y1 = (int(v) for v in w)
+        if k == len(windows) - 1:
+            step = grid
+        else:  # the previous grid with this window's cells as they are now
+            occ, unk = current.grid.occupied.copy(), current.grid.unknown.copy()
+            occ[y0:y1, x0:x1] = grid.occupied[y0:y1, x0:x1]
+            unk[y0:y1, x0:x1] = grid.unknown[y0:y1, x0:x1]
+            step = GridMap(occ, unk, grid.resolution, grid.origin, grid.frame_id)
+        current = current.updated(step, window=(y0, x0, y1 - y0, x1 - x0))
+        map_ms, index_ms = map_ms + current.map_ms, index_ms + current.index_ms
+    current.map_ms, current.index_ms = map_ms, index_ms  # the whole chain
+    return current
