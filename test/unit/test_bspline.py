@@ -156,6 +156,8 @@ def test_arc_length_matches_dense_polyline(d, extra, seed):
     chord = np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
     assert L >= chord * (1 - 1e-9)
     assert L == pytest.approx(chord, rel=2e-4)
+    # no longer than its Bézier control polygon (the shortcut of plan._Run._short)
+    assert L <= np.linalg.norm(np.diff(Pb, axis=0), axis=1).sum() * (1 + 1e-12)
 
 
 @pytest.mark.parametrize("d", [1, 2, 3, 5])

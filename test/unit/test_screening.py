@@ -121,3 +121,60 @@ def _copy_with(problem, **fields):
     for key, value in fields.items():
         setattr(out, key, value)
     return out
+
+
+def _rounds(status):
+    """(rounds, scouting rounds) of a screened solve's status."""
+    tail = status.split("screened: ")[1]
+    rounds = int(tail.split(", ")[1].split()[0])
+    scouted = int(tail.split("(")[1].split()[0]) if "scouting" in tail else 0
+    return rounds, scouted
+
+
+def test_scouted_ipopt_solves_one_relaxation_at_the_full_optimum(monkeypatch):
+    """The banded interior point grows the working set; IPOPT then solves it once, and its
+    optimum is the full problem's (checked against every row)."""
+    monkeypatch.setattr(screening, "SCOUT_MIN_VARIABLES", 0)
+    grew = 0
+    for problem in demo_problems():
+        full = solve_problem(problem, "ipopt", screen=False)
+        got = solve_problem(problem, "ipopt", time_limit=10.0)
+        _agree(problem, full, got, 1e-7)
+        assert got.solver == "ipopt"
+        rounds, scouted = _rounds(got.status)
+        assert scouted >= 1 and rounds == scouted + 1, got.status
+        grew += scouted >= 2
+    assert grew >= 1  # some first relaxation lacked a binding row: the scout saved a round
+
+
+def test_small_problems_are_not_scouted(monkeypatch):
+    monkeypatch.setattr(screening, "SCOUT_MIN_VARIABLES", 10**9)
+    got = solve_problem(demo_problems()[0], "ipopt")
+    assert "scouting" not in got.status
+
+
+@pytest.mark.parametrize("kind", ["fails", "lies"])
+def test_a_scout_that_fails_or_lies_does_not_change_the_answer(monkeypatch, kind):
+    """A failing scout leaves the working set as it was; one that returns a wrong point (the
+    starting point, which satisfies every row) settles at once: either way the back-end's
+    rounds grow the set until its optimum satisfies every row."""
+    monkeypatch.setattr(screening, "SCOUT_MIN_VARIABLES", 0)
+    monkeypatch.setattr(screening, "SCREEN_SLACK", 0.0)  # the first set misses binding rows
+    monkeypatch.setattr(screening, "MAX_ROUNDS", 20)
+    from polytope_planner.path.solvers import SolveResult, ipopt
+
+    def scout(problem, time_limit, tol):
+        if kind == "fails":
+            return SolveResult(None, False, "failed", False, 0, 0.0, "scout")
+        return SolveResult(problem.x_feasible.copy(), True, "lied", False, 0, 0.0, "scout")
+
+    more = 0
+    for problem in demo_problems()[:4]:
+        problem = _copy_with(problem, x_guess=problem.x_feasible)
+        full = solve_problem(problem, "ipopt", screen=False)
+        got = screening.solve_screened(problem, ipopt.solve, 10.0, 1e-9, scout)
+        _agree(problem, full, got, 1e-7)
+        rounds, scouted = _rounds(got.status)
+        assert scouted == 1
+        more += rounds >= 3  # the back-end itself had to grow the set
+    assert more >= 1

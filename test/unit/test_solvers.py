@@ -50,6 +50,31 @@ def skip_unless_available(solver):
         pytest.skip(reason)
 
 
+def test_ipm_banded_factor_solves_and_refuses_indefinite_or_nan_matrices():
+    """The direct LAPACK calls: the factor solves ``M x = r`` of a random positive definite
+    banded matrix (checked against a dense solve); an indefinite or NaN matrix is a
+    LinAlgError (the interior point's "numerical failure"), never a factor."""
+    import scipy.sparse as sp
+
+    from polytope_planner.path.solvers.ipm import _band_of, _banded_factor, _banded_solve
+
+    rng = np.random.default_rng(5)
+    N, u = 40, 3
+    B = sp.diags([rng.normal(size=N - k) for k in range(u + 1)], list(range(u + 1))).toarray()
+    M = B @ B.T + 0.1 * np.eye(N)  # symmetric positive definite, half-bandwidth 2 u
+    M[np.abs(np.subtract.outer(np.arange(N), np.arange(N))) > u] = 0.0
+    M += (np.abs(np.linalg.eigvalsh(M)).max() + 1.0) * np.eye(N)  # still banded, definite
+    r = rng.normal(size=(N, 2))
+    x = _banded_solve(_banded_factor(_band_of(sp.csr_matrix(M), u)), r)
+    assert np.allclose(x, np.linalg.solve(M, r), rtol=1e-10, atol=1e-12)
+    with pytest.raises(np.linalg.LinAlgError):
+        _banded_factor(_band_of(sp.csr_matrix(M - 2.0 * np.eye(N) * np.abs(M).sum()), u))
+    bad = _band_of(sp.csr_matrix(M), u)
+    bad[0, 5] = np.nan
+    with pytest.raises(np.linalg.LinAlgError):
+        _banded_factor(bad)
+
+
 @pytest.mark.parametrize("solver", ["ipm", "highs", "piqp", "pyomo_ipopt", "pyomo_highs"])
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("d", [2, 3])

@@ -373,8 +373,13 @@ def _interval_lengths(segs: np.ndarray, d: int, pieces: int, gauss: int) -> np.n
     w = np.tile(w0 / pieces, pieces)
     dB = bernstein_matrix(d - 1, x)  # (g, d)
     dq = d * np.diff(segs, axis=1)  # derivative w.r.t. the local u, (m, d, k)
-    vel = np.einsum("gr,mrc->mgc", dB, dq)
-    return np.linalg.norm(vel, axis=2) @ w
+    # per coordinate, one matrix product (m, d) x (d, g): an einsum over the three axes was
+    # most of the time of a path's length
+    speed2 = np.zeros((segs.shape[0], x.size))
+    for c in range(segs.shape[2]):
+        v = dq[:, :, c].dot(dB.T)
+        speed2 += v * v
+    return np.sqrt(speed2).dot(w)
 
 
 def bezier_arc_length(bezier_points, d: int, rtol: float = 1e-10) -> float:

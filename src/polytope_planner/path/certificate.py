@@ -251,22 +251,49 @@ def _product_weights(p: int, r: int) -> np.ndarray:
     return W
 
 
-def _piece_bounds(pieces: np.ndarray, u: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """``(curvature at the parameters u, upper bound)`` of each Bézier piece ``(N, d + 1, 2)``,
-    ``d >= 2``."""
-    d = pieces.shape[1] - 1
+@functools.lru_cache(maxsize=None)
+def _product_matrix(p: int, r: int) -> np.ndarray:
+    """:func:`_product_weights` as a ``((p + 1) (r + 1), p + r + 1)`` matrix: a product of the
+    two Bernstein bases, flattened ``(i, k)``, times it gives its Bernstein coefficients."""
+    W = _product_weights(p, r)
+    out = np.ascontiguousarray(W.reshape(W.shape[0], -1).T)
+    out.flags.writeable = False
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def _samples_matrix(d: int, samples: int) -> np.ndarray:
+    """``(samples, d + 1)`` Bernstein polynomials of degree ``d`` at ``samples`` parameters
+    evenly spaced on [0, 1] (read-only)."""
+    out = bernstein_matrix(d, np.linspace(0.0, 1.0, samples))
+    out.flags.writeable = False
+    return out
+
+
+def _piece_bounds(pieces: np.ndarray, samples: int) -> Tuple[np.ndarray, np.ndarray]:
+    """``(curvature at samples parameters evenly spaced on [0, 1], upper bound)`` of each
+    Bézier piece ``(N, d + 1, 2)``, ``d >= 2``.
+
+    Matrix products on the flattened coefficient products (an ``einsum`` per product was
+    two thirds of the time on the few-piece arrays of a path's refinement levels)."""
+    n, dp1 = pieces.shape[0], pieces.shape[1]
+    d = dp1 - 1
     D = d * np.diff(pieces, axis=1)  # (N, d, 2)
     E = (d - 1) * np.diff(D, axis=1)  # (N, d - 1, 2)
-    cross = D[:, :, None, 0] * E[:, None, :, 1] - D[:, :, None, 1] * E[:, None, :, 0]
-    c = np.einsum("jik,nik->nj", _product_weights(d - 1, d - 2), cross)
-    s = np.einsum("jik,nik->nj", _product_weights(d - 1, d - 1), np.einsum("nic,nkc->nik", D, D))
+    Dx, Dy, Ex, Ey = D[:, :, 0], D[:, :, 1], E[:, :, 0], E[:, :, 1]
+    cross = Dx[:, :, None] * Ey[:, None, :] - Dy[:, :, None] * Ex[:, None, :]
+    dots = Dx[:, :, None] * Dx[:, None, :] + Dy[:, :, None] * Dy[:, None, :]
+    c = cross.reshape(n, -1).dot(_product_matrix(d - 1, d - 2))
+    s = dots.reshape(n, -1).dot(_product_matrix(d - 1, d - 1))
     smin = s.min(axis=1)
+    B1 = _samples_matrix(d - 1, samples).T  # (d, k)
+    B2 = _samples_matrix(d - 2, samples).T  # (d - 1, k)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         ub = np.where(smin > 0, np.abs(c).max(axis=1) / np.maximum(smin, 1e-300) ** 1.5, np.inf)
-        v1 = np.einsum("kr,nrc->nkc", bernstein_matrix(d - 1, u), D)
-        v2 = np.einsum("kr,nrc->nkc", bernstein_matrix(d - 2, u), E)
-        sp = np.hypot(v1[..., 0], v1[..., 1])
-        cr = np.abs(v1[..., 0] * v2[..., 1] - v1[..., 1] * v2[..., 0])
+        v1x, v1y = Dx.dot(B1), Dy.dot(B1)  # (N, k)
+        v2x, v2y = Ex.dot(B2), Ey.dot(B2)
+        sp = np.hypot(v1x, v1y)
+        cr = np.abs(v1x * v2y - v1y * v2x)
         at = np.where(sp > 0, cr / np.maximum(sp, 1e-300) ** 3, np.where(cr > 0, np.inf, 0.0))
     return at, ub
 
@@ -316,8 +343,7 @@ def interval_curvature(
     if dp1 < 3:
         z = np.zeros(m)
         return z, z.copy()
-    u = np.linspace(0.0, 1.0, 9)
-    at, pub = _piece_bounds(segs, u)
+    at, pub = _piece_bounds(segs, 9)
     lower = at.max(axis=1)
     upper = np.zeros(m)
     pieces, owner = segs, np.arange(m)
@@ -339,7 +365,7 @@ def interval_curvature(
             break
         pieces = _halves(pieces[open_])
         owner = np.repeat(owner[open_], 2)
-        at, pub = _piece_bounds(pieces, u[::4])
+        at, pub = _piece_bounds(pieces, 3)
         np.maximum.at(lower, owner, at.max(axis=1))
     if pieces.shape[0]:  # the depth ran out (a stop: zero speed)
         np.maximum.at(upper, owner, pub)

@@ -550,7 +550,12 @@ class _Run:
             q = self.query
             inner = portal_crossings(self.corridor, q.polyline)
             self.route_length = polyline_length(np.vstack([q.start, inner, q.goal]))
-        ratio = bezier_arc_length(found.Pb, found.problem.degree) / max(self.route_length, 1e-12)
+        route = max(self.route_length, 1e-12)
+        # a Bézier curve is no longer than its control polygon: most paths pass on that
+        polygon = float(np.linalg.norm(np.diff(found.Pb, axis=0), axis=1).sum())
+        if polygon / route <= 1.0 + CURVATURE_DETOUR:
+            return True
+        ratio = bezier_arc_length(found.Pb, found.problem.degree) / route
         if ratio <= 1.0 + CURVATURE_DETOUR:
             return True
         if self._meets(found):

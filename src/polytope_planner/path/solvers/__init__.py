@@ -34,6 +34,7 @@ from ...options import SOLVERS, choice
 
 __all__ = [
     "BACKENDS",
+    "SCOUTED",
     "SCREENED",
     "SOLVER_REQUIREMENTS",
     "SolveResult",
@@ -159,6 +160,11 @@ def initial_point(problem) -> np.ndarray:
 #: the back-ends that solve screened relaxations (:mod:`.screening`); the Pyomo routes always
 #: solve the full model, the reference the others are tested against
 SCREENED = ("ipopt", "ipm", "highs", "piqp")
+#: screened back-end -> the cheaper back-end whose relaxations find its working set first
+#: (:mod:`.screening`): IPOPT pays about 3 ms per iteration on a willow_2010 path QP (MUMPS on
+#: the full KKT system), the banded interior point 0.6 ms, so IPOPT solves one relaxation
+#: instead of two; its answer is still checked against every row
+SCOUTED = {"ipopt": "ipm"}
 
 
 def solve_problem(
@@ -190,5 +196,9 @@ def solve_problem(
     if screen and solver in SCREENED:
         from .screening import solve_screened
 
-        return solve_screened(problem, backend, time_limit, tol)
+        scout = None
+        if solver in SCOUTED:
+            module, function = BACKENDS[SCOUTED[solver]]
+            scout = getattr(importlib.import_module("." + module, __name__), function)
+        return solve_screened(problem, backend, time_limit, tol, scout)
     return backend(problem, time_limit, tol)

@@ -2,7 +2,9 @@
 
 With the variables interleaved ``x_2, y_2, x_3, y_3, ...`` the normal matrix of the path QP is
 banded (half-bandwidth ``2 d + 1``: a constrained point depends on ``d + 1`` consecutive control
-points), so each iteration costs one banded Cholesky factorisation and two banded solves.
+points), so each iteration costs one banded Cholesky factorisation and two banded solves (LAPACK
+``pbtrf`` / ``pbtrs`` called directly; the products of each row's entries that the normal
+matrix sums are formed once per solve, only their weights change between iterations).
 There is no infeasibility certificate: an infeasible problem ends as a failure, never as a
 wrong answer.
 """
@@ -72,6 +74,34 @@ def _band_of(Q: sp.spmatrix, u: int) -> np.ndarray:
     return ab
 
 
+def _banded_factor(M: np.ndarray) -> np.ndarray:
+    """Lower banded Cholesky factor of the banded matrix ``M`` (lower storage), LAPACK
+    ``pbtrf`` called directly (``scipy.linalg.cholesky_banded`` adds argument checks that
+    cost as much as the factorisation on these sizes); raises LinAlgError when ``M`` is not
+    positive definite or not finite."""
+    c, info = _lapack("pbtrf")(M, lower=1, overwrite_ab=0)
+    if info != 0:
+        raise np.linalg.LinAlgError("%d-th leading minor not positive definite" % info)
+    if not np.isfinite(c).all():  # NaN passes pbtrf's pivot test
+        raise np.linalg.LinAlgError("factor not finite")
+    return c
+
+
+def _banded_solve(L: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``M^-1 rhs`` from the factor of :func:`_banded_factor` (LAPACK ``pbtrs``)."""
+    x, info = _lapack("pbtrs")(L, rhs, lower=1, overwrite_b=0)
+    if info != 0:
+        raise ValueError("illegal value in argument %d of pbtrs" % -info)
+    return x
+
+
+def _lapack(name: str):
+    """The double-precision LAPACK routine ``d<name>``."""
+    from scipy.linalg import get_lapack_funcs
+
+    return get_lapack_funcs((name,), dtype=np.float64)[0]
+
+
 def _max_step(v: np.ndarray, dv: np.ndarray) -> float:
     """Largest step in (0, 1] keeping ``v + step * dv >= 0``."""
     neg = dv < 0
@@ -83,9 +113,7 @@ class _BandedKKT:
     (equalities by the Schur complement ``E M^-1 E^T``)."""
 
     def __init__(self, L: np.ndarray, E: sp.csr_matrix):
-        from scipy.linalg import cho_solve_banded
-
-        self._solve = lambda rhs: cho_solve_banded((L, True), rhs)
+        self._solve = lambda rhs: _banded_solve(L, rhs)
         self.E = E
         self.me = E.shape[0]
         if self.me:
@@ -122,8 +150,6 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
     <= 1e-9 relative, duality gap ``s^T z <= tol * |objective|``. There is no infeasibility
     certificate: an infeasible problem ends as a failure (Cholesky breakdown or no
     convergence in 100 iterations), never as a wrong answer."""
-    from scipy.linalg import cholesky_banded
-
     watch = Stopwatch()
     N = Q.shape[0]
     k = N // 2
@@ -144,6 +170,10 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
     aa, bb = np.tril_indices(G.w)
     band_flat = ((aa - bb)[None, :] * N + (G.start[:, None] + bb[None, :])).ravel()
     ok_band = (aa - bb) <= u
+    # G^T (Z/S) G = sum_r W_r g_r g_r^T: the products g_ra g_rb and their band positions are
+    # the same at every iteration, only the weights W change
+    pair_products = (G.seg[:, aa] * G.seg[:, bb])[:, ok_band]
+    idx = band_flat.reshape(R, -1)[:, ok_band].ravel() if R else band_flat
     x = np.asarray(x0, dtype=float)[perm].copy()
     y = np.zeros(me)
     Gx = G.dot(x)
@@ -167,11 +197,10 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
             status = "time limit"
             break
         W = z / s
-        vals = (W[:, None] * G.seg[:, aa] * G.seg[:, bb])[:, ok_band].ravel()
-        idx = band_flat.reshape(R, -1)[:, ok_band].ravel() if R else band_flat
+        vals = (W[:, None] * pair_products).ravel()
         M = Qband + np.bincount(idx, weights=vals, minlength=(u + 1) * N).reshape(u + 1, N)
         try:
-            kkt = _BandedKKT(cholesky_banded(M, lower=True), E)
+            kkt = _BandedKKT(_banded_factor(M), E)
         except np.linalg.LinAlgError:
             status = "numerical failure (Cholesky)"
             break
