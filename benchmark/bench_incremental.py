@@ -3,9 +3,11 @@
 For each shared map: ``--edits`` random 1 m x 1 m boxes (centred on a random free cell,
 clipped to the map), each added (the cells become occupied) and then removed (the map as it
 was), every update starting from the previous update's map (and its arrays), as a live
-costmap under move_base would; each update is followed, in the same process, by a full build
-of the same grid (``build_polytope_map``), so that both see the same load. Reported: the
-median and 95th percentile wall time of the updates and of the full builds, their ratio,
+costmap under move_base would; each update is followed by the update of the query index
+(``MapIndex.updated``, as ``PolytopePlanner.updated`` does it) and, in the same process, by a
+full build of the same grid (``build_polytope_map``), so that both see the same load.
+Reported: the median and 95th percentile wall and CPU time of the map updates, the index
+updates and their sum per window, and of the full builds, their ratio,
 the polytope count, how many polytopes an update rebuilt (old ones removed / new ones made,
 medians), how many updates fell back to a full build, the median of each update step, and
 the coverage of the exact eroded free space (``testing/exact_free_space.py``, lower bound) of
@@ -31,6 +33,7 @@ from bench_common import machine_line  # noqa: E402
 from polytope_planner.maps.builder import MapBuildOptions, build_polytope_map  # noqa: E402
 from polytope_planner.maps.gridmap import GridMap, load_map_yaml  # noqa: E402
 from polytope_planner.maps.incremental import update_polytope_map  # noqa: E402
+from polytope_planner.planner import MapIndex  # noqa: E402
 from polytope_planner.testing.exact_free_space import (  # noqa: E402
     coverage,
     exact_free_space,
@@ -84,6 +87,8 @@ def run_map(name, n_edits, seed, opts, check):
     pm = build_polytope_map(grid, opts)  # warm-up and the starting map
     n0 = len(pm.polytopes)
     arrays = None
+    index = MapIndex(pm)
+    idx, idx_cpu, tot, tot_cpu = [], [], [], []
     upd, full, removed, made, fallbacks, reasons = [], [], [], [], 0, []
     upd_cpu, full_cpu, by_kind = [], [], {"add": [], "remove": []}
     steps = {k: [] for k in STEPS}
@@ -95,6 +100,13 @@ def run_map(name, n_edits, seed, opts, check):
             upd.append(1e3 * (time.perf_counter() - t))
             upd_cpu.append(1e3 * (time.process_time() - c))
             by_kind[kind].append(upd[-1])
+            # the index of the new map, as PolytopePlanner.updated makes it
+            t, c = time.perf_counter(), time.process_time()
+            index = index.updated(up) if not up.full_rebuild else MapIndex(up.polytope_map)
+            idx.append(1e3 * (time.perf_counter() - t))
+            idx_cpu.append(1e3 * (time.process_time() - c))
+            tot.append(upd[-1] + idx[-1])
+            tot_cpu.append(upd_cpu[-1] + idx_cpu[-1])
             t, c = time.perf_counter(), time.process_time()
             build_polytope_map(new, opts)
             full.append(1e3 * (time.perf_counter() - t))
@@ -119,6 +131,15 @@ def run_map(name, n_edits, seed, opts, check):
         "upd_med": pct(upd, 50),
         "upd_p95": pct(upd, 95),
         "upd_cpu": pct(upd_cpu, 50),
+        "upd_cpu_p95": pct(upd_cpu, 95),
+        "idx_med": pct(idx, 50),
+        "idx_p95": pct(idx, 95),
+        "idx_cpu": pct(idx_cpu, 50),
+        "idx_cpu_p95": pct(idx_cpu, 95),
+        "tot_med": pct(tot, 50),
+        "tot_p95": pct(tot, 95),
+        "tot_cpu": pct(tot_cpu, 50),
+        "tot_cpu_p95": pct(tot_cpu, 95),
         "add_med": pct(by_kind["add"], 50),
         "remove_med": pct(by_kind["remove"], 50),
         "full_cpu": pct(full_cpu, 50),
@@ -188,6 +209,41 @@ def report(rows, argv, load):
                 "%.4f" % r["cov_full"] if "cov_full" in r else "-",
             )
         )
+    lines += [
+        "",
+        "## Map and index per window (ms; wall / CPU, median and p95)",
+        "",
+        "`map`: `update_polytope_map`; `index`: `MapIndex.updated` on its result (a fresh "
+        "`MapIndex` after a full build), as `PolytopePlanner.updated` does; `total`: their "
+        "sum per update. Target on willow_2010: total <= %g ms." % TARGET_MS,
+        "",
+        "| map | map median | map p95 | map cpu median | map cpu p95 | index median | index p95 "
+        "| index cpu median | index cpu p95 | total median | total p95 | total cpu median "
+        "| total cpu p95 |",
+        "|---|" + "---:|" * 12,
+    ]
+    for r in rows:
+        lines.append(
+            "| %s | " % r["map"]
+            + " | ".join(
+                "%.1f" % r[k]
+                for k in (
+                    "upd_med",
+                    "upd_p95",
+                    "upd_cpu",
+                    "upd_cpu_p95",
+                    "idx_med",
+                    "idx_p95",
+                    "idx_cpu",
+                    "idx_cpu_p95",
+                    "tot_med",
+                    "tot_p95",
+                    "tot_cpu",
+                    "tot_cpu_p95",
+                )
+            )
+            + " |"
+        )
     lines += ["", "## Update steps (median ms of the local updates)", ""]
     lines.append("| map | " + " | ".join(STEPS) + " |")
     lines.append("|---|" + "---:|" * len(STEPS))
@@ -199,12 +255,11 @@ def report(rows, argv, load):
         "",
         "`free_space`: the exact eroded free space of the sub-grid around a removed box (the "
         "change grown twice by the margin, 34 x 34 cells at 0.1 m, 52 x 52 at 0.05 m), or the "
-        "added box's cells grown by o_p; `output`: the new map's lists, where every kept "
-        "portal whose polytopes' indices moved is a new object (the kept polytopes keep their "
-        "old order, so all those after the first removed one move down: about half of the "
-        "portals on average, some 3500 on willow_2010); `stats`: the primary region, the "
-        "stats and the new map object; `arrays`: the flat arrays of the new map for the next "
-        "update (and, on a map's first update, the old map's).",
+        "added box's cells grown by o_p; `output`: the new map's lists (stable indices: the "
+        "kept polytopes and portals stay at their index, the new ones fill the freed slots, "
+        "so only the new items and the few moved ones are new objects); `stats`: the primary "
+        "region, the stats and the new map object; `arrays`: the flat arrays of the new map "
+        "for the next update (and, on a map's first update, the old map's).",
     ]
     notes = [r for r in rows if r["reasons"]]
     if notes:
@@ -231,11 +286,16 @@ def main():
             continue
         row = run_map(name, args.edits, args.seed, opts, not args.no_check)
         print(
-            "%s: update %.1f / %.1f ms (median / p95), full %.0f / %.0f ms, fallbacks %d"
+            "%s: update %.1f / %.1f ms (median / p95), index %.1f / %.1f ms, total cpu %.1f / "
+            "%.1f ms, full %.0f / %.0f ms, fallbacks %d"
             % (
                 name,
                 row["upd_med"],
                 row["upd_p95"],
+                row["idx_med"],
+                row["idx_p95"],
+                row["tot_cpu"],
+                row["tot_cpu_p95"],
                 row["full_med"],
                 row["full_p95"],
                 row["fallbacks"],

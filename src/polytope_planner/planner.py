@@ -106,8 +106,10 @@ class MapIndex:
         ``update`` is any object with ``polytope_map`` (the new map), ``kept`` (per old
         polytope its new index, -1 if removed or rebuilt; a kept polytope is the same
         Polytope object) and ``changed`` (the new indices of the new or rebuilt polytopes),
-        as :mod:`polytope_planner.maps.reuse` describes. The result answers every query as
-        ``MapIndex(update.polytope_map)`` would (see
+        and optionally ``kept_portals`` (per old portal its new index), as
+        :mod:`polytope_planner.maps.reuse` describes; an update that keeps indices stable
+        (:func:`~polytope_planner.maps.incremental.update_polytope_map`) is the cheap case.
+        The result answers every query as ``MapIndex(update.polytope_map)`` would (see
         :meth:`~polytope_planner.sequence.SequenceIndex.updated` and
         :meth:`~polytope_planner.path.corridor.ConvexSetCache.updated`); this index is not
         modified and stays valid for its own map, so a plan in flight may go on with it.

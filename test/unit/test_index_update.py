@@ -378,3 +378,75 @@ def test_row_gather_copies_each_polytopes_rows(monkeypatch, max_runs):
     column = tuple(stacked[0][:, 0].tolist())
     new_column = gather.take(stacked[0][:, 0], stacked[1][:, 0])
     assert gather.take_tuple(column, new_column) == tuple(expect[:, 0].tolist())
+
+
+@pytest.mark.parametrize("renumber", [False, True])
+def test_updated_meshes_keep_vertex_ids_until_renumbered(monkeypatch, renumber):
+    # real map updates (stable indices, kept_portals) chained: a point copied from the old
+    # mesh keeps its vertex id; with no slack for unused ids every update renumbers them
+    # afresh (consecutive, as a built mesh); either way the index equals a fresh one
+    from polytope_planner.maps.incremental import update_polytope_map
+    from polytope_planner.sequence import mesh as mesh_module
+
+    if renumber:
+        monkeypatch.setattr(mesh_module, "_MAX_ID_GROWTH", 1.0)
+        monkeypatch.setattr(mesh_module, "_ID_SLACK", 0)
+    grid, pm, _ = shared("tb3_world")
+    options = MapBuildOptions(safety_offset=0.2)
+    index, g, arrays = MapIndex(pm), grid, None
+    rng = np.random.default_rng(17)
+    free = np.argwhere(~(grid.occupied | grid.unknown))
+    for step in range(6):
+        r, c = (int(v) for v in free[rng.integers(len(free))])
+        occ = g.occupied.copy()  # the boxes pile up
+        occ[r : r + 10, c : c + 10] = True
+        new_grid = GridMap(occ, grid.unknown, grid.resolution, grid.origin)
+        up = update_polytope_map(index.pmap, g, new_grid, options, (r, c, 10, 10), arrays)
+        if up.full_rebuild:
+            continue
+        new = index.updated(up)
+        old_mesh, mesh = index.sequence.mesh, new.sequence.mesh
+        ids = np.asarray(mesh.vertex_ids)
+        if renumber:
+            assert sorted(set(ids.tolist())) == list(range(mesh.n_vertices))
+        else:  # the polytopes kept at their index with the same sub-edges keep their ids
+            same = 0
+            for k in range(min(old_mesh.n, mesh.n)):
+                if up.kept[k] == k and old_mesh.polygon(k).xs == mesh.polygon(k).xs:
+                    assert old_mesh.polygon(k).vertex_ids == mesh.polygon(k).vertex_ids
+                    same += 1
+            assert same > 0.5 * mesh.n
+        check_equivalent(new, up.polytope_map, seed=step, n_points=60, n_pairs=6)
+        index, g, arrays = new, new_grid, up.arrays
+
+
+def test_kept_portals_are_checked_and_only_a_hint():
+    # a malformed kept_portals is refused; a wrong but well-formed one (every portal said
+    # removed, or the kept ones pointed at other portals) gives the same index as a fresh one
+    import dataclasses
+
+    from polytope_planner.maps.incremental import update_polytope_map
+
+    grid, pm, _ = shared("aws_bookstore")
+    free = np.argwhere(~(grid.occupied | grid.unknown))
+    r, c = (int(v) for v in free[len(free) // 3])
+    occ = grid.occupied.copy()
+    occ[r : r + 12, c : c + 12] = True
+    new_grid = GridMap(occ, grid.unknown, grid.resolution, grid.origin)
+    up = update_polytope_map(pm, grid, new_grid, MapBuildOptions(safety_offset=0.2))
+    assert not up.full_rebuild and np.count_nonzero(up.kept_portals >= 0) > 10
+    index = MapIndex(pm)
+    n_new = len(up.polytope_map.portals)
+    for bad in (up.kept_portals[:-1], np.where(up.kept_portals >= 0, n_new, -1)):
+        with pytest.raises(InvalidParameterError, match="kept_portals"):
+            index.updated(dataclasses.replace(up, kept_portals=bad))
+    dup = up.kept_portals.copy()
+    live = np.flatnonzero(dup >= 0)
+    dup[live[1]] = dup[live[0]]
+    with pytest.raises(InvalidParameterError, match="distinct"):
+        index.updated(dataclasses.replace(up, kept_portals=dup))
+    rolled = up.kept_portals.copy()
+    rolled[live] = np.roll(rolled[live], 1)
+    for hint in (np.full(len(pm.portals), -1, dtype=np.int64), rolled):
+        check_equivalent(index.updated(dataclasses.replace(up, kept_portals=hint)), up.polytope_map)
+    check_equivalent(index.updated(up), up.polytope_map)

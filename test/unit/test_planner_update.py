@@ -107,3 +107,51 @@ def test_add_window_merges_near_windows_only():
     assert w == ((100, 100, 102, 102), (0, 0, 7, 7))
     w = add_window(w, (50, 50, 51, 51), gap=8, limit=2)  # a third: all merged
     assert w == ((0, 0, 102, 102),)
+
+
+@pytest.mark.parametrize("name", ["tb3_world", "aws_bookstore"])
+def test_chained_updates_plan_as_a_fresh_planner(name):
+    # 30 random boxes added or removed one after the other, each update on the previous
+    # one's planner: the index made by 30 chained MapIndex.updated calls answers as a fresh
+    # index of the final map (locate, components, mesh, corridors), and its corridors are
+    # as long as those of a planner built from scratch on the final grid
+    from sequence_checks import shared
+    from test_index_update import check_equivalent
+
+    grid0, pmap0, _ = shared(name)
+    planner = PolytopePlanner(grid0, pmap=pmap0)
+    rng = np.random.default_rng(29)
+    grid, added, n_local = grid0, [], 0
+    for _ in range(30):
+        if added and rng.random() < 0.4:  # remove a box added before: its cells as they were
+            r0, c0, n = added.pop(int(rng.integers(len(added))))
+            occ = grid.occupied.copy()
+            occ[r0 : r0 + n, c0 : c0 + n] = grid0.occupied[r0 : r0 + n, c0 : c0 + n]
+            grid = GridMap(occ, grid.unknown.copy(), grid.resolution, grid.origin)
+        else:
+            free = np.argwhere(~(grid.occupied | grid.unknown))
+            r0, c0 = (int(v) for v in free[rng.integers(len(free))])
+            n = int(rng.integers(4, 1 + int(round(1.0 / grid.resolution))))
+            grid = _with_box(grid, r0, c0, n)
+            added.append((r0, c0, n))
+        before = planner
+        planner = planner.updated(grid, (r0, c0, n, n))
+        assert planner.index.pmap is planner.pmap and before.index.pmap is before.pmap
+        n_local += not planner.update.full_rebuild
+    assert n_local >= 25
+    check_equivalent(planner.index, planner.pmap, seed=3, n_points=200, n_pairs=20)
+    # the same map indexed afresh: the same point location and corridor lengths exactly
+    same_map = PolytopePlanner(grid, pmap=planner.pmap)
+    fresh = PolytopePlanner(grid)  # a full build of the final grid
+    pts = [p.centroid for p in fresh.pmap.polytopes if p.region == fresh.pmap.primary_region]
+    for k in rng.choice(len(pts), 20, replace=False).tolist():
+        found = planner.index.sequence.locator.locate(pts[k], 1e-6)
+        assert found == same_map.index.sequence.locator.locate(pts[k], 1e-6)
+        assert found is not None  # the full build's free space is covered
+    for s, t in _pairs(fresh, rng, 12):
+        a, b, c = _length(planner, s, t), _length(same_map, s, t), _length(fresh, s, t)
+        assert a == b
+        if isinstance(a, str) or isinstance(c, str):
+            assert a == c
+        else:  # the chained map's polytopes differ from a full build's by a few mm^2
+            assert a == pytest.approx(c, rel=0.03, abs=0.01)

@@ -61,9 +61,16 @@ polytope's edge on the boundary of the rebuilt area is not an edge of a rebuilt 
 local construction failed, or the old map is not edge-to-edge there).
 
 The result is a new :class:`~polytope_planner.maps.polytope_map.PolytopeMap`; the old one is
-never modified. Its polytopes are the kept ones in their old order, then the rebuilt ones;
-its portals the kept ones (both polytopes kept) in their old order, then the new ones sorted
-by ``(i, j)`` (:class:`MapUpdate`: ``kept``, ``changed``, ``kept_portals``). A kept polytope
+never modified. Indices are stable (:func:`_slots`; :class:`MapUpdate`: ``kept``,
+``changed``, ``kept_portals``): a kept polytope keeps its index, the rebuilt ones fill the
+slots of the removed ones in increasing order, the extra ones appended; when fewer are made
+than removed, the list shrinks and the last kept polytopes move down into the freed slots
+left below the new length (the only kept polytopes whose index changes). The portals
+likewise: a kept portal (both polytopes kept) keeps its index (a new object, ``i < j``,
+where a polytope of it moved), the new ones, sorted by ``(i, j)``, fill the freed portal
+slots, then are appended, the last kept ones moved down when fewer. So the indexes of the
+new map (:meth:`polytope_planner.planner.MapIndex.updated`) copy nearly all of the old
+ones' per-polytope and per-portal data as array slices. A kept polytope
 whose region label changes (labels follow the areas) is a new object with the same arrays.
 ``stats`` as a full build's, where ``eroded_area`` is the old one corrected by the rebuilt
 area's change, ``region_areas`` the polytopes' areas per region, and the counts of the
@@ -72,8 +79,8 @@ last full build; ``n_updates`` counts the updates since it.
 
 Cost. The local steps cost what the sub-grid costs (a 1 m change at 0.1 m: 34 x 34 cells);
 what is left is linear in the map but vectorised: the bounding boxes, the region
-components (scipy), the lists of the new map and the portals whose indices move (the
-kept polytopes after the first removed one shift down). The flat arrays of the map
+components (scipy), copies of the map's lists (only the new items and the few moved ones
+are Python objects made). The flat arrays of the map
 (:class:`MapArrays`: vertices, bounds, regions, areas, portal pairs) come with each update
 for the next one, so a chain of updates makes no pass over the whole map in Python; the
 first update of a map builds them (a few ms on willow_2010).
@@ -133,9 +140,12 @@ class MapUpdate:
     kept : (n_old,) int array
         Per polytope of the old map, its index in the new map, or -1 where it was removed
         or rebuilt. A kept polytope has the same vertices and half-spaces (the same object
-        unless its region label changed).
+        unless its region label changed) and, after a local update, the same index, except
+        the last ones moved down into freed slots when fewer polytopes were made than
+        removed (see the module docstring).
     changed : (k,) int array
-        The indices of the new map's new or rebuilt polytopes (increasing).
+        The indices of the new map's new or rebuilt polytopes (increasing): the slots of
+        the removed ones, lowest first, then appended ones.
     full_rebuild : bool
         The map was built from scratch (``kept`` all -1, ``changed`` every polytope).
     reason : str
@@ -143,7 +153,9 @@ class MapUpdate:
     window : (row0, col0, rows, cols) or None
         The changed cell window (None when no cell changed).
     kept_portals : (m_old,) int array
-        Per portal of the old map, its index in the new map, or -1 (removed or replaced).
+        Per portal of the old map, its index in the new map, or -1 (removed or replaced);
+        the same stable-index rule as ``kept``. A kept portal has the same edges and end
+        points (the same object unless one of its polytopes moved).
     timings_ms : dict
         Wall time of each step, milliseconds (``total`` included).
     arrays : MapArrays or None
@@ -665,29 +677,37 @@ def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> 
     label[order] = np.arange(len(order))
     node_label = label[comp]
     node_alive = node_label >= 0
-    final = np.full(n_tot, -1, dtype=np.int64)
-    final[node_alive] = np.arange(int(node_alive.sum()))
     timings["regions"] = _ms(t)
 
-    # -- output: the kept polytopes (the same objects where their label holds), the rebuilt
+    # -- output: stable indices (see :func:`_slots`): the kept polytopes stay where they
+    # were (the same objects where their label holds), the rebuilt ones fill the slots of the
+    # removed ones
     t = time.perf_counter()
     polys = pmap.polytopes
     alive_k = node_alive[:n_keep]
     src = keep_idx[alive_k]
     labs = node_label[:n_keep][alive_k]
-    out = [polys[o] for o in src.tolist()]
-    for k in np.nonzero(labs != arr.region[src])[0].tolist():
-        p = out[k]
-        out[k] = Polytope(vertices=p.vertices, A=p.A, b=p.b, region=int(labs[k]))
-    kept = np.full(n_old, -1, dtype=np.int64)
-    kept[keep_idx] = final[:n_keep]
-    n_out_kept = len(out)
     alive_new = node_alive[n_keep:]
+    n_live_new = int(alive_new.sum())
+    kept_at, new_at, moved_from, moved_to = _slots(n_old, src, n_live_new)
+    n_out = len(src) + n_live_new
+    out = list(polys[:n_out]) if n_out <= n_old else list(polys) + [None] * (n_out - n_old)
+    for a, b in zip(moved_to.tolist(), moved_from.tolist()):
+        out[a] = polys[b]
+    for k in np.nonzero(labs != arr.region[src])[0].tolist():
+        p = polys[int(src[k])]
+        out[int(kept_at[k])] = Polytope(vertices=p.vertices, A=p.A, b=p.b, region=int(labs[k]))
+    kept = np.full(n_old, -1, dtype=np.int64)
+    kept[src] = kept_at
+    final = np.full(n_tot, -1, dtype=np.int64)  # node (kept, then rebuilt) -> new index
+    final[np.nonzero(alive_k)[0]] = kept_at
+    final[n_keep + np.nonzero(alive_new)[0]] = new_at
     new_world = np.zeros((0, 2))
     if n_new:
         new_polys, new_world = _new_polytopes(grid, part, lookup, node_label[n_keep:])
-        out.extend(p for p, a in zip(new_polys, alive_new.tolist()) if a)
-    changed = np.arange(n_out_kept, len(out), dtype=np.int64)
+        for a, q in zip(new_at.tolist(), (q for q, v in zip(new_polys, alive_new) if v)):
+            out[a] = q
+    changed = np.sort(new_at)
     ports, kept_portals, pi, pj = _new_portals(
         pmap, arr, part, seg, seam, both_kept, prov, final, n_keep, new_world
     )
@@ -717,32 +737,38 @@ def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> 
     )
     timings["stats"] = _ms(t)
     t = time.perf_counter()
-    counts = arr.counts[src]
-    vrows = vertex_rows(arr.starts, arr.counts, src)
-    # np.take: a tenth of the cost of fancy indexing of (k, 2) rows
-    world, cells = np.take(arr.world, vrows, axis=0), np.take(arr.cells, vrows, axis=0)
-    lo, hi = np.take(arr.lo, src, axis=0), np.take(arr.hi, src, axis=0)
-    if n_new and alive_new.any():
+    # per new index, its row among the old polytopes then the rebuilt pieces
+    comb = np.empty(n_out, dtype=np.int64)
+    comb[kept_at] = src
+    comb[new_at] = n_old + np.nonzero(alive_new)[0]
+    node = np.empty(n_out, dtype=np.int64)
+    node[kept_at] = np.nonzero(alive_k)[0]
+    node[new_at] = n_keep + np.nonzero(alive_new)[0]
+    counts_all, world_all, cells_all = arr.counts, arr.world, arr.cells
+    lo_all, hi_all = arr.lo, arr.hi
+    if n_new:
         e = part.edges
-        counts = np.concatenate([counts, e.counts[alive_new]])
-        w_new = new_world[e.u[alive_new[e.piece]]]
+        w_new = new_world[e.u]
         c_new = world_to_cells(grid, w_new)
-        st = np.cumsum(e.counts[alive_new]) - e.counts[alive_new]
-        world = np.concatenate([world, w_new])
-        cells = np.concatenate([cells, c_new])
-        lo = np.concatenate([lo, np.minimum.reduceat(c_new, st)])
-        hi = np.concatenate([hi, np.maximum.reduceat(c_new, st)])
+        counts_all = np.concatenate([counts_all, e.counts])
+        world_all = np.concatenate([world_all, w_new])
+        cells_all = np.concatenate([cells_all, c_new])
+        lo_all = np.concatenate([lo_all, np.minimum.reduceat(c_new, e.starts)])
+        hi_all = np.concatenate([hi_all, np.maximum.reduceat(c_new, e.starts)])
+    starts_all = np.cumsum(counts_all) - counts_all
+    vrows = vertex_rows(starts_all, counts_all, comb)
+    # np.take: a tenth of the cost of fancy indexing of (k, 2) rows
     new_arrays = MapArrays.from_parts(
         new_map,
         grid,
-        counts,
-        world,
-        node_label[node_alive],
-        area[node_alive],
+        counts_all[comb],
+        np.take(world_all, vrows, axis=0),
+        node_label[node],
+        area[node],
         pi,
         pj,
-        cells,
-        (lo, hi),
+        np.take(cells_all, vrows, axis=0),
+        (np.take(lo_all, comb, axis=0), np.take(hi_all, comb, axis=0)),
     )
     timings["arrays"] += _ms(t)
     timings["total"] = _ms(t0)
@@ -818,14 +844,17 @@ def _seam(pmap, arr: MapArrays, part, seam: np.ndarray, tj: np.ndarray):
 
 
 def _reindexed(q: Portal, i: int, j: int) -> Portal:
-    """``dataclasses.replace(q, i=i, j=j)`` at half its cost: a copy of the frozen
-    dataclass's fields with the new polytope indices (while Portal has no ``__post_init__``
-    and no ``__slots__``). The kept portals after the first removed polytope all move (half
-    of them on average: thousands on willow_2010), the update's largest pass."""
+    """``q`` with the new polytope indices ``i``, ``j`` (in this order if ``i < j``, else
+    swapped with the edges: ``i < j`` in every portal): a copy of the frozen dataclass's
+    fields, at half the cost of ``dataclasses.replace`` (while Portal has no
+    ``__post_init__`` and no ``__slots__``). Only the portals of moved polytopes need it."""
+    ei, ej = q.edge_i, q.edge_j
+    if i > j:
+        i, j, ei, ej = j, i, ej, ei
     if not _PLAIN_PORTAL:
-        return dataclasses.replace(q, i=i, j=j)
+        return dataclasses.replace(q, i=i, j=j, edge_i=ei, edge_j=ej)
     out = object.__new__(Portal)
-    out.__dict__.update(q.__dict__, i=i, j=j)
+    out.__dict__.update(q.__dict__, i=i, j=j, edge_i=ei, edge_j=ej)
     return out
 
 
@@ -833,20 +862,47 @@ def _reindexed(q: Portal, i: int, j: int) -> Portal:
 _PLAIN_PORTAL = not hasattr(Portal, "__post_init__") and not hasattr(Portal, "__slots__")
 
 
+def _slots(n_old: int, kept: np.ndarray, n_new: int):
+    """Stable indices of an update's output (polytopes or portals): ``kept`` (increasing) are
+    the old items that stay, ``n_new`` items are new. Returns ``(kept_at, new_at,
+    moved_from, moved_to)``: the new index of each kept item, those of the new ones, and the
+    kept items that moved (old -> new index).
+
+    A kept item keeps its index; the new items fill the freed slots (the removed items'
+    indices, in increasing order), the extra ones appended. With fewer new items than freed
+    slots the list shrinks: the freed slots left below the new length are filled by the last
+    kept items (in increasing order both), the only kept items whose index changes.
+
+    >>> [a.tolist() for a in _slots(6, np.array([0, 2, 4, 5]), 1)]
+    [[0, 2, 4, 3], [1], [5], [3]]
+    """
+    keep = np.ones(n_old, dtype=bool)
+    keep[kept] = False
+    freed = np.flatnonzero(keep)
+    n_out = len(kept) + n_new
+    kept_at = np.asarray(kept, dtype=np.int64).copy()
+    if n_new >= len(freed):
+        new_at = np.concatenate([freed, np.arange(n_old, n_out, dtype=np.int64)])
+        empty = np.zeros(0, dtype=np.int64)
+        return kept_at, new_at, empty, empty
+    new_at = freed[:n_new]
+    holes = freed[n_new:]
+    holes = holes[holes < n_out]
+    movers = np.flatnonzero(kept_at >= n_out)  # as many as the holes: both fill [0, n_out)
+    moved_from = kept_at[movers]
+    kept_at[movers] = holes
+    return kept_at, new_at, moved_from, holes
+
+
 def _new_portals(pmap, arr, part, seg, seam, both_kept, prov, final, n_keep, new_world):
-    """The portals of the new map: the kept ones (both polytopes kept) in their old order,
-    the same objects where their indices hold, then the new ones sorted by ``(i, j)``;
-    with the old -> new portal index map and the new ``i``, ``j`` arrays."""
+    """The portals of the new map, with stable indices (:func:`_slots`): the kept ones (both
+    polytopes kept) at their old index, the same objects where their polytopes' indices
+    hold; the new ones, sorted by ``(i, j)``, in the freed slots; with the old -> new
+    portal index map and the new ``i``, ``j`` arrays."""
     old = pmap.portals
     fi, fj = final[prov[arr.pi[both_kept]]], final[prov[arr.pj[both_kept]]]
     live = fi >= 0
     src, fi, fj = both_kept[live], fi[live], fj[live]
-    ports = [old[k] for k in src.tolist()]
-    moved = np.nonzero((fi != arr.pi[src]) | (fj != arr.pj[src]))[0]
-    for k, a, b in zip(moved.tolist(), fi[moved].tolist(), fj[moved].tolist()):
-        ports[k] = _reindexed(ports[k], a, b)
-    kept_portals = np.full(len(old), -1, dtype=np.int64)
-    kept_portals[src] = np.arange(len(src))
     u, piece, eu, ep, wa, wb = seam
     ni = [final[prov[u]]]
     nj = [final[n_keep + piece]]
@@ -862,14 +918,37 @@ def _new_portals(pmap, arr, part, seg, seam, both_kept, prov, final, n_keep, new
     nei, nej = np.concatenate(nei), np.concatenate(nej)
     na, nb = np.concatenate(na), np.concatenate(nb)
     ok = np.nonzero((ni >= 0) & (nj >= 0))[0]
+    # a seam portal's kept polytope may have the higher index: i < j in every portal
+    swap = ni[ok] > nj[ok]
+    ni[ok], nj[ok] = np.where(swap, nj[ok], ni[ok]), np.where(swap, ni[ok], nj[ok])
+    nei[ok], nej[ok] = np.where(swap, nej[ok], nei[ok]), np.where(swap, nei[ok], nej[ok])
     ok = ok[np.lexsort((nj[ok], ni[ok]))]
-    ports.extend(
-        Portal(a, b, pa, pb, ea, eb)
-        for a, b, pa, pb, ea, eb in zip(
-            ni[ok].tolist(), nj[ok].tolist(), na[ok], nb[ok], nei[ok].tolist(), nej[ok].tolist()
-        )
-    )
-    return ports, kept_portals, np.concatenate([fi, ni[ok]]), np.concatenate([fj, nj[ok]])
+    kept_at, new_at, moved_from, moved_to = _slots(len(old), src, len(ok))
+    n_out = len(src) + len(ok)
+    ports = list(old[:n_out]) if n_out <= len(old) else list(old) + [None] * (n_out - len(old))
+    pi = np.empty(n_out, dtype=np.int64)
+    pj = np.empty(n_out, dtype=np.int64)
+    pi[kept_at], pj[kept_at] = np.minimum(fi, fj), np.maximum(fi, fj)
+    for a, b in zip(moved_to.tolist(), moved_from.tolist()):
+        ports[a] = old[b]
+    # kept portals whose polytopes' indices changed (moved polytopes) are new objects
+    moved = np.nonzero((fi != arr.pi[src]) | (fj != arr.pj[src]))[0]
+    for k in moved.tolist():
+        ports[int(kept_at[k])] = _reindexed(old[int(src[k])], int(fi[k]), int(fj[k]))
+    pi[new_at], pj[new_at] = ni[ok], nj[ok]
+    for d, a, b, pa, pb, ea, eb in zip(
+        new_at.tolist(),
+        ni[ok].tolist(),
+        nj[ok].tolist(),
+        na[ok],
+        nb[ok],
+        nei[ok].tolist(),
+        nej[ok].tolist(),
+    ):
+        ports[d] = Portal(a, b, pa, pb, ea, eb)
+    kept_portals = np.full(len(old), -1, dtype=np.int64)
+    kept_portals[src] = kept_at
+    return ports, kept_portals, pi, pj
 
 
 def _coord_rows(coords: np.ndarray, pts: np.ndarray) -> np.ndarray:

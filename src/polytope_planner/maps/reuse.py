@@ -11,7 +11,18 @@ with three attributes:
     was kept (the same :class:`~polytope_planner.maps.polytope_map.Polytope` object), -1 for
     a polytope removed or rebuilt;
 ``changed``
-    an int array of the *new* indices of the polytopes that are new or rebuilt.
+    an int array of the *new* indices of the polytopes that are new or rebuilt;
+
+and, optionally,
+
+``kept_portals``
+    an int array over the *old* portals: the index in the new map of each portal that was
+    kept (between two kept polytopes, with the same edges and end points), -1 for one removed
+    or replaced. A hint: the indexes read a new portal from its object unless it is the old
+    portal's object itself (whose fields they already have), so a wrong hint costs time, not
+    correctness. :func:`~polytope_planner.maps.incremental.update_polytope_map` keeps indices
+    stable (a kept polytope or portal keeps its index, the new ones fill the freed slots),
+    which lets the indexes copy nearly everything as array slices.
 
 :func:`reuse_of` checks such an object against the old map and returns a :class:`Reuse`,
 which the per-map indexes (:meth:`polytope_planner.planner.MapIndex.updated` and the parts
@@ -27,14 +38,14 @@ it is made of) use to copy what they know of the kept polytopes.
 [0, -1]
 """
 
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 import numpy as np
 
 from ..errors import InvalidParameterError
 from .polytope_map import PolytopeMap
 
-__all__ = ["Reuse", "reuse_of"]
+__all__ = ["Reuse", "object_ids", "reuse_of"]
 
 
 class Reuse(NamedTuple):
@@ -45,6 +56,15 @@ class Reuse(NamedTuple):
     kept: np.ndarray  #: (n_old,) int, new index of each old polytope, -1 if not kept
     changed: np.ndarray  #: (c,) int, sorted new indices of the new or rebuilt polytopes
     source: np.ndarray  #: (n_new,) int, old index of each new polytope, -1 if changed
+    #: (m_old,) int, new index of each old portal, -1 if not kept; None: not given
+    kept_portals: Optional[np.ndarray] = None
+
+
+def object_ids(items) -> np.ndarray:
+    """(n,) int64, ``id`` of each object of the list ``items``: while the list holds them,
+    two entries are the same object exactly when their ids are equal, so identity over
+    whole lists is an array comparison."""
+    return np.fromiter(map(id, items), dtype=np.int64, count=len(items))
 
 
 def _int_vector(value, name: str) -> np.ndarray:
@@ -113,16 +133,36 @@ def reuse_of(old: PolytopeMap, update) -> Reuse:
             % (k, hits[k] if k < n_new else 0, len(old_idx), len(changed), n_new)
         )
     new_polys, old_polys = pmap.polytopes, old.polytopes
-    for i, j in zip(old_idx.tolist(), kept[old_idx].tolist()):
-        a, b = new_polys[j], old_polys[i]
-        if a is not b and a.vertices is not b.vertices:
+    # identity first, on the objects' ids (both lists hold them alive: distinct ids), in
+    # whole-array operations; the others one by one
+    same = object_ids(new_polys)[kept[old_idx]] == object_ids(old_polys)[old_idx]
+    for k in np.flatnonzero(~same).tolist():
+        a, b = new_polys[int(kept[old_idx[k]])], old_polys[int(old_idx[k])]
+        if a.vertices is not b.vertices:
+            i, j = int(old_idx[k]), int(kept[old_idx[k]])
             raise InvalidParameterError(
                 "update.kept[%d] = %d, but new polytope %d is not old polytope %d (a kept "
                 "polytope keeps its Polytope object, or its vertex array when only its region "
                 "label changed)" % (i, j, j, i)
             )
+    kept_portals = getattr(update, "kept_portals", None)
+    if kept_portals is not None:
+        kept_portals = _int_vector(kept_portals, "kept_portals")
+        m_old, m_new = len(old.portals), len(pmap.portals)
+        live = kept_portals[kept_portals >= 0]
+        if (
+            len(kept_portals) != m_old
+            or (kept_portals < -1).any()
+            or (live >= m_new).any()
+            or (np.bincount(live, minlength=m_new) > 1).any()
+        ):
+            raise InvalidParameterError(
+                "update.kept_portals must have one entry per old portal (%d), each -1 or a "
+                "distinct portal of the new map (0..%d)" % (m_old, m_new - 1)
+            )
+        kept_portals.flags.writeable = False
     source = np.full(n_new, -1, dtype=np.int64)
     source[kept[old_idx]] = old_idx
     for a in (kept, changed, source):
         a.flags.writeable = False
-    return Reuse(old, pmap, kept, changed, source)
+    return Reuse(old, pmap, kept, changed, source, kept_portals)

@@ -78,18 +78,29 @@ class SequenceIndex:
         :mod:`polytope_planner.maps.reuse`; a :class:`~polytope_planner.maps.reuse.Reuse`
         of this index's map is accepted as well). The kept polytopes' stacked rows, boxes
         and centres are copied from this index and only the changed polytopes are read;
-        what depends on the portals (components, sub-edges, twins, shared vertices) is
-        recomputed from the new map's portals. The result holds the same values as
-        ``SequenceIndex(new map)``. This index is not modified and stays valid for its own
-        map (a query in flight may go on using it).
+        with ``kept_portals`` (an update with stable indices, as
+        :func:`~polytope_planner.maps.incremental.update_polytope_map` makes) the portals
+        that are the old objects are copied too
+        (:meth:`~polytope_planner.sequence.mesh.PortalArrays.updated`), the sub-edges of
+        the polytopes next to no change are sliced from this index's tuples and the shared
+        vertex ids kept; components, twins
+        and corners are recomputed over the new map's arrays. The result holds the same
+        values as ``SequenceIndex(new map)`` (the vertex ids up to relabelling). This index
+        is not modified and stays valid for its own map (a query in flight may go on using
+        it).
 
         Raises :class:`~polytope_planner.errors.InvalidParameterError` for an update that
         does not fit this index's map (:func:`~polytope_planner.maps.reuse.reuse_of`).
         """
         reuse = reuse_of(self._pmap, update)
-        portals = PortalArrays.of(reuse.pmap.portals)
+        if reuse.kept_portals is not None:
+            portals, source = self._mesh.portal_arrays.updated(
+                self._pmap.portals, reuse.pmap.portals, reuse.kept_portals
+            )
+        else:
+            portals, source = PortalArrays.of(reuse.pmap.portals), None
         locator = self._locator.updated(reuse, portals)
-        mesh = self._mesh.updated(reuse, locator, portals)
+        mesh = self._mesh.updated(reuse, locator, portals, source)
         index = SequenceIndex.__new__(SequenceIndex)
         index._set(reuse.pmap, locator, mesh)
         return index

@@ -116,6 +116,21 @@ def _per_polytope(verts: np.ndarray, offsets: np.ndarray):
     return lo[:, 0].copy(), lo[:, 1].copy(), hi[:, 0].copy(), hi[:, 1].copy(), centre
 
 
+def _edges(verts: np.ndarray, offsets: np.ndarray):
+    """``(edge_d, edge_l2)`` of the polytopes ``verts[offsets[k]:offsets[k + 1]]``: each
+    boundary edge's direction (next vertex minus this one) and squared length (1 for a
+    degenerate edge)."""
+    counts = np.diff(offsets)
+    owner = np.repeat(np.arange(len(counts), dtype=np.int64), counts)
+    nxt = np.arange(len(owner), dtype=np.int64) + 1
+    last = nxt == offsets[1:][owner]
+    nxt[last] = offsets[:-1][owner[last]]
+    edge_d = verts[nxt] - verts
+    edge_l2 = np.einsum("ij,ij->i", edge_d, edge_d)
+    edge_l2[edge_l2 <= 0.0] = 1.0
+    return edge_d, edge_l2
+
+
 @dataclass(frozen=True, eq=False, repr=False)
 class PointLocator:
     """The point-location structures of a polytope map (:meth:`build`).
@@ -174,30 +189,28 @@ class PointLocator:
             take(self.A, fresh.A),
             take(self.b, fresh.b),
         )
+        # a polytope's boundary edges are its own: copied with its rows
+        fresh_d, fresh_l2 = _edges(fresh.vertices, fresh.offsets)
+        edges = (take(self.edge_d, fresh_d), take(self.edge_l2, fresh_l2))
         one = np.ones(len(source), dtype=np.int64)
         per = RowGather(source, np.arange(self.n + 1), np.arange(len(reuse.changed) + 1), one)
         old_poly = (self.xmin, self.ymin, self.xmax, self.ymax, self.centre)
         per_poly = tuple(per.take(o, f) for o, f in zip(old_poly, fresh_poly))
         # read from the new map: an update may relabel kept polytopes (a region split or joined)
         region = np.fromiter(map(_REGION, new_polys), np.int64, len(new_polys))
-        return self._assemble(reuse.pmap, stacked, per_poly, portals, region)
+        return self._assemble(reuse.pmap, stacked, per_poly, portals, region, edges)
 
     @classmethod
     def _assemble(
-        cls, pmap, stacked: PolytopeArrays, per_poly, portals, region=None
+        cls, pmap, stacked: PolytopeArrays, per_poly, portals, region=None, edges=None
     ) -> "PointLocator":
         n = len(stacked.offsets) - 1
         if portals is None:
             portals = PortalArrays.of(pmap.portals)
         counts = np.diff(stacked.offsets)
         owner = np.repeat(np.arange(n, dtype=np.int64), counts)
-        nxt = np.arange(len(owner), dtype=np.int64) + 1
-        last = nxt == stacked.offsets[1:][owner]
-        nxt[last] = stacked.offsets[:-1][owner[last]]
         verts = stacked.vertices
-        edge_d = verts[nxt] - verts
-        edge_l2 = np.einsum("ij,ij->i", edge_d, edge_d)
-        edge_l2[edge_l2 <= 0.0] = 1.0
+        edge_d, edge_l2 = _edges(verts, stacked.offsets) if edges is None else edges
         xmin, ymin, xmax, ymax, centre = per_poly
         arrays = dict(
             offsets=stacked.offsets,

@@ -25,8 +25,17 @@ from typing import NamedTuple, Tuple
 import numpy as np
 
 from ..maps.polytope_map import PolytopeMap
+from ..maps.reuse import object_ids
 
-__all__ = ["NavigationMesh", "PolygonView", "PortalArrays", "RowGather", "SubEdges", "sub_edges"]
+__all__ = [
+    "MeshLinks",
+    "NavigationMesh",
+    "PolygonView",
+    "PortalArrays",
+    "RowGather",
+    "SubEdges",
+    "sub_edges",
+]
 
 # portal end points closer than this (m) to an edge end are snapped onto it
 _SNAP = 1e-7
@@ -60,6 +69,40 @@ class PortalArrays(NamedTuple):
             a = b = np.zeros((0, 2))
         return cls(ints[:, 0], ints[:, 1], ints[:, 2], ints[:, 3], a, b)
 
+    def updated(self, old_portals, new_portals, kept_portals=None):
+        """``(arrays, source)``: the arrays of the list ``new_portals``, from these (those
+        of the list ``old_portals``), and per new portal the old one it is (the same
+        object), -1 for one read afresh.
+
+        New portal ``m`` is looked for at old index ``k`` with ``kept_portals[k] == m``
+        (:mod:`polytope_planner.maps.reuse`), or at ``m`` itself without ``kept_portals``;
+        where the object there is the same, its row is copied (its fields are that row),
+        otherwise the portal is read. So the result equals ``PortalArrays.of(new_portals)``
+        whatever the hint, and a map update with stable indices reads only its new portals.
+        """
+        m, m_old = len(new_portals), len(old_portals)
+        cand = np.full(m, -1, dtype=np.int64)
+        if kept_portals is not None:
+            live = np.flatnonzero(kept_portals >= 0)
+            cand[kept_portals[live]] = live
+        else:
+            cand[: min(m, m_old)] = np.arange(min(m, m_old), dtype=np.int64)
+        idx = np.flatnonzero(cand >= 0)
+        same = object_ids(new_portals)[idx] == object_ids(old_portals)[cand[idx]]
+        source = np.full(m, -1, dtype=np.int64)
+        source[idx[same]] = cand[idx[same]]
+        read = np.flatnonzero(source < 0)
+        fresh = PortalArrays.of([new_portals[k] for k in read.tolist()])
+        copy = np.flatnonzero(source >= 0)
+        src = source[copy]
+        out = []
+        for old, new in zip(self, fresh):
+            arr = np.empty((m,) + old.shape[1:], dtype=old.dtype)
+            arr[copy] = old[src]
+            arr[read] = new
+            out.append(arr)
+        return PortalArrays(*out), source
+
 
 class SubEdges(NamedTuple):
     """The part of the mesh that each polytope determines alone, from its vertices and the
@@ -71,6 +114,16 @@ class SubEdges(NamedTuple):
     y: np.ndarray
     side: np.ndarray  #: (S,) portal side (2 portal + 0 for i, + 1 for j) on it, else -1
     angle: np.ndarray  #: (S,) interior angle of the polytope at the first point (rad)
+
+
+class MeshLinks(NamedTuple):
+    """The shared vertex ids as arrays (read-only), which :meth:`NavigationMesh.updated`
+    extends: per sub-edge its first point's id, and the ids by their grid key."""
+
+    vertex_id: np.ndarray  #: (S,) int, ``vertex_ids``
+    keys: np.ndarray  #: (K,) complex, sorted grid keys (:func:`_grid_keys`) of the vertex ids
+    key_ids: np.ndarray  #: (K,) int, the vertex id of each key
+    corner: np.ndarray  #: (n_vertices,) bool, ``corner``
 
 
 class PolygonView(NamedTuple):
@@ -95,7 +148,9 @@ class NavigationMesh:
 
     - ``xs``, ``ys``: the coordinates of the sub-edges' first points (m);
     - ``vertex_ids``: the shared vertex id of those points (``corner[id]`` tells whether a
-      path may turn there);
+      path may turn there; ids are consecutive in a built mesh, kept stable by
+      :meth:`updated`, so an updated mesh may have ids no point uses: ``n_vertices`` counts
+      the ids);
     - ``neighbours``: the polytope across the sub-edge, -1 for a wall;
     - ``portal_ids``: the index of its portal in ``pmap.portals``, -1 for a wall;
     - ``twins``: the index of the same sub-edge among the neighbour's sub-edges (0 for the
@@ -129,6 +184,7 @@ class NavigationMesh:
 
     arrays: SubEdges  #: the per-polytope part as arrays (read-only), which updates copy
     portal_arrays: PortalArrays  #: the map's portals as arrays (read-only)
+    links: MeshLinks  #: the shared vertex ids as arrays (read-only), which updates extend
 
     @classmethod
     def build(cls, pmap: PolytopeMap) -> "NavigationMesh":
@@ -158,9 +214,13 @@ class NavigationMesh:
         pa, pb = np.repeat(portals.a, 2, axis=0), np.repeat(portals.b, 2, axis=0)
         return cls._assemble(sub_edges(verts, offsets, poly, edge, ids, pa, pb), portals)
 
-    def updated(self, reuse, locator, portals: PortalArrays) -> "NavigationMesh":
+    def updated(
+        self, reuse, locator, portals: PortalArrays, portal_source=None
+    ) -> "NavigationMesh":
         """The mesh of ``reuse.pmap`` (a :class:`~polytope_planner.maps.reuse.Reuse` of this
-        mesh's map), given the new map's ``locator`` and ``portals``.
+        mesh's map), given the new map's ``locator`` and ``portals`` (and, from
+        :meth:`PortalArrays.updated`, ``portal_source``: per new portal the old one it is, or
+        -1; without it the portals are matched by their polytopes, edges and end points).
 
         A kept polytope whose portals are the same as before (same neighbours, edges and end
         points) keeps its sub-edges, copied from this mesh; the others (the changed
@@ -169,7 +229,10 @@ class NavigationMesh:
         so the result equals the mesh built from scratch. This mesh is not modified.
         """
         n = len(locator.offsets) - 1
-        dirty, side_map = _portal_changes(reuse, self.portal_arrays, portals, n)
+        if portal_source is not None:
+            dirty, side_map = _same_portals(reuse, self.portal_arrays, portals, portal_source, n)
+        else:
+            dirty, side_map = _portal_changes(reuse, self.portal_arrays, portals, n)
         redo = np.flatnonzero(dirty)
         # -- the polytopes to cut again, as a small stacked map of their own
         counts = np.diff(locator.offsets)[redo]
@@ -207,35 +270,70 @@ class NavigationMesh:
         )
         xs = gather.take_tuple(self.xs, arrays.x)
         ys = gather.take_tuple(self.ys, arrays.y)
-        return self._assemble(arrays, portals, xs, ys)
+        # per new sub-edge, the old one it was copied from (-1: cut again)
+        cp = np.flatnonzero((source >= 0) & (sub_counts > 0))
+        c = sub_counts[cp]
+        pos = np.arange(int(c.sum()), dtype=np.int64) - np.repeat(np.cumsum(c) - c, c)
+        src_rows = np.full(len(arrays.x), -1, dtype=np.int64)
+        src_rows[np.repeat(arrays.first[cp], c) + pos] = np.repeat(old.first[source[cp]], c) + pos
+        pieces = None
+        if portal_source is not None:
+            pieces = _unchanged_runs(reuse, dirty, portals, portal_source, sub_counts, src_rows)
+        return self._assemble(arrays, portals, xs, ys, prev=(self, src_rows, pieces))
 
     @classmethod
-    def _assemble(cls, arr: SubEdges, portals: PortalArrays, xs=None, ys=None) -> "NavigationMesh":
+    def _assemble(
+        cls, arr: SubEdges, portals: PortalArrays, xs=None, ys=None, prev=None
+    ) -> "NavigationMesh":
         """The mesh from its per-polytope part: twins, walls, exits, shared vertices,
         corners and the midpoint rule's portal lists, as tuples (``xs`` and ``ys``, those of
-        ``arr.x`` and ``arr.y``, when the caller has them)."""
+        ``arr.x`` and ``arr.y``, when the caller has them).
+
+        ``prev``, ``(old mesh, src_rows, pieces)`` with per sub-edge the old one it was
+        copied from (-1: none), keeps the old mesh's vertex ids
+        (:func:`_stable_vertex_ids`: no renumbering of the whole map's vertices after a small
+        change); ``pieces`` (:func:`_unchanged_runs`, or None), the runs of sub-edges whose
+        linked values cannot have changed, which are sliced from the old tuples."""
         n = len(arr.first) - 1
         neighbour, portal, twin, exits = _link(arr, portals, n)
-        vertex_id, n_vertices = _vertex_ids(arr.x, arr.y)
+        if prev is None:
+            vertex_id, n_vertices = _vertex_ids(arr.x, arr.y)
+            keys = np.empty(n_vertices, dtype=np.complex128)
+            keys[vertex_id] = _grid_keys(arr.x, arr.y)  # rank order: sorted
+            key_ids = np.arange(n_vertices, dtype=np.int64)
+        else:
+            vertex_id, keys, key_ids, renumbered = _stable_vertex_ids(arr, prev[0].links, prev[1])
+            n_vertices = len(keys)
         angle_sum = np.bincount(vertex_id, weights=arr.angle, minlength=n_vertices)
         corner = angle_sum < 2.0 * math.pi - _FULL_TURN_EPS
+        links = MeshLinks(vertex_id, keys, key_ids, corner)
+        values = (neighbour, portal, twin, vertex_id)
+        if prev is None or prev[2] is None:
+            tuples = [tuple(a.tolist()) for a in values + (corner,)]
+        else:
+            old, _, pieces = prev
+            olds = (old.neighbours, old.portal_ids, old.twins, old.vertex_ids)
+            tuples = [_from_pieces(t, a, pieces) for t, a in zip(olds, values)]
+            if renumbered:  # the ids were numbered afresh: the old tuple's do not hold
+                tuples[3] = tuple(vertex_id.tolist())
+            tuples.append(_changed_values(old.corner, old.links.corner, corner))
         side_poly, _, side_nbr, side_pid = _sides(portals)
         order = np.argsort(side_poly, kind="stable")
         pp_first = np.searchsorted(side_poly[order], np.arange(n + 1), side="left")
         mid = 0.5 * (portals.a + portals.b)
-        for a in tuple(arr) + tuple(portals) + (mid,):
+        for a in tuple(arr) + tuple(portals) + tuple(links) + (mid,):
             a.flags.writeable = False
         return cls(
             n=n,
             first=tuple(arr.first.tolist()),
             xs=tuple(arr.x.tolist()) if xs is None else xs,
             ys=tuple(arr.y.tolist()) if ys is None else ys,
-            vertex_ids=tuple(vertex_id.tolist()),
-            neighbours=tuple(neighbour.tolist()),
-            portal_ids=tuple(portal.tolist()),
-            twins=tuple(twin.tolist()),
+            vertex_ids=tuples[3],
+            neighbours=tuples[0],
+            portal_ids=tuples[1],
+            twins=tuples[2],
             exits=tuple(exits.tolist()),
-            corner=tuple(corner.tolist()),
+            corner=tuples[4],
             n_vertices=n_vertices,
             portal_midpoints=mid,
             poly_portal_first=tuple(pp_first.tolist()),
@@ -243,6 +341,7 @@ class NavigationMesh:
             poly_portal_nbrs=tuple(side_nbr[order].tolist()),
             arrays=arr,
             portal_arrays=portals,
+            links=links,
         )
 
     def polygon(self, k: int) -> PolygonView:
@@ -467,6 +566,34 @@ def _link(arr: SubEdges, portals: PortalArrays, n: int):
     return neighbour, portal, twin, exits
 
 
+def _same_portals(reuse, old: PortalArrays, new: PortalArrays, source: np.ndarray, n: int):
+    """:func:`_portal_changes` when the new portals that are old ones are known (``source``,
+    per new portal the old portal object it is, or -1): such a portal is unchanged when both
+    its polytopes were kept at their own index; every other portal makes its kept polytopes
+    dirty."""
+    kept = reuse.kept
+    dirty = np.zeros(n, dtype=bool)
+    dirty[reuse.changed] = True
+    side_map = np.full(2 * len(old.i), -1, dtype=np.int64)
+    has = np.flatnonzero(source >= 0)
+    k = source[has]
+    ok = (kept[old.i[k]] == old.i[k]) & (kept[old.j[k]] == old.j[k])
+    m_ok, k_ok = has[ok], k[ok]
+    side_map[2 * k_ok] = 2 * m_ok
+    side_map[2 * k_ok + 1] = 2 * m_ok + 1
+    matched = np.zeros(len(new.i), dtype=bool)
+    matched[m_ok] = True
+    un = np.flatnonzero(~matched)
+    dirty[new.i[un]] = True
+    dirty[new.j[un]] = True
+    matched = np.zeros(len(old.i), dtype=bool)
+    matched[k_ok] = True
+    stale = np.flatnonzero(~matched)
+    for ends in (kept[old.i[stale]], kept[old.j[stale]]):
+        dirty[ends[ends >= 0]] = True
+    return dirty, side_map
+
+
 def _portal_changes(reuse, old: PortalArrays, new: PortalArrays, n: int):
     """``(dirty, side_map)``: the new polytopes whose sub-edges must be cut again (changed,
     or kept with a portal that is not the same as before), and the new side of each old
@@ -588,6 +715,116 @@ def _sub_edge_spans(sub_edge, tm, row, t0, t1) -> np.ndarray:
     firsts[1:] = s[1:] != s[:-1]
     out[s[firsts]] = span[firsts]
     return out
+
+
+def _grid_keys(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The ``_SNAP`` grid cell of each point as a complex number (whole numbers, exact in
+    floating point), which numpy sorts and searches lexicographically (x, then y): the
+    order :func:`_vertex_ids` ranks the cells in."""
+    key = np.empty(len(x), dtype=np.complex128)
+    key.real, key.imag = np.rint(x / _SNAP), np.rint(y / _SNAP)
+    return key
+
+
+#: an updated mesh renumbers its vertex ids afresh once it has this many times more ids
+#: than its points use (plus a slack), so that the ids of vanished vertices do not pile up
+_MAX_ID_GROWTH, _ID_SLACK = 1.5, 1024
+
+
+def _stable_vertex_ids(arr: SubEdges, links: MeshLinks, src_rows: np.ndarray):
+    """``(vertex_id, keys, key_ids, renumbered)`` of an updated mesh's points: a point
+    copied from the old mesh (``src_rows >= 0``, the same coordinates) keeps its old id,
+    another takes the id of its grid cell's key if the old mesh had it, else a new id
+    (after the old ones).
+    Points share an id exactly when they share a grid cell, as in :func:`_vertex_ids`;
+    renumbered by it (``renumbered`` True) when the unused ids grow too many."""
+    vertex_id = np.empty(len(arr.x), dtype=np.int64)
+    cp = src_rows >= 0
+    vertex_id[cp] = links.vertex_id[src_rows[cp]]
+    rest = np.flatnonzero(~cp)
+    keys, key_ids = links.keys, links.key_ids
+    if len(rest):
+        q = _grid_keys(arr.x[rest], arr.y[rest])
+        pos = np.minimum(np.searchsorted(keys, q), max(len(keys) - 1, 0))
+        found = keys[pos] == q if len(keys) else np.zeros(len(q), dtype=bool)
+        vertex_id[rest[found]] = key_ids[pos[found]]
+        if not found.all():
+            uq, inv = np.unique(q[~found], return_inverse=True)
+            new_ids = len(keys) + np.arange(len(uq), dtype=np.int64)
+            vertex_id[rest[~found]] = new_ids[inv.reshape(-1)]
+            at = np.searchsorted(keys, uq)
+            keys, key_ids = np.insert(keys, at, uq), np.insert(key_ids, at, new_ids)
+    n_used = np.count_nonzero(np.bincount(vertex_id, minlength=len(keys)))
+    if len(keys) <= _MAX_ID_GROWTH * n_used + _ID_SLACK:
+        return vertex_id, keys, key_ids, False
+    vertex_id, n_vertices = _vertex_ids(arr.x, arr.y)
+    keys = np.empty(n_vertices, dtype=np.complex128)
+    keys[vertex_id] = _grid_keys(arr.x, arr.y)
+    return vertex_id, keys, np.arange(n_vertices, dtype=np.int64), True
+
+
+#: at most this many runs (and at most one per this many sub-edges) are sliced from the old
+#: tuples by :func:`_from_pieces`; more, and the tuples are made afresh
+_MAX_PIECES, _ROWS_PER_PIECE = 4096, 8
+
+
+def _unchanged_runs(reuse, dirty, portals: PortalArrays, portal_source, sub_counts, src_rows):
+    """The new sub-edges as runs ``(start, end, old start, unchanged)``: ``unchanged`` runs
+    hold sub-edges copied from consecutive old ones whose neighbour, portal, twin and vertex
+    id are the old ones, the others are taken from the new values; None when there would be
+    too many runs.
+
+    A copied polytope's sub-edges keep those values unless it moved (its index changed), or
+    one of its portals moved or leads to a polytope that was cut again or moved (twins are
+    indices among the neighbour's sub-edges); its vertex ids are kept
+    (:func:`_stable_vertex_ids`). Such polytopes, and those cut again, are *suspect*."""
+    n = len(dirty)
+    moved = reuse.source != np.arange(n, dtype=np.int64)  # changed ones included (-1)
+    suspect = dirty | moved
+    bad = portal_source != np.arange(len(portal_source), dtype=np.int64)
+    bad |= suspect[portals.i] | suspect[portals.j]
+    suspect[portals.i[bad]] = True
+    suspect[portals.j[bad]] = True
+    n_rows = len(src_rows)
+    if n_rows == 0:
+        return None
+    keep = (src_rows >= 0) & ~np.repeat(suspect, sub_counts)
+    brk = np.ones(n_rows, dtype=bool)
+    brk[1:] = (keep[1:] != keep[:-1]) | (keep[1:] & (src_rows[1:] != src_rows[:-1] + 1))
+    starts = np.flatnonzero(brk)
+    if len(starts) > min(_MAX_PIECES, n_rows // _ROWS_PER_PIECE + 1):
+        return None
+    ends = np.append(starts[1:], n_rows)
+    return list(
+        zip(starts.tolist(), ends.tolist(), src_rows[starts].tolist(), keep[starts].tolist())
+    )
+
+
+def _from_pieces(old: tuple, values: np.ndarray, pieces) -> tuple:
+    """``tuple(values.tolist())``, the unchanged runs of ``pieces`` (:func:`_unchanged_runs`)
+    sliced from the tuple ``old``: no new Python objects for them."""
+    out: list = []
+    for a, b, s, unchanged in pieces:
+        out.extend(old[s : s + b - a] if unchanged else values[a:b].tolist())
+    return tuple(out)
+
+
+def _changed_values(old: tuple, old_values: np.ndarray, values: np.ndarray) -> tuple:
+    """``tuple(values.tolist())`` from ``old``, the tuple of ``old_values`` (a prefix of the
+    same items): the runs of equal values are sliced from ``old``."""
+    n, m = len(values), min(len(values), len(old_values))
+    same = np.zeros(n, dtype=bool)
+    same[:m] = old_values[:m] == values[:m]
+    brk = np.ones(n, dtype=bool)
+    brk[1:] = same[1:] != same[:-1]
+    starts = np.flatnonzero(brk) if n else brk
+    if len(starts) > min(_MAX_PIECES, n // _ROWS_PER_PIECE + 1):
+        return tuple(values.tolist())
+    ends = np.append(starts[1:], n)
+    out: list = []
+    for a, b, unchanged in zip(starts.tolist(), ends.tolist(), same[starts].tolist()):
+        out.extend(old[a:b] if unchanged else values[a:b].tolist())
+    return tuple(out)
 
 
 def _vertex_ids(x: np.ndarray, y: np.ndarray) -> Tuple[np.ndarray, int]:
