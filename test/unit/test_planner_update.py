@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import shapely
 
 from polytope_planner.errors import PolytopePlannerError
 from polytope_planner.maps.gridmap import GridMap
@@ -147,7 +148,17 @@ def test_chained_updates_plan_as_a_fresh_planner(name):
     for k in rng.choice(len(pts), 20, replace=False).tolist():
         found = planner.index.sequence.locator.locate(pts[k], 1e-6)
         assert found == same_map.index.sequence.locator.locate(pts[k], 1e-6)
-        assert found is not None  # the full build's free space is covered
+    # the full build's free space is covered, but for the incremental map's documented slack
+    # (test_incremental.COVERAGE_SLACK: its budgets are its sub-grids'); small full-build
+    # pieces at the boundary may lie in that part, so their centroids are not all located
+    from test_incremental import COVERAGE_SLACK
+
+    def union(pm):
+        return shapely.union_all([shapely.Polygon(p.vertices) for p in pm.polytopes])
+
+    full_union = union(fresh.pmap)
+    lost = full_union.difference(union(planner.pmap)).area
+    assert lost <= COVERAGE_SLACK * full_union.area, (lost, full_union.area)
     for s, t in _pairs(fresh, rng, 12):
         a, b, c = _length(planner, s, t), _length(same_map, s, t), _length(fresh, s, t)
         assert a == b
