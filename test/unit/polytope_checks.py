@@ -103,9 +103,8 @@ def check_portals(pmap, edge_to_edge=True, tol=1e-7):
         assert abs(pmap.portals[pairs[key]].length - L) < 1e-6 * max(1.0, L)
 
 
-def check_regions(pmap):
-    """Connected components of the portal graph never span two regions."""
-    n = len(pmap.polytopes)
+def union_find_labels(n, pairs):
+    """Per item 0..n-1, a component label from union-find over the ``pairs`` (i, j)."""
     parent = list(range(n))
 
     def find(x):
@@ -114,13 +113,19 @@ def check_regions(pmap):
             x = parent[x]
         return x
 
-    for pt in pmap.portals:
-        parent[find(pt.i)] = find(pt.j)
+    for i, j in pairs:
+        parent[find(i)] = find(j)
+    return [find(k) for k in range(n)]
+
+
+def check_regions(pmap):
+    """Connected components of the portal graph never span two regions."""
+    labels = union_find_labels(len(pmap.polytopes), ((pt.i, pt.j) for pt in pmap.portals))
     comp_region = {}
     for k, p in enumerate(pmap.polytopes):
-        r = comp_region.setdefault(find(k), p.region)
+        r = comp_region.setdefault(labels[k], p.region)
         assert r == p.region
-    return len(set(find(k) for k in range(n)))
+    return len(set(labels))
 
 
 def check_clearance(pmap, grid, safety_offset, allowed_loss_cells, unknown_as_obstacle=True):

@@ -26,6 +26,7 @@ from polytope_checks import (
     check_portals,
     polytope_geoms,
     shared_segments,
+    union_find_labels,
 )
 
 from polytope_planner.errors import InvalidParameterError, NoFreeSpaceError, OffsetTooLargeError
@@ -93,18 +94,8 @@ def obstacles(grid, opts):
 def components_by_shared_edges(pmap):
     """Per polytope, a component label from union-find over the edges the polytopes share
     (shapely, brute force): independent of the map's portals and regions."""
-    n = len(pmap.polytopes)
-    parent = list(range(n))
-
-    def find(x):
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    for i, j in shared_segments(pmap, min_len=1e-6):
-        parent[find(i)] = find(j)
-    return np.array([find(k) for k in range(n)])
+    pairs = shared_segments(pmap, min_len=1e-6)
+    return np.array(union_find_labels(len(pmap.polytopes), pairs))
 
 
 def region_areas(pmap, labels):

@@ -33,6 +33,16 @@ def _length(planner, s, t):
         return type(exc).__name__
 
 
+def _assert_same_lengths(a_planner, b_planner, pairs):
+    """The same corridor lengths (or the same error) on both planners for every pair."""
+    for s, t in pairs:
+        a, b = _length(a_planner, s, t), _length(b_planner, s, t)
+        if isinstance(a, str) or isinstance(b, str):
+            assert a == b
+        else:
+            assert a == pytest.approx(b, rel=2e-3, abs=1e-6)
+
+
 @pytest.mark.parametrize("seed", [3, 11])
 def test_updated_planner_plans_as_a_fresh_one(seed):
     grid = random_map(seed)
@@ -49,12 +59,7 @@ def test_updated_planner_plans_as_a_fresh_one(seed):
     # the old planner is untouched (a plan in flight keeps its map)
     assert old.pmap.polytopes == old_polys and old.index.pmap is old.pmap
     rng = np.random.default_rng(seed)
-    for s, t in _pairs(fresh, rng, 12):
-        a, b = _length(updated, s, t), _length(fresh, s, t)
-        if isinstance(a, str) or isinstance(b, str):
-            assert a == b
-        else:
-            assert a == pytest.approx(b, rel=2e-3, abs=1e-6)
+    _assert_same_lengths(updated, fresh, _pairs(fresh, rng, 12))
     # and the path clears the box by the offset
     box = np.zeros_like(new_grid.occupied)
     box[50:58, 70:78] = True
@@ -89,13 +94,7 @@ def test_far_apart_changes_are_updated_one_window_at_a_time():
     assert updated.update.window == (100, 140, 6, 6)  # the last step: the second window
     assert updated.grid is new_grid
     fresh = PolytopePlanner(new_grid)
-    rng = np.random.default_rng(7)
-    for s, t in _pairs(fresh, rng, 10):
-        a, b = _length(updated, s, t), _length(fresh, s, t)
-        if isinstance(a, str) or isinstance(b, str):
-            assert a == b
-        else:
-            assert a == pytest.approx(b, rel=2e-3, abs=1e-6)
+    _assert_same_lengths(updated, fresh, _pairs(fresh, np.random.default_rng(7), 10))
 
 
 def test_add_window_merges_near_windows_only():
