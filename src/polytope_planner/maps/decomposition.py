@@ -347,7 +347,8 @@ def _sequential_flips(X, Y, weight, tris, nb, slot, seed_t, seed_i) -> None:
 
 def _split_t_junctions(coords: np.ndarray, tris: np.ndarray, owner: np.ndarray, boundary):
     """Split triangles whose edge runs through another vertex (ear clipping can bridge a hole
-    along a line of collinear vertices); ``boundary`` holds the undirected keys
+    along a line of collinear vertices, GEOS's Delaunay triangulation can span three exactly
+    collinear vertices); ``boundary`` holds the undirected keys
     ``min * n + max`` of the polygons' own edges. Returns the triangles, edge-to-edge, and
     their owners. Where the coordinates are sorted by x (as :func:`triangulate`'s), each
     edge looks only at the vertices in its x range; after the first pass only the triangles
@@ -528,10 +529,12 @@ def triangulate(polygons) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     cross = _orient(X, Y, ids[:, 0], ids[:, 1], ids[:, 2])
     cw = cross < 0
     ids[cw] = ids[cw][:, ::-1]
-    if not done.all():  # only ear clipping runs edges through collinear vertices
-        ra, rb = ring_ids, ring_ids[ring_next]
-        boundary = np.unique(np.minimum(ra, rb) * n + np.maximum(ra, rb))
-        ids, owner = _split_t_junctions(coords, ids, owner, boundary)
+    # ear clipping runs edges through collinear vertices, and so does GEOS's Delaunay
+    # triangulation where a vertex lies exactly on the segment of two others (its incircle
+    # test is not exact): such an edge has no twin
+    ra, rb = ring_ids, ring_ids[ring_next]
+    boundary = np.unique(np.minimum(ra, rb) * n + np.maximum(ra, rb))
+    ids, owner = _split_t_junctions(coords, ids, owner, boundary)
     ids = delaunay_flips(coords, ids)
     cross = _orient(X, Y, ids[:, 0], ids[:, 1], ids[:, 2])
     keep = cross > 0
