@@ -102,4 +102,3 @@ def test_collinear_hole_corners_stay_edge_to_edge():
     pm = build_polytope_map(grid, opts)
     assert pm.stats["n_portals_by_tolerance"] == 0
     check_all(pm, grid, opts)
-
