@@ -178,3 +178,45 @@ def test_a_scout_that_fails_or_lies_does_not_change_the_answer(monkeypatch, kind
         assert scouted == 1
         more += rounds >= 3  # the back-end itself had to grow the set
     assert more >= 1
+
+
+def _spy_warm_starts(monkeypatch):
+    """The IPOPT solves' starts: True for a primal-dual warm start, False for a cold one."""
+    from polytope_planner.path.solvers import ipopt
+
+    starts = []
+    real = ipopt.solve_qp
+
+    def spy(*args, **kwargs):
+        starts.append(kwargs.get("duals") is not None)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ipopt, "solve_qp", spy)
+    return starts
+
+
+def test_ipopt_starts_at_the_scouts_optimum(monkeypatch):
+    """After the scout's relaxations IPOPT solves once, warm started at the scout's optimum
+    and multipliers, and reaches the full problem's optimum (the cold full solve's)."""
+    fulls = [solve_problem(p, "ipopt", screen=False) for p in demo_problems()]
+    starts = _spy_warm_starts(monkeypatch)
+    for problem, full in zip(demo_problems(), fulls):
+        got = solve_problem(problem, "ipopt", time_limit=10.0)
+        _agree(problem, full, got, 1e-7)
+        rounds, scouted = _rounds(got.status)
+        assert scouted >= 1 and rounds == scouted + 1, got.status
+    assert starts == [True] * len(fulls)
+
+
+def test_small_problems_are_scouted_whole_and_warm_started(monkeypatch):
+    """Below ``MIN_ROWS`` rows the scout solves the whole problem and IPOPT starts at its
+    optimum: the cold solve's optimum, no screening."""
+    pm, seq = wedge_map()
+    small = build_problem(build_corridor(pm, seq.indices), seq.start, seq.goal, ProblemSpec(3))
+    assert small.A_in.shape[0] < screening.MIN_ROWS and small.x_feasible is not None
+    full = solve_problem(small, "ipopt", screen=False)
+    starts = _spy_warm_starts(monkeypatch)
+    got = solve_problem(small, "ipopt")
+    _agree(small, full, got, 1e-7)
+    assert "warm start: ipm" in got.status and "screened:" not in got.status
+    assert starts == [True]

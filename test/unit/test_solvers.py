@@ -220,3 +220,72 @@ def test_ipopt_warm_start_reaches_the_cold_start_and_pyomo_optimum(method):
         assert via_pyomo.ok
         for other in (res, via_pyomo):
             assert problem.cost(warm.x) == pytest.approx(problem.cost(other.x), rel=1e-6)
+
+
+def _tjunction_case(method):
+    pm = step_map([(0.0, 2.0), (0.5, 1.5), (0.0, 3.0), (1.0, 2.5)], [0.0, 2.0, 3.0, 5.0, 6.0])
+    seq = sequence(pm, (0, 1, 2, 3), (0.3, 0.2), (5.7, 2.3))
+    return build_problem(
+        build_corridor(pm, seq.indices), seq.start, seq.goal, ProblemSpec(3, method)
+    )
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_ipm_multipliers_satisfy_the_kkt_conditions(method):
+    """The interior point's ``duals``: stationarity ``Q x + f + A_in^T y_in + A_eq^T y_eq =
+    0``, ``y_in >= 0`` and complementary to the rows' slack, on rows and T-junction lines."""
+    for problem in (solver_case(method, 3), _tjunction_case(method)):
+        r = solve_problem(problem, "ipm", screen=False)
+        assert r.ok and r.duals is not None
+        y_in, y_eq = r.duals
+        assert y_in.shape == (problem.A_in.shape[0],) and y_eq.shape == (problem.A_eq.shape[0],)
+        grad = problem.Q @ r.x + problem.f
+        residual = grad + problem.A_in.T @ y_in + problem.A_eq.T @ y_eq
+        assert np.abs(residual).max() <= 1e-7 * max(1.0, np.abs(grad).max())
+        assert y_in.min() >= 0.0
+        slack = problem.b_in - problem.A_in @ r.x
+        assert np.abs(y_in * slack).max() <= 1e-6 * max(1.0, abs(float(r.x @ grad)))
+        assert (y_in > 1e-3 * y_in.max()).any()  # some row binds: the test is not empty
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_ipopt_warm_started_at_the_ipm_optimum_takes_fewer_iterations(method):
+    """IPOPT from the interior point's optimum and multipliers reaches the cold start's
+    optimum (and the Pyomo model's) in fewer iterations, also with equality rows; a warm
+    start at a poor point with made-up multipliers still reaches it."""
+    from polytope_planner.path.solvers import SolveResult, initial_point, ipopt
+
+    for problem in (solver_case(method, 3), _tjunction_case(method)):
+        cold = ipopt.solve(problem, 10.0, 1e-9)
+        scout = solve_problem(problem, "ipm", screen=False)
+        warm = ipopt.solve(problem, 10.0, 1e-9, warm=scout)
+        assert cold.ok and warm.ok and warm.solver == "ipopt"
+        assert warm.iterations < cold.iterations
+        assert problem.cost(warm.x) == pytest.approx(problem.cost(cold.x), rel=1e-8)
+        assert problem.max_violation(warm.x, tightened=True) <= 1e-8
+        ref = solve_problem(problem, "pyomo_ipopt", time_limit=30.0)
+        assert problem.cost(warm.x) == pytest.approx(problem.cost(ref.x), rel=1e-6)
+        poor = SolveResult(
+            initial_point(problem).copy(), True, "made up", False, 0, 0.0, "test",
+            duals=(np.ones(problem.A_in.shape[0]), np.zeros(problem.A_eq.shape[0])),
+        )  # fmt: skip
+        got = ipopt.solve(problem, 10.0, 1e-9, warm=poor)
+        assert got.ok
+        assert problem.cost(got.x) == pytest.approx(problem.cost(cold.x), rel=1e-7)
+
+
+def test_a_failing_ipopt_warm_start_falls_back_to_the_cold_start():
+    """A warm start IPOPT cannot use (a NaN point) ends in the cold start's optimum, its
+    iterations counted, the failure named in the status."""
+    from polytope_planner.path.solvers import SolveResult, ipopt
+
+    problem = solver_case("bezier_guarantee", 3)
+    cold = ipopt.solve(problem, 10.0, 1e-9)
+    bad = SolveResult(
+        np.full(problem.Q.shape[0], np.nan), True, "bad", False, 0, 0.0, "test",
+        duals=(np.ones(problem.A_in.shape[0]), np.zeros(problem.A_eq.shape[0])),
+    )  # fmt: skip
+    got = ipopt.solve(problem, 10.0, 1e-9, warm=bad)
+    assert got.ok and "after a failed warm start" in got.status
+    assert got.iterations >= cold.iterations
+    assert problem.cost(got.x) == pytest.approx(problem.cost(cold.x), rel=1e-12)

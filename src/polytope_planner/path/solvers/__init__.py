@@ -6,7 +6,8 @@ Every back-end solves the :class:`~polytope_planner.path.problem.PathProblem`
 (:data:`~polytope_planner.options.SOLVERS`):
 
 - ``"ipopt"`` (default, :mod:`.ipopt`): cyipopt on the direct matrices, exact constant
-  Hessian and Jacobian, warm started at the known feasible point;
+  Hessian and Jacobian, started at the optimum and multipliers of its scout (``"ipm"``,
+  :mod:`.screening`) where there is one, else at the known feasible point;
 - ``"ipm"`` (:mod:`.ipm`): this package's Mehrotra interior point with a banded Cholesky of
   the normal matrix (half-bandwidth ``2 d + 1``); no infeasibility detection (an infeasible
   ``bezier_min`` simply fails);
@@ -18,14 +19,15 @@ Every back-end solves the :class:`~polytope_planner.path.problem.PathProblem`
   interface.
 
 A new back-end is a module here with a function ``solve(problem, time_limit, tol) ->
-SolveResult``, one entry in :data:`BACKENDS` and in :data:`SOLVER_REQUIREMENTS`, and its
-name in :data:`polytope_planner.options.SOLVERS`.
+SolveResult`` (a back-end with a scout in :data:`SCOUTED` also takes ``warm``, the scout's
+:class:`SolveResult` for the problem's rows), one entry in :data:`BACKENDS` and in
+:data:`SOLVER_REQUIREMENTS`, and its name in :data:`polytope_planner.options.SOLVERS`.
 """
 
 import functools
 import importlib
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Tuple
 
 import numpy as np
 
@@ -78,6 +80,10 @@ class SolveResult:
     iterations : iterations used (0 when the solver does not say).
     time_ms : wall time of the solve.
     solver : the back-end that ran (``"none"`` when nothing needed solving).
+    duals : ``(y_in, y_eq)``, the multipliers of the rows ``A_in x <= b_in`` (>= 0) and
+        ``A_eq x = b_eq`` at ``x`` (the Lagrangian ``f(x) + y_in^T (A_in x - b_in) + y_eq^T
+        (A_eq x - b_eq)``), where the back-end gives them (:mod:`.ipm`), else None: a warm
+        start for IPOPT (:mod:`.screening`).
     """
 
     x: Optional[np.ndarray]
@@ -87,6 +93,7 @@ class SolveResult:
     iterations: int
     time_ms: float
     solver: str
+    duals: Optional[Tuple[np.ndarray, np.ndarray]] = None
 
 
 def _version_tuple(text: str):
@@ -163,7 +170,8 @@ SCREENED = ("ipopt", "ipm", "highs", "piqp")
 #: screened back-end -> the cheaper back-end whose relaxations find its working set first
 #: (:mod:`.screening`): IPOPT pays about 3 ms per iteration on a willow_2010 path QP (MUMPS on
 #: the full KKT system), the banded interior point 0.6 ms, so IPOPT solves one relaxation
-#: instead of two; its answer is still checked against every row
+#: instead of two, started at the scout's optimum and multipliers (1-2 iterations instead of
+#: 7-15); its answer is still checked against every row
 SCOUTED = {"ipopt": "ipm"}
 
 

@@ -9,6 +9,8 @@ There is no infeasibility certificate: an infeasible problem ends as a failure, 
 wrong answer.
 """
 
+from typing import Optional
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -31,7 +33,8 @@ class _BandedRows:
     """Rows of a sparse matrix stored as dense segments ``(R, w)`` starting at ``start[r]``,
     in a column order where every row's non-zeros are contiguous-ish (interleaved x/y)."""
 
-    def __init__(self, M: sp.csr_matrix, N: int):
+    def __init__(self, M: sp.csr_matrix, N: int, order: Optional[np.ndarray] = None):
+        """``M``'s rows with column ``j`` of ``M`` as column ``order[j]`` (None: as is)."""
         M = sp.csr_matrix(M)
         R = M.shape[0]
         self.R, self.N = R, N
@@ -43,16 +46,17 @@ class _BandedRows:
             return
         counts = np.diff(M.indptr)
         rows = np.repeat(np.arange(R), counts)
+        cols = M.indices if order is None else order[M.indices]
         lo = np.full(R, N, dtype=np.int64)
         hi = np.zeros(R, dtype=np.int64)
-        np.minimum.at(lo, rows, M.indices)
-        np.maximum.at(hi, rows, M.indices)
+        np.minimum.at(lo, rows, cols)
+        np.maximum.at(hi, rows, cols)
         lo[counts == 0] = 0
         hi[counts == 0] = 0
         w = int(min(N, (hi - lo).max() + 1))
         start = np.minimum(lo, N - w)
         seg = np.zeros((R, w))
-        seg[rows, M.indices - start[rows]] = M.data
+        seg[rows, cols - start[rows]] = M.data
         self.w, self.start, self.seg = w, start, seg
         self.cols = start[:, None] + np.arange(w)[None, :]
 
@@ -65,12 +69,15 @@ class _BandedRows:
         )
 
 
-def _band_of(Q: sp.spmatrix, u: int) -> np.ndarray:
-    """Lower banded storage ``ab[i - j, j] = Q[i, j]`` (``i >= j``) of a symmetric matrix."""
+def _band_of(Q: sp.spmatrix, u: int, order: Optional[np.ndarray] = None) -> np.ndarray:
+    """Lower banded storage ``ab[i - j, j] = Q'[i, j]`` (``i >= j``) of the symmetric matrix
+    ``Q'``: ``Q`` with row and column ``j`` as ``order[j]`` (None: ``Q`` itself)."""
     N = Q.shape[0]
-    C = sp.tril(sp.coo_matrix(Q))
+    C = sp.coo_matrix(Q)
+    row, col = (C.row, C.col) if order is None else (order[C.row], order[C.col])
+    low = row >= col
     ab = np.zeros((u + 1, N))
-    ab[C.row - C.col, C.col] = C.data
+    ab[row[low] - col[low], col[low]] = C.data[low]
     return ab
 
 
@@ -149,23 +156,27 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
     solves (predictor, corrector). Convergence: primal residual <= 1e-10 m, dual residual
     <= 1e-9 relative, duality gap ``s^T z <= tol * |objective|``. There is no infeasibility
     certificate: an infeasible problem ends as a failure (Cholesky breakdown or no
-    convergence in 100 iterations), never as a wrong answer."""
+    convergence in 100 iterations), never as a wrong answer. An optimum comes with its
+    multipliers ``(z, y)`` (:attr:`~polytope_planner.path.solvers.SolveResult.duals`), IPOPT's
+    warm start (:mod:`.screening`)."""
     watch = Stopwatch()
     N = Q.shape[0]
     k = N // 2
     perm = np.empty(N, dtype=np.int64)  # interleaved index -> original index
     perm[0::2] = np.arange(k)
     perm[1::2] = np.arange(k) + k
-    Qi = sp.csr_matrix(Q)[perm][:, perm]
+    order = np.empty(N, dtype=np.int64)  # original index -> interleaved index
+    order[perm] = np.arange(N)
+    Qo = sp.csr_matrix(Q)
     fi = np.asarray(f, dtype=float)[perm]
-    G = _BandedRows(sp.csr_matrix(A_in)[:, perm], N)
-    E = sp.csr_matrix(A_eq)[:, perm]
+    G = _BandedRows(A_in, N, order)  # the permuted matrices without scipy's fancy indexing
+    E = sp.csr_matrix(A_eq)[:, perm] if A_eq.shape[0] else sp.csr_matrix((0, N))
     h = np.asarray(b_in, dtype=float)
     be = np.asarray(b_eq, dtype=float)
     R, me = G.R, E.shape[0]
     u = max(2 * d + 1, G.w - 1)
     u = min(u, N - 1)
-    Qband = _band_of(Qi, u)
+    Qband = _band_of(Qo, u, order)
     # pairs (a >= b) of a row segment -> lower band entries
     aa, bb = np.tril_indices(G.w)
     band_flat = ((aa - bb)[None, :] * N + (G.start[:, None] + bb[None, :])).ravel()
@@ -179,7 +190,7 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
     Gx = G.dot(x)
     s = np.maximum(h - Gx, 1e-2)  # metres; x0 strictly inside keeps r_g = 0
     z = np.ones(R)
-    Qx = Qi @ x
+    Qx = Qo.dot(x[order])[perm]  # Q in the interleaved order
     status, it = "not converged", 0
     fnorm = max(1.0, float(np.abs(fi).max()))
     for it in range(1, 101):  # noqa: B007 - reported below
@@ -218,7 +229,7 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
         s += alpha * ds
         z += alpha * dz
         Gx += alpha * Gdx
-        Qx = Qi @ x
+        Qx = Qo.dot(x[order])[perm]  # Q in the interleaved order
         if alpha < 1e-10:
             status = "stalled"
             break
@@ -233,4 +244,5 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
         iterations=it,
         time_ms=watch.elapsed(),
         solver=label,
+        duals=(z, y) if ok else None,
     )

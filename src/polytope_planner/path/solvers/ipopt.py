@@ -4,7 +4,25 @@ The Hessian ``Q`` and the Jacobian ``[A_in; A_eq]`` are constant and given exact
 Mehrotra's predictor-corrector when the problem has a known feasible point (the guarantee
 methods, also with heading legs; ``q = 1``), warm started there; otherwise (``bezier_min``),
 which may be infeasible, it uses the default adaptive barrier because that detects
-infeasibility (Mehrotra's variant iterates on until the limit).
+infeasibility (Mehrotra's variant iterates on until the limit). Given the optimum and
+multipliers of the banded interior point (:mod:`.ipm`, the scout of :mod:`.screening`), IPOPT
+starts there instead (:data:`WARM_START_OPTIONS`) and checks and polishes it in 1-2
+iterations; a warm start that fails is followed by the cold one.
+
+Cost of one call (IPOPT 3.11.9, MUMPS 5.5 sequential on reference BLAS, Debian's
+coinor-libipopt-dev; no OpenMP in these libraries, and ``linear_solver`` has only MUMPS: the
+HSL solvers need a libhsl that is not installed). Counted with a wrapper of ``dmumps_c``
+(``LD_PRELOAD``) on a tb3_world relaxation of 100 variables and 61 rows: 7.6 ms for 8
+iterations, of which MUMPS 4.1 ms in 26 calls (one analysis 0.29 ms, 8 factorisations
+0.24 ms and 16 solves 0.11 ms each, for a KKT matrix of order 161: MUMPS's fixed cost per
+call, e.g. ``dmumps_compute_memory_save`` with its Fortran string compares, which the MUMPS
+driver runs after every call), cyipopt's ``Problem`` (IPOPT's option registry) 0.3 ms,
+IPOPT's own work the rest (about a fifth of it in ``getrusage``, IPOPT's timers, which sum
+over the process's threads). Per call that is about 0.8 ms before the first iteration and
+0.5-1 ms per iteration (28 variables and 8 rows: 0.8 + 0.55 per iteration); on willow_2010's
+large relaxations the factorisations dominate (1424 variables, 2595 rows: 13 of 6.8 ms). So
+the lever is the number of iterations: warm started at the scout's optimum the same
+relaxations take 1 iteration (2.6 and 26 ms instead of 7.4 and 163 ms).
 
 Speed (measured on the path QPs of 20 plans each on tb3_world, 22 QPs of 6-66 variables and
 28-629 rows, and aws_bookstore, 27 QPs of 6-470 variables and 28-3389 rows; medians per solve,
@@ -27,6 +45,15 @@ old and new alternated in one run on a shared 2-CPU machine, +-20 % noise):
   patterns read off the CSR arrays, no ``scipy.sparse.vstack`` / ``tril``): -3 % / -1 %;
 - together: tb3_world 11.7 -> 7.7 ms per solve (1.08 -> 0.98 ms per iteration), aws_bookstore
   23.1 -> 17.5 ms.
+
+Warm start at the scout's optimum (:data:`WARM_START_OPTIONS`; the relaxations IPOPT solved
+in the 20 seeded queries of ``benchmark/bench_query.py`` on tb3_world and aws_bookstore, 48
+QPs, the interior point's optimum and multipliers as the start, best of 3): pushes of 1e-9
+and ``mu_init`` 1e-9: median 2.8 ms, 1 iteration (at most 5); pushes of 1e-6: 2 iterations;
+1e-10: as 1e-9; the monotone barrier without Mehrotra from there: 2 iterations, +25 %;
+``accept_every_trial_step``: no change. The optimum equals the cold start's to 1.4e-8
+relative in cost. IPOPT's optimum from its own cold solve as the start (the best case):
+0-1 iterations.
 
 Tried and not kept (same runs): MUMPS ``mumps_permuting_scaling 0``, ``mumps_pivot_order`` 5
 or 7 (+30-45 %), ``mumps_pivtol`` 0 (+10 %), ``mumps_pivtol`` 1e-8, ``mumps_scaling 0``,
@@ -53,7 +80,14 @@ import scipy.sparse as sp
 from ...timing import Stopwatch
 from . import SolveResult, initial_point
 
-__all__ = ["CURVATURE_MAX_ITER", "IPOPT_OPTIONS", "mehrotra_options", "solve", "solve_qp"]
+__all__ = [
+    "CURVATURE_MAX_ITER",
+    "IPOPT_OPTIONS",
+    "WARM_START_OPTIONS",
+    "mehrotra_options",
+    "solve",
+    "solve_qp",
+]
 
 _INF = 2e19  # IPOPT's infinity
 _STATUS_OK = (0, 1)  # Solve_Succeeded, Solved_To_Acceptable_Level
@@ -88,6 +122,19 @@ IPOPT_OPTIONS = {
     "bound_mult_init_val": 1.0,
     # MUMPS work space 100 % above its estimate instead of 1000 %
     "mumps_mem_percent": 100,
+}
+
+
+#: options on top of :data:`IPOPT_OPTIONS` for a primal-dual warm start at an (almost)
+#: optimal point and its multipliers (:func:`solve_qp` ``duals``): IPOPT keeps the point and
+#: the multipliers but for pushes of 1e-9 off their bounds, and starts the barrier there;
+#: 1-2 iterations instead of 7-15 from the known feasible point (module docstring)
+WARM_START_OPTIONS = {
+    "warm_start_init_point": "yes",
+    "warm_start_bound_push": 1e-9,
+    "warm_start_slack_bound_push": 1e-9,
+    "warm_start_mult_bound_push": 1e-9,
+    "mu_init": 1e-9,
 }
 
 
@@ -160,13 +207,34 @@ def mehrotra_options(problem) -> Optional[Dict[str, object]]:
     return opts or None
 
 
-def solve(problem, time_limit: float, tol: float) -> SolveResult:
+def solve(problem, time_limit: float, tol: float, warm: Optional[SolveResult] = None):
     """IPOPT on ``problem``'s matrices from :func:`~polytope_planner.path.solvers.
-    initial_point`."""
-    return solve_qp(
-        problem.Q, problem.f, problem.A_in, problem.b_in, problem.A_eq, problem.b_eq,
-        initial_point(problem), time_limit, tol, options=mehrotra_options(problem),
-    )  # fmt: skip
+    initial_point`, or warm started at ``warm``'s point and multipliers
+    (:attr:`SolveResult.duals`, for ``problem``'s rows) when it has them. A warm start that
+    does not end at an optimum is followed by the cold one in the time left (its iterations
+    and time count in the result)."""
+    args = (problem.Q, problem.f, problem.A_in, problem.b_in, problem.A_eq, problem.b_eq)
+    options = mehrotra_options(problem)
+    first = None
+    if warm is not None and warm.x is not None and warm.duals is not None:
+        first = solve_qp(*args, warm.x, time_limit, tol, options=options, duals=warm.duals)
+        if first.ok:
+            return first
+        time_limit -= 1e-3 * first.time_ms
+        if time_limit <= 0.0:
+            return first
+    sol = solve_qp(*args, initial_point(problem), time_limit, tol, options=options)
+    if first is None:
+        return sol
+    return SolveResult(
+        sol.x,
+        sol.ok,
+        "%s (after a failed warm start: %s)" % (sol.status, first.status),
+        sol.infeasible,
+        first.iterations + sol.iterations,
+        first.time_ms + sol.time_ms,
+        sol.solver,
+    )
 
 
 def _import_cyipopt():
@@ -182,9 +250,14 @@ def _import_cyipopt():
     return cyipopt
 
 
-def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, label="ipopt", options=None):
+def solve_qp(
+    Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, label="ipopt", options=None, duals=None
+):
     """IPOPT on ``min 1/2 x^T Q x + f^T x`` s.t. ``A_in x <= b_in``, ``A_eq x = b_eq`` from
-    ``x0``; ``options`` override :data:`IPOPT_OPTIONS`; ``label`` names the result's solver."""
+    ``x0``; ``options`` override :data:`IPOPT_OPTIONS`; ``label`` names the result's solver.
+    ``duals``: ``(y_in, y_eq)``, multipliers of the rows at ``x0`` (as
+    :attr:`SolveResult.duals`): a primal-dual warm start (:data:`WARM_START_OPTIONS`, which
+    ``options`` may override)."""
     cyipopt = _import_cyipopt()
 
     watch = Stopwatch()
@@ -207,13 +280,21 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, label="ipopt", o
         cu=cu,
     )
     opts = dict(IPOPT_OPTIONS)
+    if duals is not None:
+        opts.update(WARM_START_OPTIONS)
+        lagrange = np.concatenate(
+            [np.asarray(duals[0], dtype=float), np.asarray(duals[1], dtype=float)]
+        )
     opts.update(options or {})
     opts["tol"] = float(tol)
     opts["max_cpu_time"] = max(float(time_limit), 1e-3)
     for key, val in opts.items():
         nlp.add_option(key, val)
     try:
-        x, info = nlp.solve(np.asarray(x0, dtype=float))
+        if duals is None:
+            x, info = nlp.solve(np.asarray(x0, dtype=float))
+        else:
+            x, info = nlp.solve(np.asarray(x0, dtype=float), lagrange=lagrange)
     finally:
         nlp.close()
     status = int(info["status"])

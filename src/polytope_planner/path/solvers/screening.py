@@ -19,16 +19,25 @@ working set of rows, and the solution is checked against all of them:
   :data:`MAX_ROUNDS` relaxations the full problem is solved.
 
 A back-end may have a *scout* (``solvers.SCOUTED``: IPOPT's is the banded interior point
-:mod:`.ipm`): on a problem with a known feasible point and at least
-:data:`SCOUT_MIN_VARIABLES` variables, the scout's relaxations grow the working set first, by
+:mod:`.ipm`): on a problem with a known feasible point (and at least
+:data:`SCOUT_MIN_VARIABLES` variables), the scout's relaxations grow the working set first, by
 the same rule, until the scout's optimum satisfies every row; the back-end then solves that
-set, usually once, and its own optimum is checked against every row as above (a scout that
-fails or is wrong costs time, never the answer). The first relaxation lacks a binding row on
-most long corridors (19 of 20 path QPs of willow_2010, 2 rounds each), and a round of IPOPT
-costs about 5 times one of the scout there (698 variables, 739 rows: 36 ms against 6 ms,
-IPOPT's MUMPS factorisation of the whole KKT system against a banded Cholesky of the normal
-matrix); on small problems (tb3_world: 28-170 variables, half of them settled in one round)
-IPOPT's fixed cost per call dominates and the scout's round would cost as much as it saves.
+set, usually once, started at the scout's optimum and multipliers (``warm``; zero for the
+rows the scout's last relaxation did not have), and its own optimum is checked against every
+row as above (a scout that fails or is wrong costs time, never the answer: without an
+optimum that satisfies every row there is no warm start, and a warm start that fails is
+followed by the back-end's cold one). A problem with fewer than :data:`MIN_ROWS` rows is
+scouted whole. The first relaxation lacks a binding row on most long corridors (19 of 20
+path QPs of willow_2010, 2 rounds each), and a round of IPOPT from the feasible point costs
+about 5 times one of the scout there (698 variables, 739 rows: 36 ms against 6 ms, IPOPT's
+MUMPS factorisation of the whole KKT system against a banded Cholesky of the normal matrix);
+from the scout's optimum IPOPT needs 1-2 iterations instead of 7-15 (:mod:`.ipopt`), which
+saves more than the scout costs on small problems too. Over the 20 seeded queries of
+``benchmark/bench_query.py`` (CPU time of the calls; tb3_world / aws_bookstore /
+willow_2010): IPOPT solves 20 / 20 / 20 instead of 29 / 30 / 22 times, median 2.6 / 4.0 /
+8.9 ms per solve instead of 8.3 / 10.4 / 23.6 ms, 56 / 97 / 287 ms in all instead of
+219 / 409 / 1139 ms, while the scout's solves take 61 / 186 / 471 ms instead of
+17 / 195 / 547 ms (``benchmark/bench_query.md``).
 
 Problems with fewer than :data:`MIN_ROWS` rows are solved in full: a second round would cost
 more than the rows saved. Measured on the path QPs of 12 plans per map (IPOPT, exact free
@@ -42,6 +51,7 @@ the noise.
 """
 
 import copy
+import dataclasses
 from typing import Callable, Optional
 
 import numpy as np
@@ -69,9 +79,9 @@ MAX_ROUNDS = 4
 MIN_ROWS = 200
 #: share of the time limit the scout's relaxations may take
 SCOUT_SHARE = 0.25
-#: problems with fewer variables are not scouted: the scout's first relaxation would cost
-#: about as much as the back-end rounds it saves (module docstring)
-SCOUT_MIN_VARIABLES = 200
+#: problems with fewer variables are not scouted (none: the scout's optimum is the back-end's
+#: warm start, which saves more than the scout costs also on small problems; module docstring)
+SCOUT_MIN_VARIABLES = 0
 
 
 def _relaxation(problem, rows: np.ndarray):
@@ -84,9 +94,11 @@ def _relaxation(problem, rows: np.ndarray):
 
 
 def _scout(problem, scout: Callable, keep: np.ndarray, rounds: int, time_limit: float, tol: float):
-    """``(working set, rounds run)``: ``keep`` grown by ``scout``'s relaxations as in
-    :func:`solve_screened`, at most ``rounds`` of them, until one's optimum satisfies every
-    row; the set reached so far when a relaxation fails or the time runs out."""
+    """``(working set, rounds run, warm start)``: ``keep`` grown by ``scout``'s relaxations as
+    in :func:`solve_screened`, at most ``rounds`` of them, until one's optimum satisfies every
+    row; the set reached so far when a relaxation fails or the time runs out. The warm start
+    is the last relaxation's result with its multipliers spread over all of ``problem``'s rows
+    (zero on the rows it did not have) when its optimum satisfies every row, else None."""
     A, b = problem.A_in, problem.b_in
     watch = Stopwatch()
     ran = 0
@@ -94,7 +106,8 @@ def _scout(problem, scout: Callable, keep: np.ndarray, rounds: int, time_limit: 
         left = time_limit - 1e-3 * watch.elapsed()
         if left <= 0.0:
             break
-        sol = scout(_relaxation(problem, np.flatnonzero(keep)), left, tol)
+        rows = np.flatnonzero(keep)
+        sol = scout(_relaxation(problem, rows), left, tol)
         ran += 1
         if not sol.ok:
             break
@@ -102,8 +115,25 @@ def _scout(problem, scout: Callable, keep: np.ndarray, rounds: int, time_limit: 
         violated = res > VIOLATION_TOL
         keep = keep | violated | (res > -SCREEN_SLACK)
         if not violated.any():
-            break
-    return keep, ran
+            return keep, ran, _spread(sol, rows, A.shape[0])
+    return keep, ran, None
+
+
+def _spread(sol: SolveResult, rows: np.ndarray, R: int) -> Optional[SolveResult]:
+    """``sol`` of the relaxation on ``rows`` with its inequality multipliers on all ``R`` rows
+    (zero on the others); None when ``sol`` has no multipliers."""
+    if sol.duals is None:
+        return None
+    y_in = np.zeros(R)
+    y_in[rows] = sol.duals[0]
+    return dataclasses.replace(sol, duals=(y_in, sol.duals[1]))
+
+
+def _restrict(warm: Optional[SolveResult], rows: np.ndarray) -> Optional[SolveResult]:
+    """The warm start of :func:`_spread` on the relaxation with ``rows``."""
+    if warm is None:
+        return None
+    return dataclasses.replace(warm, duals=(warm.duals[0][rows], warm.duals[1]))
 
 
 def solve_screened(
@@ -113,29 +143,54 @@ def solve_screened(
     each started at :func:`~polytope_planner.path.solvers.initial_point`; the result is the
     full problem's. With a ``scout`` (a cheaper back-end, same signature) and a known
     feasible point and at least :data:`SCOUT_MIN_VARIABLES` variables, the scout's
-    relaxations grow the working set first (at most
-    ``MAX_ROUNDS - 1`` of them, :data:`SCOUT_SHARE` of the time), so that ``backend``
-    usually solves one relaxation only. Its ``status`` ends with the rows kept and the
-    rounds (the scout's in brackets), its ``iterations`` and ``time_ms`` count every round."""
+    relaxations grow the working set first (at most ``MAX_ROUNDS - 1`` of them,
+    :data:`SCOUT_SHARE` of the time), so that ``backend`` usually solves one relaxation
+    only, warm started (``backend(relaxation, time_limit, tol, warm=...)``) at the scout's
+    optimum and multipliers when the scout's optimum satisfies every row; a problem with
+    fewer than :data:`MIN_ROWS` rows is then scouted and solved in full. Its ``status`` ends
+    with the rows kept and the rounds (the scout's in brackets), its ``iterations`` and
+    ``time_ms`` count every round of ``backend``."""
     A, b = problem.A_in, problem.b_in
     R = A.shape[0]
+    scouting = (
+        scout is not None
+        and problem.x_feasible is not None
+        and problem.Q.shape[0] >= SCOUT_MIN_VARIABLES
+    )
     if R < MIN_ROWS:
-        return backend(problem, time_limit, tol)
+        if not scouting:
+            return backend(problem, time_limit, tol)
+        watch = Stopwatch()
+        first = scout(problem, SCOUT_SHARE * time_limit, tol)
+        warm = first if first.ok and first.duals is not None else None
+        left = max(time_limit - 1e-3 * watch.elapsed(), 0.0)
+        if warm is None:
+            return backend(problem, left, tol)
+        sol = backend(problem, left, tol, warm=warm)
+        status = "%s; warm start: %s" % (sol.status, first.solver)
+        return dataclasses.replace(sol, status=status, time_ms=watch.elapsed())
     watch = Stopwatch()
     keep = b - A.dot(initial_point(problem)) < SCREEN_SLACK
     if problem.x_guess is not None:
         keep |= A.dot(problem.x_guess) - b > -SCREEN_SLACK
     scouted = 0
-    scouting = scout is not None and problem.x_feasible is not None and MAX_ROUNDS > 1
-    if scouting and problem.Q.shape[0] >= SCOUT_MIN_VARIABLES:
-        keep, scouted = _scout(problem, scout, keep, MAX_ROUNDS - 1, SCOUT_SHARE * time_limit, tol)
+    warm = None
+    if scouting and MAX_ROUNDS > 1:
+        keep, scouted, warm = _scout(
+            problem, scout, keep, MAX_ROUNDS - 1, SCOUT_SHARE * time_limit, tol
+        )
     iterations = 0
     sol = None
     for rounds in range(scouted + 1, MAX_ROUNDS + 1):
         left = time_limit - 1e-3 * watch.elapsed()
         if left <= 0.0:
             break
-        sol = backend(_relaxation(problem, np.flatnonzero(keep)), left, tol)
+        rows = np.flatnonzero(keep)
+        if warm is None:
+            sol = backend(_relaxation(problem, rows), left, tol)
+        else:  # the first round after the scout's: at its optimum
+            sol = backend(_relaxation(problem, rows), left, tol, warm=_restrict(warm, rows))
+            warm = None
         iterations += sol.iterations
         if not sol.ok:  # infeasible relaxation: infeasible problem; else the solver failed
             break
