@@ -44,6 +44,8 @@ costmap_topic: costmap      # map_source costmap: its full grids (nav_msgs/Occup
 obstacle_cost: 254          # map_source costmap: cells of at least this cost (1..254) are obstacles (254: lethal only; the node keeps safety_offset itself, so the robot is not inflated twice)
 costmap_timeout: 2.0        # longest wait of plan_path for the costmap version of its costmap_stamp (then status 42), s
 max_cells: 25000000         # grids (map or costmap) with more cells are refused (the last good map is kept)
+full_rebuild_updates: 100   # map_source costmap: after this many incrementally updated map versions, build the current grid's map in full in the background and swap it in if no newer version came meanwhile (resets the drift of chained updates; 0: not by count)
+full_rebuild_period: 60.0   # map_source costmap: the same this long after the last full build, if the map was updated since (0: not by time), s
 use_polytope_map_topic: false # take poly_map_construct's polytope map instead of building one
 polytope_map_topic: poly_map_construct/polytope_map # topic of that polytope map
 polytope_map_timeout: 3.0   # without that polytope map of the current grid by then, build our own, s

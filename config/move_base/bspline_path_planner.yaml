@@ -9,5 +9,9 @@ costmap_topic: /move_base/PolytopeGlobalPlanner/costmap
 # sends the costmap's inscribed radius), so the robot is not inflated twice
 obstacle_cost: 254
 costmap_timeout: 2.0       # s; keep PolytopeGlobalPlanner/timeout above it plus a plan
+# the incremental map of the changing costmap is built in full in the background (and swapped
+# in if no newer costmap came meanwhile) after this many versions or seconds: resets the drift
+full_rebuild_updates: 100
+full_rebuild_period: 60.0  # s
 # rviz goals go to move_base only (a parameter, not a remap: a node restarted with rosrun keeps it)
 goal_topic: ""

@@ -117,7 +117,7 @@ class MapIndex:
         Raises :class:`~polytope_planner.errors.InvalidParameterError` when ``update`` does
         not fit this index's map.
         """
-        reuse = reuse_of(self._pmap, update)
+        reuse = reuse_of(self._pmap, update, self._sequence.polytope_ids)
         index = MapIndex.__new__(MapIndex)
         index._pmap = reuse.pmap
         index._sequence = self._sequence.updated(reuse)

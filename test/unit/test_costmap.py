@@ -2,6 +2,8 @@
 updates, bad input) and the planner seam. No rospy: runs where ROS is absent."""
 
 import math
+import threading
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,6 +15,7 @@ from polytope_planner.planner import PlannerConfig
 from polytope_planner.ros.costmap import (
     COST_TRANSLATION,
     CostmapTracker,
+    FullRebuilds,
     check_cells,
     merge_windows,
     obstacle_value,
@@ -274,3 +277,170 @@ def test_updated_planner_plans_on_the_new_grid():
         dy = np.maximum(np.abs(pts[:, None, 1] - c[None, :, 1]) - res / 2, 0.0)
         d = np.minimum(d, np.sqrt(dx * dx + dy * dy).min(axis=1))
     assert d.min() >= offset - 1e-6
+
+
+# ------------------------------------------------------------------------- full rebuilds
+class _Spawned:
+    """A ``spawn`` that keeps the background jobs to run them when the test says so."""
+
+    def __init__(self):
+        self.jobs = []
+
+    def __call__(self, fn):
+        self.jobs.append(fn)
+
+    def run(self):
+        jobs, self.jobs = self.jobs, []
+        for fn in jobs:
+            fn()
+
+
+class _Clock:
+    def __init__(self):
+        self.now = 100.0
+
+    def __call__(self):
+        return self.now
+
+
+def _version(grid, full=False):
+    """A stand-in for a planner version: what FullRebuilds reads of one."""
+    update = None if full else SimpleNamespace(full_rebuild=False)
+    return SimpleNamespace(update=update, grid=grid, config=PlannerConfig())
+
+
+def _boxed(grid, col, row, size=4):
+    occ = grid.occupied.copy()
+    occ[row : row + size, col : col + size] = True
+    return GridMap(occ, grid.unknown, grid.resolution, grid.origin, grid.frame_id), (
+        col,
+        row,
+        col + size,
+        row + size,
+    )
+
+
+def test_full_rebuild_after_the_versions_and_only_of_the_current_grid():
+    """After ``every_updates`` incremental versions one full build of the current grid runs
+    in the background; it is handed over for that version, equal to a build from scratch, and
+    the schedule starts over on it."""
+    grid = demo_map()
+    spawned, done = _Spawned(), []
+    rebuilds = FullRebuilds(every_updates=2, spawn=spawned, on_done=lambda: done.append(1))
+    planner = updated_planner(None, grid, PlannerConfig())
+    assert rebuilds.step(planner) is None and not spawned.jobs  # a full build: no drift
+    free = np.argwhere(~grid.occupied)
+    for k, (r, c) in enumerate(free[:: max(1, len(free) // 3)][1:3]):
+        g, win = _boxed(planner.grid, int(c), int(r))
+        planner = updated_planner(planner, g, PlannerConfig(), win)
+        assert planner.update is not None and not planner.update.full_rebuild
+        assert rebuilds.step(planner) is None
+        assert len(spawned.jobs) == k  # started at the second version, not before
+    assert rebuilds.running and rebuilds.started == 1
+    assert rebuilds.step(planner) is None and len(spawned.jobs) == 1  # one at a time
+    spawned.run()
+    assert done == [1]
+    rebuilt = rebuilds.step(planner)
+    assert rebuilt is not None and rebuilt is not planner and rebuilds.swapped == 1
+    assert rebuilt.grid is planner.grid and rebuilt.update is None
+    fresh = updated_planner(None, planner.grid, PlannerConfig())
+    assert len(rebuilt.pmap.polytopes) == len(fresh.pmap.polytopes)
+    for a, b in zip(rebuilt.pmap.polytopes, fresh.pmap.polytopes):
+        np.testing.assert_array_equal(a.vertices, b.vertices)
+    # the caller makes it current: a full build, nothing due any more
+    assert rebuilds.step(rebuilt) is None and rebuilds.versions_since_full == 0
+    assert not rebuilds.due() and not rebuilds.running
+
+
+def test_an_overtaken_rebuild_is_dropped_and_tried_again_later():
+    grid = demo_map()
+    spawned = _Spawned()
+    rebuilds = FullRebuilds(every_updates=2, spawn=spawned)
+    rebuilds.step(_version(grid, full=True))
+    v1, v2, v3 = _version(grid), _version(grid), _version(grid)
+    rebuilds.step(v1)
+    rebuilds.step(v2)
+    assert len(spawned.jobs) == 1  # the grid of v2 is being rebuilt
+    spawned.run()
+    assert rebuilds.step(v3) is None  # a newer version overtook it: never v2's map for v3
+    assert rebuilds.dropped == 1 and rebuilds.swapped == 0 and not rebuilds.running
+    assert rebuilds.versions_since_full == 3  # the drift stays counted
+    assert not spawned.jobs  # again only after as many versions
+    rebuilds.step(_version(grid))
+    assert not spawned.jobs
+    v5 = _version(grid)
+    rebuilds.step(v5)
+    assert len(spawned.jobs) == 1
+    spawned.run()
+    assert rebuilds.step(v5) is not None and rebuilds.swapped == 1
+
+
+def test_full_rebuild_by_time_needs_an_updated_map():
+    grid = demo_map()
+    spawned, clock = _Spawned(), _Clock()
+    rebuilds = FullRebuilds(period=10.0, spawn=spawned, clock=clock)
+    full = _version(grid, full=True)
+    rebuilds.step(full)
+    clock.now += 60.0
+    rebuilds.step(full)
+    assert not spawned.jobs  # a full build has no drift to reset, however old
+    v1 = _version(grid)
+    rebuilds.step(v1)  # 60 s after the full build: due at once
+    assert len(spawned.jobs) == 1
+    spawned.run()
+    assert rebuilds.step(v1) is not None
+    rebuilds.step(_version(grid, full=True))  # the rebuilt one made current
+    v2 = _version(grid)
+    clock.now += 5.0
+    rebuilds.step(v2)
+    assert not spawned.jobs  # 5 s of 10
+    clock.now += 5.0
+    rebuilds.step(v2)  # woken by the node's timer, no new version
+    assert len(spawned.jobs) == 1
+
+
+def test_a_failed_rebuild_keeps_the_current_map(monkeypatch):
+    import polytope_planner.ros.costmap as costmap
+
+    def failing(grid, config):
+        raise InvalidMapError("no free space")
+
+    monkeypatch.setattr(costmap, "PolytopePlanner", failing)
+    spawned = _Spawned()
+    rebuilds = FullRebuilds(every_updates=1, spawn=spawned)
+    v1 = _version(demo_map())
+    rebuilds.step(v1)
+    spawned.run()
+    assert rebuilds.step(v1) is None
+    assert isinstance(rebuilds.last_error, InvalidMapError) and rebuilds.dropped == 1
+    assert len(spawned.jobs) == 0 and not rebuilds.running
+
+
+def test_full_rebuilds_disabled_and_bad_parameters():
+    spawned = _Spawned()
+    rebuilds = FullRebuilds(0, 0.0, spawn=spawned)
+    assert not rebuilds.enabled
+    for _ in range(5):
+        rebuilds.step(_version(demo_map()))
+    assert not spawned.jobs and rebuilds.step(None) is None
+    for bad in ((-1, 0.0), (0, -1.0), (1.5, 0.0), (True, 0.0), (0, float("nan"))):
+        with pytest.raises(InvalidParameterError):
+            FullRebuilds(*bad)
+
+
+def test_full_rebuild_in_a_thread_while_the_current_planner_plans():
+    """The default spawn is a thread: queries on the current planner go on meanwhile, and the
+    rebuilt planner comes once ``on_done`` has been called."""
+    grid = demo_map()
+    ready = threading.Event()
+    rebuilds = FullRebuilds(every_updates=1, on_done=ready.set)
+    planner = updated_planner(None, grid, PlannerConfig())
+    rebuilds.step(planner)
+    g, win = _boxed(grid, 10, 10)
+    planner = updated_planner(planner, g, PlannerConfig(), win)
+    assert rebuilds.step(planner) is None and rebuilds.running
+    before = planner.plan((1.0, 1.0), (8.0, 6.0)).path.length  # while it builds
+    assert ready.wait(60.0)
+    rebuilt = rebuilds.step(planner)
+    assert rebuilt is not None and rebuilt.grid is g
+    assert rebuilt.plan((1.0, 1.0), (8.0, 6.0)).path.length == pytest.approx(before, rel=0.05)

@@ -98,7 +98,16 @@ def check_equivalent(updated, new_map, seed=0, n_points=150, n_pairs=25):
     np.testing.assert_array_equal(u.locator.region, [p.region for p in new_map.polytopes])
     # the mesh, sub-edge by sub-edge (shared vertex ids up to relabelling)
     mu, mf = u.mesh, f.mesh
-    for name in ("first", "xs", "ys", "neighbours", "portal_ids", "twins", "exits"):
+    for name in (
+        "first",
+        "xs",
+        "ys",
+        "neighbours",
+        "portal_ids",
+        "twins",
+        "exits",
+        "poly_portal_first",
+    ):
         assert getattr(mu, name) == getattr(mf, name), name
     assert _same_partition(mu.vertex_ids, mf.vertex_ids)
     assert [mu.corner[v] for v in mu.vertex_ids] == [mf.corner[v] for v in mf.vertex_ids]
@@ -418,6 +427,71 @@ def test_updated_meshes_keep_vertex_ids_until_renumbered(monkeypatch, renumber):
             assert same > 0.5 * mesh.n
         check_equivalent(new, up.polytope_map, seed=step, n_points=60, n_pairs=6)
         index, g, arrays = new, new_grid, up.arrays
+
+
+def test_convex_sets_follow_chained_updates_with_moved_polytopes():
+    # real map updates (stable indices: when fewer polytopes are made than removed, the last
+    # kept ones move into the freed slots) on a warm cache: every entry of the updated cache
+    # is the set a fresh cache builds for that index of the new map, every set of a polytope
+    # kept (at its index or moved) is carried over, and the old cache is unchanged
+    from polytope_planner.maps.incremental import update_polytope_map
+
+    grid, pm, _ = shared("tb3_world")
+    options = MapBuildOptions(safety_offset=0.2)
+    index, g, arrays = MapIndex(pm), grid, None
+    rng = np.random.default_rng(23)
+    free = np.argwhere(~(grid.occupied | grid.unknown))
+    moved = 0
+    for step in range(6):
+        _fill_convex_sets(index, 8, seed=step)
+        for q in index.pmap.portals[::3]:  # transitions both ways, of every part of the map
+            index.convex_sets.transition(q.i, q.j, q)
+            index.convex_sets.transition(q.j, q.i, q)
+        if step % 2 == 0:  # a box added, then removed again
+            r, c = (int(v) for v in free[rng.integers(len(free))])
+            window = (r, c, 10, 10)
+        occ = grid.occupied.copy()
+        if step % 2 == 0:
+            occ[r : r + 10, c : c + 10] = True
+        new_grid = GridMap(occ, grid.unknown, grid.resolution, grid.origin)
+        up = update_polytope_map(index.pmap, g, new_grid, options, window, arrays)
+        if up.full_rebuild:
+            index, g, arrays = MapIndex(up.polytope_map), new_grid, None
+            continue
+        old_sets = index.convex_sets
+        before = (dict(old_sets._polytopes), dict(old_sets._transitions))
+        ids_before = {k: id(v) for d in before for k, v in d.items()}
+        new = index.updated(up)
+        sets = new.convex_sets
+        kept = up.kept
+        moved += int(np.count_nonzero((kept >= 0) & (kept != np.arange(len(kept)))))
+        assert set(sets._polytopes) == {int(kept[i]) for i in before[0] if kept[i] >= 0}
+        fresh = MapIndex(up.polytope_map).convex_sets
+        for k, cs in sets._polytopes.items():
+            _same_set(cs, fresh.polytope(k))
+        expect = {
+            (int(kept[i]), int(kept[j]), a, b)
+            for (i, j, a, b) in before[1]
+            if kept[i] >= 0 and kept[j] >= 0
+        }
+        assert set(sets._transitions) == expect
+        for (i, j, a, b), (X, T, junction) in sets._transitions.items():
+            portal = up.polytope_map.portal_between(i, j)
+            if portal is None or (
+                np.asarray(portal.a, dtype=float).tobytes(),
+                np.asarray(portal.b, dtype=float).tobytes(),
+            ) != (a, b):
+                continue  # the pair's portal changed: an entry no query asks for
+            X2, T2, junction2 = fresh.transition(i, j, portal)
+            _same_set(X, X2)
+            _same_set(T, T2)
+            assert junction == junction2
+        # the old cache is the one it was
+        after = (dict(old_sets._polytopes), dict(old_sets._transitions))
+        assert [set(d) for d in after] == [set(d) for d in before]
+        assert {k: id(v) for d in after for k, v in d.items()} == ids_before
+        index, g, arrays = new, new_grid, up.arrays
+    assert moved > 0  # the renumbering was exercised
 
 
 def test_kept_portals_are_checked_and_only_a_hint():

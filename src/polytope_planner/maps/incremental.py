@@ -95,7 +95,7 @@ from typing import Dict, Optional, Tuple
 import cv2
 import numpy as np
 import shapely
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import InvalidParameterError, MapError
@@ -462,6 +462,56 @@ def _touched(arr: MapArrays, z) -> Tuple[np.ndarray, np.ndarray]:
     return cand[near], geoms[near]
 
 
+#: relative area difference (of the sum of the parts' areas) within which a coverage union
+#: is taken for the union of the parts (round-off of the areas; a union that lost or doubled
+#: a part differs by that part's area)
+_COVERAGE_AREA_RTOL = 1e-9
+
+
+def _components(n: int, i: np.ndarray, j: np.ndarray):
+    """``(count, labels)``: the connected components of the graph on ``n`` nodes with the
+    edges ``i[r] - j[r]``, from its compressed rows made directly (the checks and
+    conversions of a coo_matrix cost several times the search)."""
+    # 16-bit keys when they fit: numpy sorts them by radix, in linear time
+    order = np.argsort(i.astype(np.uint16) if n <= 1 << 16 else i, kind="stable")
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(np.bincount(i, minlength=n), out=indptr[1:])
+    graph = csr_matrix(
+        (np.ones(len(i), dtype=np.int8), j[order].astype(np.int32), indptr), shape=(n, n)
+    )
+    return connected_components(graph, directed=True, connection="weak")
+
+
+def _first_nodes(labels: np.ndarray, count: int) -> np.ndarray:
+    """(count,) the first node of each label of ``labels`` (labels ``0..count-1``, each
+    used): where the running maximum grows when the labels come in order of first appearance
+    (as scipy numbers components), else by sorting."""
+    top = np.maximum.accumulate(labels) if len(labels) else labels
+    grows = np.ones(len(labels), dtype=bool)
+    grows[1:] = top[1:] != top[:-1]
+    first = np.flatnonzero(grows)
+    if len(labels) and labels[0] == 0 and len(first) == count and top[-1] == count - 1:
+        return first  # each step of the running maximum is +1: a new label's first node
+    return np.unique(labels, return_index=True)[1]
+
+
+def _polytope_union(polygons: np.ndarray):
+    """The union of ``polygons``, polytopes of one map (interiors disjoint, edge-to-edge
+    where they meet): their coverage union (GEOS dissolves the shared edges, a tenth of the
+    cost of an overlay union) when it is a valid geometry of their total area, else (a
+    T-junction between them, which a coverage union does not dissolve) their overlay
+    union."""
+    try:
+        cover = shapely.coverage_union_all(polygons)
+    except shapely.errors.GEOSException:
+        cover = None
+    if cover is not None and shapely.is_valid(cover):
+        total = float(shapely.area(polygons).sum())
+        if abs(float(shapely.area(cover)) - total) <= _COVERAGE_AREA_RTOL * max(total, 1.0):
+            return cover
+    return shapely.union_all(polygons)
+
+
 def _polygon_parts(geom) -> np.ndarray:
     """The polygons of ``geom`` with a positive area."""
     parts = shapely.get_parts(geom)
@@ -477,7 +527,7 @@ def _rebuilt_area(arr: MapArrays, grid: GridMap, options, z, s, timings):
     hit, tg = _touched(arr, z)
     outside = np.zeros(0, dtype=object)
     if len(hit):
-        outside = np.array([shapely.difference(shapely.union_all(tg), box)], dtype=object)
+        outside = np.array([shapely.difference(_polytope_union(tg), box)], dtype=object)
     timings["touched"] = _ms(t)
     t = time.perf_counter()
     free = _local_free_space(grid, options, s)
@@ -576,7 +626,7 @@ def _cut_area(arr: MapArrays, added: np.ndarray, corner, prm, timings):
     t = time.perf_counter()
     parts = np.zeros(0, dtype=object)
     if len(hit):
-        parts = _polygon_parts(shapely.difference(shapely.union_all(tg), cut, grid_size=SNAP_CELLS))
+        parts = _polygon_parts(shapely.difference(_polytope_union(tg), cut, grid_size=SNAP_CELLS))
     timings["merge"] = _ms(t)
     return hit, tg, parts
 
@@ -661,8 +711,7 @@ def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> 
         x0, y0, x1, y1 = c[e.u, 0], c[e.u, 1], c[e.v, 0], c[e.v, 1]
         new_piece_area = 0.5 * np.bincount(e.piece, weights=x0 * y1 - x1 * y0) * res * res
     gi, gj = np.concatenate(gi), np.concatenate(gj)
-    graph = coo_matrix((np.ones(len(gi), dtype=np.int8), (gi, gj)), shape=(n_tot, n_tot))
-    n_comp, comp = connected_components(graph, directed=False)
+    n_comp, comp = _components(n_tot, gi, gj)
     area = np.concatenate([arr.area[keep_idx], new_piece_area])
     comp_area = np.bincount(comp, weights=area, minlength=n_comp)
     has_new = np.zeros(n_comp, dtype=bool)
@@ -670,7 +719,7 @@ def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> 
     alive = ~(has_new & (comp_area < max(prm["min_region_area"], 1e-9 * res * res)))
     if not alive.any():
         raise _LocalFailure("no free region left")
-    _, first = np.unique(comp, return_index=True)  # each component's first node
+    first = _first_nodes(comp, n_comp)
     live = np.nonzero(alive)[0]
     order = live[np.lexsort((first[live], -comp_area[live]))]
     label = np.full(n_comp, -1, dtype=np.int64)
@@ -694,9 +743,9 @@ def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> 
     out = list(polys[:n_out]) if n_out <= n_old else list(polys) + [None] * (n_out - n_old)
     for a, b in zip(moved_to.tolist(), moved_from.tolist()):
         out[a] = polys[b]
-    for k in np.nonzero(labs != arr.region[src])[0].tolist():
-        p = polys[int(src[k])]
-        out[int(kept_at[k])] = Polytope(vertices=p.vertices, A=p.A, b=p.b, region=int(labs[k]))
+    relabel = np.nonzero(labs != arr.region[src])[0]
+    for at, k, lab in zip(kept_at[relabel].tolist(), src[relabel].tolist(), labs[relabel].tolist()):
+        out[at] = _relabelled(polys[k], lab)
     kept = np.full(n_old, -1, dtype=np.int64)
     kept[src] = kept_at
     final = np.full(n_tot, -1, dtype=np.int64)  # node (kept, then rebuilt) -> new index
@@ -860,6 +909,19 @@ def _reindexed(q: Portal, i: int, j: int) -> Portal:
 
 #: Portal's fields are its instance dict and nothing checks them (see :func:`_reindexed`)
 _PLAIN_PORTAL = not hasattr(Portal, "__post_init__") and not hasattr(Portal, "__slots__")
+#: the same of Polytope (see :func:`_relabelled`)
+_PLAIN_POLYTOPE = not hasattr(Polytope, "__post_init__") and not hasattr(Polytope, "__slots__")
+
+
+def _relabelled(p: Polytope, region: int) -> Polytope:
+    """``p`` in region ``region``: a new Polytope with ``p``'s vertex and half-space arrays
+    (a copy of the frozen dataclass's fields, as :func:`_reindexed` does; a region split or
+    joined relabels whole regions of kept polytopes)."""
+    if not _PLAIN_POLYTOPE:
+        return Polytope(vertices=p.vertices, A=p.A, b=p.b, region=region)
+    out = object.__new__(Polytope)
+    out.__dict__.update(p.__dict__, region=region)
+    return out
 
 
 def _slots(n_old: int, kept: np.ndarray, n_new: int):

@@ -58,6 +58,12 @@ class Reuse(NamedTuple):
     source: np.ndarray  #: (n_new,) int, old index of each new polytope, -1 if changed
     #: (m_old,) int, new index of each old portal, -1 if not kept; None: not given
     kept_portals: Optional[np.ndarray] = None
+    #: (n_new,) int64, :func:`object_ids` of the new map's polytopes (None: not computed),
+    #: which the next update of the same indexes passes back as ``old_ids``
+    poly_ids: Optional[np.ndarray] = None
+    #: sorted new indices of the kept polytopes that are new objects (relabelled to another
+    #: region, same vertex array); None: not known
+    relabelled: Optional[np.ndarray] = None
 
 
 def object_ids(items) -> np.ndarray:
@@ -79,8 +85,12 @@ def _int_vector(value, name: str) -> np.ndarray:
     return arr.astype(np.int64)
 
 
-def reuse_of(old: PolytopeMap, update) -> Reuse:
+def reuse_of(old: PolytopeMap, update, old_ids: Optional[np.ndarray] = None) -> Reuse:
     """``update`` (see the module) checked against ``old``, the map it updates.
+
+    ``old_ids``, the :func:`object_ids` of ``old.polytopes`` if the caller has them (the
+    ``poly_ids`` of the :class:`Reuse` that made ``old``, while ``old`` holds its list),
+    saves reading them again; the new map's are read and returned as ``poly_ids``.
 
     A :class:`Reuse` of ``old`` is returned as it is. Raises
     :class:`~polytope_planner.errors.InvalidParameterError` when an attribute is missing,
@@ -135,7 +145,11 @@ def reuse_of(old: PolytopeMap, update) -> Reuse:
     new_polys, old_polys = pmap.polytopes, old.polytopes
     # identity first, on the objects' ids (both lists hold them alive: distinct ids), in
     # whole-array operations; the others one by one
-    same = object_ids(new_polys)[kept[old_idx]] == object_ids(old_polys)[old_idx]
+    poly_ids = object_ids(new_polys)
+    if old_ids is None or len(old_ids) != n_old:
+        old_ids = object_ids(old_polys)
+    same = poly_ids[kept[old_idx]] == old_ids[old_idx]
+    relabelled = np.sort(kept[old_idx[~same]])
     for k in np.flatnonzero(~same).tolist():
         a, b = new_polys[int(kept[old_idx[k]])], old_polys[int(old_idx[k])]
         if a.vertices is not b.vertices:
@@ -163,6 +177,6 @@ def reuse_of(old: PolytopeMap, update) -> Reuse:
         kept_portals.flags.writeable = False
     source = np.full(n_new, -1, dtype=np.int64)
     source[kept[old_idx]] = old_idx
-    for a in (kept, changed, source):
+    for a in (kept, changed, source, poly_ids, relabelled):
         a.flags.writeable = False
-    return Reuse(old, pmap, kept, changed, source, kept_portals)
+    return Reuse(old, pmap, kept, changed, source, kept_portals, poly_ids, relabelled)

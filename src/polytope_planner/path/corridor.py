@@ -273,6 +273,9 @@ class ConvexSetCache:
         self._lock = threading.Lock()
         self._polytopes: Dict[int, ConvexSet] = {}
         self._transitions: Dict[tuple, Tuple[ConvexSet, ConvexSet, bool]] = {}
+        # per polytope, the keys of the transitions from or to it (a superset: the lists
+        # may be shared with the caches of other versions of the map, see updated())
+        self._keys_of: Dict[int, List[tuple]] = {}
 
     def updated(self, update) -> "ConvexSetCache":
         """The cache of ``update.polytope_map`` (see :mod:`polytope_planner.maps.reuse`; a
@@ -280,19 +283,42 @@ class ConvexSetCache:
         holding the sets built so far that depend on kept polytopes only: ``S_i`` of each
         kept polytope and ``(X_k, T_k, tjunction)`` of each portal between two kept polytopes
         (its key holds the portal's end points, so a portal that moved misses). Renumbered to
-        the new map's indices; this cache is not modified and stays valid for its map."""
+        the new map's indices; this cache is not modified and stays valid for its map.
+
+        The dictionaries are copied whole (in C: a map update with stable indices keeps
+        nearly every polytope at its index) and only the entries of the polytopes that did
+        not stay at their index (removed, rebuilt or moved) are dropped or renumbered, found
+        through the transition keys recorded per polytope: the cost does not grow with the
+        Python work of the sets built so far."""
         reuse = reuse_of(self.pmap, update)
-        kept = reuse.kept.tolist()
+        kept = reuse.kept
         with self._lock:
-            polytopes = list(self._polytopes.items())
-            transitions = list(self._transitions.items())
+            polytopes = self._polytopes.copy()
+            transitions = self._transitions.copy()
+            keys_of = self._keys_of.copy()
+        away = np.flatnonzero(kept != np.arange(len(kept), dtype=np.int64)).tolist()
+        kept = kept.tolist()
+        moved_sets, moved_keys = [], {}
+        for i in away:  # first every entry of a polytope that left its index ...
+            s = polytopes.pop(i, None)
+            if s is not None and kept[i] >= 0:
+                moved_sets.append((kept[i], s))
+            for key in keys_of.pop(i, ()):
+                # the list may hold keys of other versions' caches: those not in this
+                # dictionary are not this map's (a key in it is, and involves polytope i)
+                sets = transitions.pop(key, None)
+                if sets is None:
+                    continue
+                a, b = kept[key[0]], kept[key[1]]
+                if a >= 0 and b >= 0:
+                    moved_keys[(a, b) + key[2:]] = sets
+        polytopes.update(moved_sets)  # ... then those kept, at their new index
+        for key, sets in moved_keys.items():
+            transitions[key] = sets
+            for k in key[:2]:
+                keys_of[k] = keys_of[k] + [key] if k in keys_of else [key]
         new = ConvexSetCache(reuse.pmap)
-        new._polytopes = {kept[i]: s for i, s in polytopes if kept[i] >= 0}
-        new._transitions = {
-            (kept[i], kept[j], a, b): sets
-            for (i, j, a, b), sets in transitions
-            if kept[i] >= 0 and kept[j] >= 0
-        }
+        new._polytopes, new._transitions, new._keys_of = polytopes, transitions, keys_of
         return new
 
     def __len__(self) -> int:
@@ -327,7 +353,11 @@ class ConvexSetCache:
                 edge = None  # rows were dropped: the declared index no longer applies
             hit = _transition(Si, Sj, pa, pb, i, edge)
             with self._lock:
-                hit = self._transitions.setdefault(key, hit)
+                if key not in self._transitions:
+                    self._transitions[key] = hit
+                    for k in (i, j):
+                        self._keys_of.setdefault(k, []).append(key)
+                hit = self._transitions[key]
         return hit
 
 

@@ -27,7 +27,7 @@ from ..results import query_to_dict
 from ..srv import PlanPath
 from ..timing import Stopwatch
 from . import conversions as conv
-from .costmap import CostmapTracker, updated_planner
+from .costmap import CostmapTracker, FullRebuilds, updated_planner
 from .frames import TF_ERRORS, Frames
 from .params import (
     BSPLINE_PATH_PLANNER,
@@ -95,7 +95,11 @@ class BSplinePathPlannerNode:
         arrive during a build are applied together and the map is rebuilt once. A bad grid
         or update (outside the grid, wrong data length, bad resolution, more than
         ``~max_cells`` cells, an update before any full grid) is logged and ignored: the last
-        good map stays.
+        good map stays. The map follows the changed windows incrementally; after
+        ``~full_rebuild_updates`` such versions or ``~full_rebuild_period`` seconds it is
+        built in full in a background thread and swapped in if no newer version came
+        meanwhile (:class:`~polytope_planner.ros.costmap.FullRebuilds`: resets the slight
+        drift of chained updates; requests go on with the current map meanwhile).
         ``poly_map_construct/polytope_map`` (polytope_planner/PolytopeMap; parameter
         ``~polytope_map_topic``) - used instead of building, with ``~use_polytope_map_topic``.
         ``~goal_topic`` (default ``/move_base_simple/goal``; geometry_msgs/PoseStamped, rviz
@@ -154,6 +158,16 @@ class BSplinePathPlannerNode:
         self.costmap = None
         if self.params.map_source == "costmap":
             self.costmap = CostmapTracker(self.params.max_cells)
+            self.rebuilds = FullRebuilds(
+                self.params.full_rebuild_updates,
+                self.params.full_rebuild_period,
+                on_done=lambda: self.worker.submit(None),  # the worker swaps it in
+            )
+            if self.params.full_rebuild_period > 0:  # a rebuild by time needs no new costmap
+                self.rebuild_timer = rospy.Timer(
+                    rospy.Duration(min(self.params.full_rebuild_period, 1.0)),
+                    lambda _event: self.worker.submit(None),
+                )
             topic = self.params.costmap_topic
             self.sub_costmap = rospy.Subscriber(
                 topic, numpy_msg(OccupancyGrid), self._on_costmap, queue_size=1
@@ -303,6 +317,7 @@ class BSplinePathPlannerNode:
         every costmap change since the last build; a request's new safety offset)."""
         state, offset = self._state, self._offset
         if self.costmap is not None:
+            state = self._swap_rebuilt(state)
             snap = self.costmap.take()
             if snap is not None:
                 same = state is not None and state.planner is not None and state.offset == offset
@@ -317,6 +332,7 @@ class BSplinePathPlannerNode:
                 self._build(
                     grid, snap.stamp, offset, state.planner if same else None, window, windows
                 )
+                self._swap_rebuilt(self._state)  # counts the new version, may start a rebuild
                 return
         else:
             with self._pending_lock:
@@ -326,6 +342,35 @@ class BSplinePathPlannerNode:
                 return
         if state is not None and state.grid is not None and state.offset != offset:
             self._build(state.grid, state.stamp, offset)
+
+    def _swap_rebuilt(self, state):
+        """Worker: the state with the background full build of its grid when one is ready
+        (made current), else ``state``; starts a rebuild when one is due."""
+        if state is None or state.planner is None:
+            return state
+        rebuilt = self.rebuilds.step(state.planner)
+        if self.rebuilds.last_error is not None:
+            rospy.logwarn(
+                "%s: background full rebuild failed (the updated map stays): %s",
+                rospy.get_name(),
+                self.rebuilds.last_error,
+            )
+            self.rebuilds.last_error = None
+        if rebuilt is None:
+            return state
+        rospy.loginfo(
+            "%s: full rebuild of the map of %s swapped in (%d polytopes, %.1f ms in the "
+            "background, after %d incremental versions)",
+            rospy.get_name(),
+            state.stamp,
+            len(rebuilt.pmap),
+            rebuilt.map_ms,
+            self.rebuilds.versions_since_full,
+        )
+        state = state._replace(planner=rebuilt)
+        self._set_state(state)
+        self.rebuilds.step(rebuilt)  # a full build: the schedule starts over
+        return state
 
     def _build(self, grid, stamp, offset, previous=None, window=None, windows=()):
         config = self.config

@@ -13,6 +13,10 @@ keep the last good costmap on bad input (:class:`~polytope_planner.errors.Invali
 :meth:`~CostmapTracker.take` hands the pending changes over as one :class:`CostmapSnapshot`
 (all windows since the last take merged), which :meth:`CostmapSnapshot.to_gridmap` turns into
 the core's grid. :func:`updated_planner` is the one place a new grid becomes a new planner.
+Chained incremental updates drift slightly from a full build of the same grid (the maps'
+coverage, within ``COVERAGE_SLACK``); :class:`FullRebuilds` schedules a full build of the
+current grid in a background thread now and then and says when it may replace the current
+planner.
 
 >>> COST_TRANSLATION[[0, 1, 252, 253, 254, 255]].tolist()
 [0, 1, 98, 99, 100, -1]
@@ -22,7 +26,8 @@ the core's grid. :func:`updated_planner` is the one place a new grid becomes a n
 
 import math
 import threading
-from typing import Any, NamedTuple, Optional, Tuple
+import time
+from typing import Any, Callable, NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -37,6 +42,7 @@ __all__ = [
     "COST_TRANSLATION",
     "CostmapSnapshot",
     "CostmapTracker",
+    "FullRebuilds",
     "check_cells",
     "merge_windows",
     "obstacle_value",
@@ -359,3 +365,154 @@ def updated_planner(
         map_ms, index_ms = map_ms + current.map_ms, index_ms + current.index_ms
     current.map_ms, current.index_ms = map_ms, index_ms  # the whole chain
     return current
+
+
+def _is_full_build(planner: PolytopePlanner) -> bool:
+    """Whether ``planner``'s map is a full build of its grid (not an incremental update)."""
+    return planner.update is None or planner.update.full_rebuild
+
+
+def _background(fn: Callable[[], None]) -> None:
+    threading.Thread(target=fn, name="planner_full_rebuild", daemon=True).start()
+
+
+class FullRebuilds:
+    """The periodic full rebuild of a planner made by chained incremental updates.
+
+    Incremental updates (:func:`updated_planner`) drift slightly from a full build of the same
+    grid; a full build of the current grid resets that drift. :meth:`step` is called by the
+    one thread that replaces the current planner (the node's map worker), with the current
+    planner, each time it runs (after a new version, or when woken): once the current map
+    has taken ``every_updates`` incremental versions since the last full build, or
+    ``period`` seconds have passed since then with at least one incremental version, it
+    starts ``PolytopePlanner(planner.grid, planner.config)`` in the background (``spawn``;
+    a daemon thread by default), which calls ``on_done`` when it is ready (the node wakes its
+    worker). A later :meth:`step` hands the rebuilt planner over only if the current planner
+    is still the one whose grid was rebuilt (no newer version overtook it: then the two maps
+    are of the same grid); otherwise the rebuild is dropped and another one, of the then
+    current grid, starts once as many versions or seconds have passed again (a costmap that
+    changes faster than a full build is made keeps its incremental map, whose drift stays
+    within ``COVERAGE_SLACK``). One rebuild runs at a time; queries never wait for it (they
+    go on with the current planner, which nothing modifies).
+
+    Parameters
+    ----------
+    every_updates : incremental versions after which to rebuild (0: not by count).
+    period : seconds after the last full build after which to rebuild a map updated since
+        (0: not by time).
+    clock : monotonic seconds (tests pass a fake one).
+    spawn : runs a callable in the background.
+    on_done : called (from the background thread) when a rebuild has finished.
+
+    >>> from polytope_planner.maps.mapgen import demo_map
+    >>> rebuilds = FullRebuilds(every_updates=1, spawn=lambda fn: fn())  # synchronous here
+    >>> full = PolytopePlanner(demo_map())
+    >>> rebuilds.step(full) is None  # a full build: nothing to reset
+    True
+    """
+
+    def __init__(
+        self,
+        every_updates: int = 0,
+        period: float = 0.0,
+        clock: Callable[[], float] = time.monotonic,
+        spawn: Callable[[Callable[[], None]], None] = _background,
+        on_done: Optional[Callable[[], None]] = None,
+    ):
+        if isinstance(every_updates, bool) or int(every_updates) != every_updates:
+            raise InvalidParameterError(
+                "every_updates must be an integer, got %r" % (every_updates,)
+            )
+        if int(every_updates) < 0 or not (float(period) >= 0.0):
+            raise InvalidParameterError(
+                "every_updates and period must be >= 0, got %r and %r" % (every_updates, period)
+            )
+        self.every_updates, self.period = int(every_updates), float(period)
+        self._clock, self._spawn, self._on_done = clock, spawn, on_done
+        self._lock = threading.Lock()
+        self._current = None  # the last planner step() saw
+        self._since = 0  # incremental versions since the last full build (the drift)
+        self._count = 0  # versions since the schedule last started over (full build, drop)
+        self._start_at = clock()  # when it last started over
+        self._running = None  # the planner being rebuilt, while its rebuild runs
+        self._result = None  # (planner rebuilt, its full build or None, error or None)
+        self.started = 0  #: rebuilds started
+        self.swapped = 0  #: rebuilt planners handed over
+        self.dropped = 0  #: rebuilds overtaken by a newer version (or failed)
+        self.last_error = None  #: the error of the last failed rebuild (None: none)
+
+    @property
+    def enabled(self) -> bool:
+        return self.every_updates > 0 or self.period > 0.0
+
+    @property
+    def versions_since_full(self) -> int:
+        """Incremental versions since the last full build (of the last planner seen)."""
+        return self._since
+
+    @property
+    def running(self) -> bool:
+        """Whether a rebuild is under way (or finished and not yet taken by :meth:`step`)."""
+        with self._lock:
+            return self._running is not None or self._result is not None
+
+    def due(self) -> bool:
+        """Whether the current planner (the last :meth:`step` saw) should be rebuilt now."""
+        if not self.enabled or self._since == 0:
+            return False
+        if self.every_updates and self._count >= self.every_updates:
+            return True
+        return bool(self.period) and self._clock() - self._start_at >= self.period
+
+    def _start_over(self, drift_reset: bool) -> None:
+        if drift_reset:
+            self._since = 0
+        self._count, self._start_at = 0, self._clock()
+
+    def step(self, planner: Optional[PolytopePlanner]) -> Optional[PolytopePlanner]:
+        """``planner`` is the current one: returns the full build to replace it with when one
+        is ready for its grid, else None; starts a rebuild when one is due.
+
+        The caller makes the returned planner current and calls :meth:`step` with it (which
+        counts it as a full build)."""
+        if planner is None:
+            return None
+        if planner is not self._current:  # a new version
+            self._current = planner
+            if _is_full_build(planner):
+                self._start_over(drift_reset=True)
+            else:
+                self._since += 1
+                self._count += 1
+        with self._lock:
+            result, self._result = self._result, None
+        if result is not None:
+            source, rebuilt, error = result
+            if error is None and source is planner:
+                self.swapped += 1
+                return rebuilt
+            self.dropped += 1  # overtaken or failed: again after as many versions or seconds
+            if error is not None:
+                self.last_error = error
+            self._start_over(drift_reset=False)
+        if self.due() and not self.running:
+            self._start(planner)
+        return None
+
+    def _start(self, planner: PolytopePlanner) -> None:
+        with self._lock:
+            self._running = planner
+        self.started += 1
+
+        def rebuild():
+            rebuilt, error = None, None
+            try:
+                rebuilt = PolytopePlanner(planner.grid, planner.config)
+            except Exception as exc:  # noqa: BLE001 - reported by step(), never raised here
+                error = exc
+            with self._lock:
+                self._running, self._result = None, (planner, rebuilt, error)
+            if self._on_done is not None:
+                self._on_done()
+
+        self._spawn(rebuild)

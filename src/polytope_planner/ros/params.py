@@ -184,6 +184,22 @@ class PlannerNodeParams(FrameParams):
         "grids (map or costmap) with more cells are refused (the last good map is kept)",
         cli=False,
     )
+    full_rebuild_updates: int = option(
+        100,
+        lambda value, name: integer(value, name, lo=0),
+        "map_source costmap: after this many incrementally updated map versions, build the "
+        "current grid's map in full in the background and swap it in if no newer version "
+        "came meanwhile (resets the drift of chained updates; 0: not by count)",
+        cli=False,
+    )
+    full_rebuild_period: float = option(
+        60.0,
+        _seconds(False),
+        "map_source costmap: the same this long after the last full build, if the map was "
+        "updated since (0: not by time)",
+        "s",
+        cli=False,
+    )
     use_polytope_map_topic: bool = option(
         False,
         boolean,

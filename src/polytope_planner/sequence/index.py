@@ -56,20 +56,32 @@ class SequenceIndex:
     (True, [0])
     """
 
-    __slots__ = ("_pmap", "_polytopes", "_portals", "_sizes", "_locator", "_mesh")
+    __slots__ = ("_pmap", "_polytopes", "_portals", "_sizes", "_locator", "_mesh", "_ids")
 
     def __init__(self, pmap: PolytopeMap):
         portals = PortalArrays.of(pmap.portals)
         locator = PointLocator.build(pmap, portals)
         self._set(pmap, locator, NavigationMesh.from_locator(locator, portals))
 
-    def _set(self, pmap: PolytopeMap, locator: PointLocator, mesh: NavigationMesh) -> None:
+    def _set(
+        self, pmap: PolytopeMap, locator: PointLocator, mesh: NavigationMesh, ids=(None, None)
+    ) -> None:
         self._pmap = pmap
         self._polytopes = pmap.polytopes
         self._portals = pmap.portals
         self._sizes = (len(pmap.polytopes), len(pmap.portals))
         self._locator = locator
         self._mesh = mesh
+        # the object ids of the polytope and portal lists, when an update read them (the
+        # lists hold the objects as long as the map does: the ids stay theirs)
+        self._ids = ids
+
+    @property
+    def polytope_ids(self) -> Optional[np.ndarray]:
+        """:func:`~polytope_planner.maps.reuse.object_ids` of the map's polytopes if this
+        index was made by :meth:`updated` (which read them), else None; what
+        :func:`~polytope_planner.maps.reuse.reuse_of` takes as ``old_ids``."""
+        return self._ids[0]
 
     def updated(self, update) -> "SequenceIndex":
         """The index of ``update.polytope_map``, made from this one.
@@ -83,8 +95,10 @@ class SequenceIndex:
         that are the old objects are copied too
         (:meth:`~polytope_planner.sequence.mesh.PortalArrays.updated`), the sub-edges of
         the polytopes next to no change are sliced from this index's tuples and the shared
-        vertex ids kept; components, twins
-        and corners are recomputed over the new map's arrays. The result holds the same
+        vertex ids kept, their twins, exits and portal lists too (computed for the polytopes
+        next to a change only); components and corners are recomputed over the new map's
+        arrays. The ids of the map's lists that an update reads are kept for the next one
+        (:attr:`polytope_ids`), so each update reads its new lists only. The result holds the same
         values as ``SequenceIndex(new map)`` (the vertex ids up to relabelling). This index
         is not modified and stays valid for its own map (a query in flight may go on using
         it).
@@ -92,17 +106,18 @@ class SequenceIndex:
         Raises :class:`~polytope_planner.errors.InvalidParameterError` for an update that
         does not fit this index's map (:func:`~polytope_planner.maps.reuse.reuse_of`).
         """
-        reuse = reuse_of(self._pmap, update)
+        reuse = reuse_of(self._pmap, update, self._ids[0])
+        portal_ids = None
         if reuse.kept_portals is not None:
-            portals, source = self._mesh.portal_arrays.updated(
-                self._pmap.portals, reuse.pmap.portals, reuse.kept_portals
+            portals, source, portal_ids = self._mesh.portal_arrays.updated_ids(
+                self._pmap.portals, reuse.pmap.portals, reuse.kept_portals, self._ids[1]
             )
         else:
             portals, source = PortalArrays.of(reuse.pmap.portals), None
         locator = self._locator.updated(reuse, portals)
         mesh = self._mesh.updated(reuse, locator, portals, source)
         index = SequenceIndex.__new__(SequenceIndex)
-        index._set(reuse.pmap, locator, mesh)
+        index._set(reuse.pmap, locator, mesh, (reuse.poly_ids, portal_ids))
         return index
 
     @property

@@ -19,13 +19,13 @@ from dataclasses import dataclass
 from typing import List, NamedTuple, Optional, Tuple
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import GoalUnreachableError, InvalidMapError, PointTooFarError
 from ..maps.polytope_map import PolytopeMap
 from ..options import SequenceOptions
-from .mesh import PortalArrays, RowGather
+from .mesh import PortalArrays, RowGather, stable_order
 from .types import MOVE_GOAL_OTHER_REGION, MOVE_GOAL_OUTSIDE, MOVE_START_OUTSIDE, PointMove
 
 __all__ = [
@@ -63,9 +63,20 @@ def components_of(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     order of each set's lowest node)."""
     if n == 0:
         return np.zeros(0, dtype=np.int64)
-    graph = coo_matrix((np.ones(len(i)), (np.asarray(i), np.asarray(j))), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
-    # first-appearance order, whatever order the graph library numbers the sets in
+    i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
+    # the adjacency in compressed rows, made directly (a tenth of the cost of the checks
+    # and conversions of a coo_matrix); weak components of the directed edges i -> j
+    order = stable_order(i, n)
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(np.bincount(i, minlength=n), out=indptr[1:])
+    graph = csr_matrix((np.ones(len(i)), j[order].astype(np.int32), indptr), shape=(n, n))
+    _, labels = connected_components(graph, directed=True, connection="weak")
+    labels = np.asarray(labels, dtype=np.int64)
+    # first-appearance order, whatever order the graph library numbers the sets in (scipy
+    # numbers them in that order: then the check below is all it costs)
+    top = np.maximum.accumulate(labels)
+    if labels[0] == 0 and not (np.diff(top) > 1).any():
+        return labels
     _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
     rank = np.empty(len(first), dtype=np.int64)
     rank[np.argsort(first, kind="stable")] = np.arange(len(first), dtype=np.int64)
@@ -196,8 +207,17 @@ class PointLocator:
         per = RowGather(source, np.arange(self.n + 1), np.arange(len(reuse.changed) + 1), one)
         old_poly = (self.xmin, self.ymin, self.xmax, self.ymax, self.centre)
         per_poly = tuple(per.take(o, f) for o, f in zip(old_poly, fresh_poly))
-        # read from the new map: an update may relabel kept polytopes (a region split or joined)
-        region = np.fromiter(map(_REGION, new_polys), np.int64, len(new_polys))
+        # an update may relabel kept polytopes (a region split or joined): those, known to
+        # the check (reuse.relabelled, new objects), and the changed ones are read from the
+        # new map, the others are the old objects with their old region
+        if getattr(reuse, "relabelled", None) is not None:
+            region = np.empty(len(new_polys), dtype=np.int64)
+            old_rows = np.flatnonzero(source >= 0)
+            region[old_rows] = self.region[source[old_rows]]
+            read = np.concatenate([reuse.changed, reuse.relabelled]).tolist()
+            region[read] = [new_polys[k].region for k in read]
+        else:
+            region = np.fromiter(map(_REGION, new_polys), np.int64, len(new_polys))
         return self._assemble(reuse.pmap, stacked, per_poly, portals, region, edges)
 
     @classmethod

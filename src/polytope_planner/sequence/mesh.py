@@ -34,6 +34,7 @@ __all__ = [
     "PortalArrays",
     "RowGather",
     "SubEdges",
+    "stable_order",
     "sub_edges",
 ]
 
@@ -43,6 +44,15 @@ _SNAP = 1e-7
 _FULL_TURN_EPS = 1e-6
 
 _A, _B = operator.attrgetter("a"), operator.attrgetter("b")
+
+
+def stable_order(keys: np.ndarray, n: int) -> np.ndarray:
+    """``np.argsort(keys, kind="stable")`` of integer ``keys`` in ``[0, n)``: as 16-bit
+    integers when they fit, which numpy sorts by radix (linear time, several times faster
+    than the merge sort of 64-bit keys on a map's portals)."""
+    if n <= 1 << 16:
+        return np.argsort(keys.astype(np.uint16), kind="stable")
+    return np.argsort(keys, kind="stable")
 
 
 class PortalArrays(NamedTuple):
@@ -80,7 +90,18 @@ class PortalArrays(NamedTuple):
         otherwise the portal is read. So the result equals ``PortalArrays.of(new_portals)``
         whatever the hint, and a map update with stable indices reads only its new portals.
         """
+        arrays, source, _ = self.updated_ids(old_portals, new_portals, kept_portals)
+        return arrays, source
+
+    def updated_ids(self, old_portals, new_portals, kept_portals=None, old_ids=None):
+        """:meth:`updated`, and the :func:`~polytope_planner.maps.reuse.object_ids` of
+        ``new_portals``: ``(arrays, source, ids)``. ``old_ids``, those of ``old_portals``
+        when the caller has them (the ``ids`` of the update that made them, while the list
+        holds its portals), saves reading them again."""
         m, m_old = len(new_portals), len(old_portals)
+        new_ids = object_ids(new_portals)
+        if old_ids is None or len(old_ids) != m_old:
+            old_ids = object_ids(old_portals)
         cand = np.full(m, -1, dtype=np.int64)
         if kept_portals is not None:
             live = np.flatnonzero(kept_portals >= 0)
@@ -88,20 +109,27 @@ class PortalArrays(NamedTuple):
         else:
             cand[: min(m, m_old)] = np.arange(min(m, m_old), dtype=np.int64)
         idx = np.flatnonzero(cand >= 0)
-        same = object_ids(new_portals)[idx] == object_ids(old_portals)[cand[idx]]
+        same = new_ids[idx] == old_ids[cand[idx]]
         source = np.full(m, -1, dtype=np.int64)
         source[idx[same]] = cand[idx[same]]
         read = np.flatnonzero(source < 0)
         fresh = PortalArrays.of([new_portals[k] for k in read.tolist()])
-        copy = np.flatnonzero(source >= 0)
-        src = source[copy]
+        # stable indices: nearly every portal is the old one at its own index, copied as
+        # one slice; the few others (moved, or read afresh) are put in place after
+        k = min(m, m_old)
+        home = np.zeros(m, dtype=bool)
+        home[:k] = source[:k] == np.arange(k, dtype=np.int64)
+        moved = np.flatnonzero(~home & (source >= 0))
+        src = source[moved]
         out = []
         for old, new in zip(self, fresh):
             arr = np.empty((m,) + old.shape[1:], dtype=old.dtype)
-            arr[copy] = old[src]
+            arr[:k] = old[:k]  # the rows not at home are overwritten below
+            arr[moved] = old[src]
             arr[read] = new
             out.append(arr)
-        return PortalArrays(*out), source
+        new_ids.flags.writeable = False
+        return PortalArrays(*out), source, new_ids
 
 
 class SubEdges(NamedTuple):
@@ -124,6 +152,8 @@ class MeshLinks(NamedTuple):
     keys: np.ndarray  #: (K,) complex, sorted grid keys (:func:`_grid_keys`) of the vertex ids
     key_ids: np.ndarray  #: (K,) int, the vertex id of each key
     corner: np.ndarray  #: (n_vertices,) bool, ``corner``
+    exits: np.ndarray  #: (n,) int, ``exits``
+    portal_first: np.ndarray  #: (n + 1,) int, ``poly_portal_first``
 
 
 class PolygonView(NamedTuple):
@@ -224,9 +254,12 @@ class NavigationMesh:
 
         A kept polytope whose portals are the same as before (same neighbours, edges and end
         points) keeps its sub-edges, copied from this mesh; the others (the changed
-        polytopes and the kept ones next to a change) are cut again. Twins, walls, shared
-        vertices and corners are then linked over the whole new map, as :meth:`build` does,
-        so the result equals the mesh built from scratch. This mesh is not modified.
+        polytopes and the kept ones next to a change) are cut again. Twins, walls, exits and
+        the per-polytope portal lists are then linked for the polytopes whose values may
+        have changed (the others keep this mesh's: :func:`_unchanged_runs`), or over the
+        whole new map when the unchanged runs would be too many, shared vertices and corners
+        over the whole new map, as :meth:`build` does, so the result equals the mesh built
+        from scratch. This mesh is not modified.
         """
         n = len(locator.offsets) - 1
         if portal_source is not None:
@@ -276,10 +309,12 @@ class NavigationMesh:
         pos = np.arange(int(c.sum()), dtype=np.int64) - np.repeat(np.cumsum(c) - c, c)
         src_rows = np.full(len(arrays.x), -1, dtype=np.int64)
         src_rows[np.repeat(arrays.first[cp], c) + pos] = np.repeat(old.first[source[cp]], c) + pos
-        pieces = None
+        pieces = suspect = None
         if portal_source is not None:
-            pieces = _unchanged_runs(reuse, dirty, portals, portal_source, sub_counts, src_rows)
-        return self._assemble(arrays, portals, xs, ys, prev=(self, src_rows, pieces))
+            pieces, suspect = _unchanged_runs(
+                reuse, dirty, portals, portal_source, sub_counts, src_rows
+            )
+        return self._assemble(arrays, portals, xs, ys, prev=(self, src_rows, pieces, suspect))
 
     @classmethod
     def _assemble(
@@ -289,13 +324,19 @@ class NavigationMesh:
         corners and the midpoint rule's portal lists, as tuples (``xs`` and ``ys``, those of
         ``arr.x`` and ``arr.y``, when the caller has them).
 
-        ``prev``, ``(old mesh, src_rows, pieces)`` with per sub-edge the old one it was
-        copied from (-1: none), keeps the old mesh's vertex ids
+        ``prev``, ``(old mesh, src_rows, pieces, suspect)`` with per sub-edge the old one it
+        was copied from (-1: none), keeps the old mesh's vertex ids
         (:func:`_stable_vertex_ids`: no renumbering of the whole map's vertices after a small
         change); ``pieces`` (:func:`_unchanged_runs`, or None), the runs of sub-edges whose
-        linked values cannot have changed, which are sliced from the old tuples."""
+        linked values cannot have changed, which are sliced from the old tuples: then the
+        links are computed for the ``suspect`` polytopes' sub-edges only
+        (:func:`_link_suspect`), the only ones read."""
         n = len(arr.first) - 1
-        neighbour, portal, twin, exits = _link(arr, portals, n)
+        sides = _sides(portals)
+        if prev is not None and prev[2] is not None:
+            neighbour, portal, twin, exits = _link_suspect(arr, sides, prev[3], prev[0].links.exits)
+        else:
+            neighbour, portal, twin, exits = _link(arr, portals, n, sides)
         if prev is None:
             vertex_id, n_vertices = _vertex_ids(arr.x, arr.y)
             keys = np.empty(n_vertices, dtype=np.complex128)
@@ -306,20 +347,25 @@ class NavigationMesh:
             n_vertices = len(keys)
         angle_sum = np.bincount(vertex_id, weights=arr.angle, minlength=n_vertices)
         corner = angle_sum < 2.0 * math.pi - _FULL_TURN_EPS
-        links = MeshLinks(vertex_id, keys, key_ids, corner)
         values = (neighbour, portal, twin, vertex_id)
         if prev is None or prev[2] is None:
             tuples = [tuple(a.tolist()) for a in values + (corner,)]
         else:
-            old, _, pieces = prev
+            old, _, pieces, _ = prev
             olds = (old.neighbours, old.portal_ids, old.twins, old.vertex_ids)
             tuples = [_from_pieces(t, a, pieces) for t, a in zip(olds, values)]
             if renumbered:  # the ids were numbered afresh: the old tuple's do not hold
                 tuples[3] = tuple(vertex_id.tolist())
             tuples.append(_changed_values(old.corner, old.links.corner, corner))
-        side_poly, _, side_nbr, side_pid = _sides(portals)
-        order = np.argsort(side_poly, kind="stable")
-        pp_first = np.searchsorted(side_poly[order], np.arange(n + 1), side="left")
+        pp = None
+        if prev is not None and prev[2] is not None:
+            pp = _poly_portals_suspect(sides, n, prev[0], prev[3])
+        if pp is None:
+            side_poly, _, side_nbr, side_pid = sides
+            order = stable_order(side_poly, n)
+            pp_first = np.searchsorted(side_poly[order], np.arange(n + 1), side="left")
+            pp = (pp_first, tuple(side_pid[order].tolist()), tuple(side_nbr[order].tolist()))
+        links = MeshLinks(vertex_id, keys, key_ids, corner, exits, pp[0])
         mid = 0.5 * (portals.a + portals.b)
         for a in tuple(arr) + tuple(portals) + tuple(links) + (mid,):
             a.flags.writeable = False
@@ -336,9 +382,9 @@ class NavigationMesh:
             corner=tuples[4],
             n_vertices=n_vertices,
             portal_midpoints=mid,
-            poly_portal_first=tuple(pp_first.tolist()),
-            poly_portal_ids=tuple(side_pid[order].tolist()),
-            poly_portal_nbrs=tuple(side_nbr[order].tolist()),
+            poly_portal_first=tuple(pp[0].tolist()),
+            poly_portal_ids=pp[1],
+            poly_portal_nbrs=pp[2],
             arrays=arr,
             portal_arrays=portals,
             links=links,
@@ -539,10 +585,11 @@ def _split(verts, d, owner, n, row, t0, t1, whole, span_side):
     return first, x, y, side
 
 
-def _link(arr: SubEdges, portals: PortalArrays, n: int):
+def _link(arr: SubEdges, portals: PortalArrays, n: int, sides=None):
     """``(neighbour, portal, twin, exits)``: a portal sub-edge's twin is the last sub-edge
-    of the same portal in the neighbour; one without a twin (lost while snapping) is a wall."""
-    _, _, side_nbr, side_pid = _sides(portals)
+    of the same portal in the neighbour; one without a twin (lost while snapping) is a wall.
+    ``sides``, :func:`_sides` of ``portals`` if the caller has them."""
+    _, _, side_nbr, side_pid = _sides(portals) if sides is None else sides
     n_sub = len(arr.x)
     sub_poly = np.repeat(np.arange(n, dtype=np.int64), np.diff(arr.first))
     local = np.arange(n_sub, dtype=np.int64) - arr.first[:-1][sub_poly]
@@ -550,11 +597,19 @@ def _link(arr: SubEdges, portals: PortalArrays, n: int):
     hs = np.flatnonzero(arr.side >= 0)
     if len(hs):
         by_side = arr.side[hs]
-        order = np.lexsort((hs, by_side))
-        grp_last = np.ones(len(order), dtype=bool)
-        grp_last[:-1] = by_side[order][1:] != by_side[order][:-1]
-        sel = order[grp_last]
-        last_sub[by_side[sel]] = local[hs[sel]]
+        # each side's sub-edges are usually one run among the sub-edges with a side (one
+        # edge, in order): its last is where the run ends; otherwise, sorted by side
+        run_end = np.ones(len(hs), dtype=bool)
+        run_end[:-1] = by_side[1:] != by_side[:-1]
+        ends = hs[run_end]
+        if np.count_nonzero(np.bincount(by_side[run_end]) > 1) == 0:
+            sel_rows = ends
+        else:
+            order = np.lexsort((hs, by_side))
+            grp_last = np.ones(len(order), dtype=bool)
+            grp_last[:-1] = by_side[order][1:] != by_side[order][:-1]
+            sel_rows = hs[order[grp_last]]
+        last_sub[arr.side[sel_rows]] = local[sel_rows]
     twin = np.full(n_sub, -1, dtype=np.int64)
     twin[hs] = last_sub[arr.side[hs] ^ 1]
     linked = twin >= 0
@@ -564,6 +619,90 @@ def _link(arr: SubEdges, portals: PortalArrays, n: int):
     portal[linked] = side_pid[arr.side[linked]]
     exits = np.bincount(sub_poly[linked], minlength=n).astype(np.int64)
     return neighbour, portal, twin, exits
+
+
+def _link_suspect(arr: SubEdges, sides, suspect: np.ndarray, old_exits: np.ndarray):
+    """:func:`_link` where only the sub-edges of the ``suspect`` polytopes are needed: their
+    ``(neighbour, portal, twin)`` (the other entries are -1) and every polytope's exits,
+    those of the others being ``old_exits`` (an unsuspected polytope kept its index, its
+    sub-edges and its portals, :func:`_unchanged_runs`).
+
+    A suspect polytope's twins are sub-edges of its neighbours: the sub-edges read are those
+    of the suspect polytopes and of the polytopes across their portal sides."""
+    side_poly, _, side_nbr, side_pid = sides
+    n = len(arr.first) - 1
+    n_sub = len(arr.x)
+    neighbour = np.full(n_sub, -1, dtype=np.int64)
+    portal = np.full(n_sub, -1, dtype=np.int64)
+    twin = np.full(n_sub, -1, dtype=np.int64)
+    exits = np.zeros(n, dtype=np.int64)
+    calm = np.flatnonzero(~suspect)
+    exits[calm] = old_exits[calm]
+    touch = np.flatnonzero(suspect[side_poly])  # sides of suspect polytopes
+    read = suspect.copy()
+    read[side_nbr[touch]] = True
+    polys = np.flatnonzero(read)
+    first = arr.first
+    counts = first[polys + 1] - first[polys]
+    c0 = np.cumsum(counts) - counts
+    local = np.arange(int(counts.sum()), dtype=np.int64) - np.repeat(c0, counts)
+    rows = np.repeat(first[polys], counts) + local
+    side = arr.side[rows]
+    hs = np.flatnonzero(side >= 0)
+    last_sub = np.full(len(side_pid), -1, dtype=np.int64)
+    if len(hs):
+        by_side = side[hs]
+        order = np.lexsort((rows[hs], by_side))
+        grp_last = np.ones(len(order), dtype=bool)
+        grp_last[:-1] = by_side[order][1:] != by_side[order][:-1]
+        sel = hs[order[grp_last]]
+        last_sub[side[sel]] = local[sel]
+    mine = hs[suspect[np.repeat(polys, counts)[hs]]]  # suspect polytopes' portal sub-edges
+    tw = last_sub[side[mine] ^ 1]
+    ok = tw >= 0
+    at, s_ok = rows[mine[ok]], side[mine[ok]]
+    twin[at] = tw[ok]
+    neighbour[at] = side_nbr[s_ok]
+    portal[at] = side_pid[s_ok]
+    if len(at):
+        exits += np.bincount(side_poly[s_ok], minlength=n)
+    return neighbour, portal, twin, exits
+
+
+def _poly_portals_suspect(sides, n: int, old: "NavigationMesh", suspect: np.ndarray):
+    """``(poly_portal_first, poly_portal_ids, poly_portal_nbrs)`` of an updated mesh whose
+    polytopes not ``suspect`` (:func:`_unchanged_runs`) have the old mesh's portal lists
+    (same index, same portals at the same indices, so the same list): those are sliced from
+    the old tuples, the suspect polytopes' lists made from ``sides``; None when the runs
+    would be too many."""
+    side_poly, _, side_nbr, side_pid = sides
+    counts = np.bincount(side_poly, minlength=n) if len(side_poly) else np.zeros(n, np.int64)
+    pp_first = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=pp_first[1:])
+    brk = np.ones(n, dtype=bool)
+    brk[1:] = suspect[1:] != suspect[:-1]
+    starts = np.flatnonzero(brk)
+    if len(starts) > _MAX_PIECES:
+        return None
+    ends = np.append(starts[1:], n)
+    sel = np.flatnonzero(suspect[side_poly])  # sides of suspect polytopes, in side order
+    sel = sel[stable_order(side_poly[sel], n)]
+    new_ids, new_nbrs = side_pid[sel].tolist(), side_nbr[sel].tolist()
+    old_first, old_ids, old_nbrs = old.links.portal_first, old.poly_portal_ids, old.poly_portal_nbrs
+    ids: list = []
+    nbrs: list = []
+    pos = 0
+    for a, b, sus in zip(starts.tolist(), ends.tolist(), suspect[starts].tolist()):
+        if sus:
+            c = int(pp_first[b] - pp_first[a])
+            ids.extend(new_ids[pos : pos + c])
+            nbrs.extend(new_nbrs[pos : pos + c])
+            pos += c
+        else:  # unsuspected polytopes kept their index: a < b <= the old count
+            lo, hi = int(old_first[a]), int(old_first[b])
+            ids.extend(old_ids[lo:hi])
+            nbrs.extend(old_nbrs[lo:hi])
+    return pp_first, tuple(ids), tuple(nbrs)
 
 
 def _same_portals(reuse, old: PortalArrays, new: PortalArrays, source: np.ndarray, n: int):
@@ -769,10 +908,11 @@ _MAX_PIECES, _ROWS_PER_PIECE = 4096, 8
 
 
 def _unchanged_runs(reuse, dirty, portals: PortalArrays, portal_source, sub_counts, src_rows):
-    """The new sub-edges as runs ``(start, end, old start, unchanged)``: ``unchanged`` runs
-    hold sub-edges copied from consecutive old ones whose neighbour, portal, twin and vertex
-    id are the old ones, the others are taken from the new values; None when there would be
-    too many runs.
+    """``(pieces, suspect)``: the new sub-edges as runs ``(start, end, old start,
+    unchanged)`` (``unchanged`` runs hold sub-edges copied from consecutive old ones whose
+    neighbour, portal, twin and vertex id are the old ones, the others are taken from the new
+    values; None when there would be too many runs), and the (n,) bool mask of the suspect
+    polytopes (below), whose sub-edges are all in runs that are not ``unchanged``.
 
     A copied polytope's sub-edges keep those values unless it moved (its index changed), or
     one of its portals moved or leads to a polytope that was cut again or moved (twins are
@@ -787,17 +927,18 @@ def _unchanged_runs(reuse, dirty, portals: PortalArrays, portal_source, sub_coun
     suspect[portals.j[bad]] = True
     n_rows = len(src_rows)
     if n_rows == 0:
-        return None
+        return None, suspect
     keep = (src_rows >= 0) & ~np.repeat(suspect, sub_counts)
     brk = np.ones(n_rows, dtype=bool)
     brk[1:] = (keep[1:] != keep[:-1]) | (keep[1:] & (src_rows[1:] != src_rows[:-1] + 1))
     starts = np.flatnonzero(brk)
     if len(starts) > min(_MAX_PIECES, n_rows // _ROWS_PER_PIECE + 1):
-        return None
+        return None, suspect
     ends = np.append(starts[1:], n_rows)
-    return list(
+    pieces = list(
         zip(starts.tolist(), ends.tolist(), src_rows[starts].tolist(), keep[starts].tolist())
     )
+    return pieces, suspect
 
 
 def _from_pieces(old: tuple, values: np.ndarray, pieces) -> tuple:
