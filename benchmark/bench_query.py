@@ -136,12 +136,14 @@ def main(argv=None):
             for i in range(20):
                 a, b = last["after", i].path, last["before", i].path
                 rel.append(abs(a.length / b.length - 1.0))
-                if a.curvature_ok != b.curvature_ok or a.method != b.method:
+                ok_a, ok_b = (getattr(p, "curvature_ok", None) for p in (a, b))
+                flag = None not in (ok_a, ok_b) and ok_a != ok_b  # an old tree may not bound it
+                if flag or a.method != b.method:
                     print(
                         "  pair %d: length %.4f -> %.4f m, curvature %.3g -> %.3g 1/m"
                         " (ok %s -> %s), method %s -> %s"
-                        % (i, b.length, a.length, b.max_curvature, a.max_curvature, b.curvature_ok,
-                           a.curvature_ok, b.method, a.method)
+                        % (i, b.length, a.length, getattr(b, "max_curvature", np.nan),
+                           a.max_curvature, ok_b, ok_a, b.method, a.method)
                     )  # fmt: skip
             print("  max relative length change %.2e" % max(rel), flush=True)
 

@@ -157,6 +157,52 @@ def test_max_heading_change_against_a_dense_polyline(d):
     assert max_heading_change(to_bezier(P, 3), 3) > math.radians(170)
 
 
+def every_window_turn(Pb, d, window=0.05):
+    """The largest heading change over every window of the samples ``max_heading_change``
+    takes (``window / 32`` apart along each interval's control polygon, at least 4): brute
+    force, one window after the other."""
+    from polytope_planner.path.bspline import bernstein_matrix
+    from polytope_planner.path.certificate import sample_intervals
+
+    segs = segments(Pb, d)
+    pts, interval, u = sample_intervals(segs, window / 32.0, min_per_interval=4)
+    hodo = d * np.diff(segs, axis=1)
+    vel = np.einsum("kr,krc->kc", bernstein_matrix(d - 1, u), hodo[interval])
+    psi = np.unwrap(np.arctan2(vel[:, 1], vel[:, 0]))
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    best, j = 0.0, 0
+    for i in range(psi.size):
+        j = max(j, i)
+        while j + 1 < psi.size and s[j + 1] <= s[i] + window:
+            j += 1
+        best = max(best, float(np.ptp(psi[i : j + 1])))
+    return best
+
+
+@pytest.mark.parametrize("d", [2, 3, 5])
+def test_max_heading_change_is_the_largest_turn_over_every_window(d):
+    """Only intervals near a turn are sampled (the others cannot turn more within a window):
+    on long legs with a few bends, hairpins and a wandering stretch, the same maximum as
+    every window of every interval's samples."""
+    rng = np.random.default_rng(40 + d)
+    for case in range(3):
+        legs = [np.array([0.0, 0.0])]
+        ang = 0.0
+        for _ in range(6):
+            ang += rng.choice([0.3, -1.2, 2.9, 0.05]) if case < 2 else rng.uniform(-3, 3)
+            n = int(rng.integers(2, 6))
+            step = rng.uniform(0.05, 0.8)
+            for _ in range(n):
+                legs.append(legs[-1] + step * np.array([math.cos(ang), math.sin(ang)]))
+        P = np.array(legs)
+        if case == 1:
+            P = np.vstack([P, P[-1] + random_spline(rng, d, 8)])
+        Pb = to_bezier(P, d)
+        for window in (0.05, 0.3):
+            want = every_window_turn(Pb, d, window)
+            assert max_heading_change(Pb, d, window) == pytest.approx(want, rel=1e-12, abs=1e-12)
+
+
 # ----------------------------------------------------------------------------- the rows
 @pytest.mark.parametrize("d", [2, 3, 5])
 def test_the_rows_imply_the_bound(d):

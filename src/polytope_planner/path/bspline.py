@@ -286,15 +286,26 @@ def cost_terms(n: int, d: int, weights=None) -> CostTerms:
     B_{k,d-1}`` (reference [1] of the paper, (35)-(37))."""
     d = options.degree(d)
     n = validate_count(n, d)
+    plain = _unit_cost_terms(n, d)
+    if weights is None:
+        return plain
+    wj = np.asarray(weights, dtype=float).reshape(-1)
+    if wj.size != n - d or not np.all(np.isfinite(wj)) or np.any(wj <= 0):
+        raise InvalidParameterError("interval weights: need %d positive numbers" % (n - d))
+    return CostTerms(plain.first, plain.wt * np.repeat(wj, d), plain.V)
+
+
+@lru_cache(maxsize=64)
+def _unit_cost_terms(n: int, d: int) -> CostTerms:
+    """:func:`cost_terms` without weights (cached, read-only: a query's problems share
+    ``n``)."""
     t, wt = _nodes(n, d)
-    if weights is not None:
-        wj = np.asarray(weights, dtype=float).reshape(-1)
-        if wj.size != n - d or not np.all(np.isfinite(wj)) or np.any(wj <= 0):
-            raise InvalidParameterError("interval weights: need %d positive numbers" % (n - d))
-        wt = wt * np.repeat(wj, d)
     spans, N = basis_functions(t, n - 1, d - 1)
     first = spans - (d - 1)
-    return CostTerms(first, wt, _transposed_difference(first, N, _difference_weights(n, d)))
+    out = CostTerms(first, wt, _transposed_difference(first, N, _difference_weights(n, d)))
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 def smoothness_terms(n: int, d: int) -> CostTerms:
@@ -302,6 +313,19 @@ def smoothness_terms(n: int, d: int) -> CostTerms:
     degree ``d - 2`` basis."""
     d = options.degree(d)
     n = validate_count(n, d)
+    return _unit_smoothness_terms(n, d)
+
+
+@lru_cache(maxsize=64)
+def _unit_smoothness_terms(n: int, d: int) -> CostTerms:
+    """:func:`smoothness_terms` (cached, read-only)."""
+    out = _smoothness_terms(n, d)
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+def _smoothness_terms(n: int, d: int) -> CostTerms:
     if d == 1:
         return CostTerms(np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 2)))
     t, wt = _nodes(n, d)

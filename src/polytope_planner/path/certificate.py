@@ -39,14 +39,14 @@ failed check and the amount; it returns a :class:`Certificate` with the figures 
 import functools
 import math
 from dataclasses import dataclass
-from typing import Optional, Sequence, Tuple
+from typing import Optional, Tuple
 
 import numpy as np
 
 from ..errors import CertificateError
 from ..timing import Stopwatch
 from .bspline import bernstein_matrix
-from .corridor import ConvexSet, Corridor
+from .corridor import Corridor, padded_halfspaces
 
 __all__ = [
     "CLEARANCE_TOL",
@@ -107,17 +107,6 @@ class Certificate:
     heading_error: float = math.nan
     max_curvature: float = math.nan
     curvature_bound: float = math.nan
-
-
-def padded_halfspaces(sets: Sequence[ConvexSet]) -> Tuple[np.ndarray, np.ndarray]:
-    """``(len(sets), R, 2)`` rows and ``(len(sets), R)`` offsets, padded with ``0 <= 1``."""
-    R = max(s.b.size for s in sets)
-    A = np.zeros((len(sets), R, 2))
-    b = np.ones((len(sets), R))
-    for k, s in enumerate(sets):
-        A[k, : s.b.size] = s.A
-        b[k, : s.b.size] = s.b
-    return A, b
 
 
 def sample_intervals(segs: np.ndarray, max_spacing: float, min_per_interval: int = 8):
@@ -424,7 +413,7 @@ def _check_headings(Pb: np.ndarray, start_heading, goal_heading, heading_tol: fl
 
 def _check_containment(segs: np.ndarray, corridor: Corridor, slots: np.ndarray, tol) -> float:
     """1. The largest violation (m) of a Bézier point of its assigned extended polytope."""
-    XA, Xb = padded_halfspaces(corridor.extended)
+    XA, Xb = corridor.extended_halfspaces
     viol = np.einsum("jpc,jrc->jpr", segs, XA[slots]) - Xb[slots][:, None, :]
     per_interval = viol.max(axis=(1, 2))
     cont = float(per_interval.max())
@@ -440,7 +429,7 @@ def _check_containment(segs: np.ndarray, corridor: Corridor, slots: np.ndarray, 
 
 def _check_union(pts, interval, corridor: Corridor, slots: np.ndarray, union_tol) -> float:
     """2. The largest distance (m, half-space measure) of a sample outside ``S_k ∪ S_{k+1}``."""
-    SA, Sb = padded_halfspaces(corridor.polytopes)
+    SA, Sb = corridor.polytope_halfspaces
     q = corridor.q
     k1 = slots[interval]
     k2 = np.minimum(k1 + 1, q - 1)

@@ -30,7 +30,8 @@ to :func:`build_corridor`; the map itself is never modified.
 import math
 import threading
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Sequence, Tuple
+from functools import cached_property
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -42,9 +43,11 @@ __all__ = [
     "ConvexSet",
     "ConvexSetCache",
     "Corridor",
+    "SetRows",
     "build_corridor",
     "clip_polygon",
     "convex_hull",
+    "padded_halfspaces",
     "portal_crossings",
 ]
 
@@ -70,10 +73,13 @@ class ConvexSet:
         P = np.atleast_2d(np.asarray(points, dtype=float))
         return (P @ self.A.T - self.b[None, :]).max(axis=1)
 
-    @property
+    @cached_property
     def interior_point(self) -> np.ndarray:
-        """The vertex mean: in the interior of a polygon, the midpoint of a segment."""
-        return self.vertices.mean(axis=0)
+        """The vertex mean: in the interior of a polygon, the midpoint of a segment (computed
+        once per set: a map's sets are shared by its queries)."""
+        out = self.vertices.mean(axis=0)
+        out.flags.writeable = False
+        return out
 
 
 @dataclass(frozen=True)
@@ -101,6 +107,109 @@ class Corridor:
     @property
     def q(self) -> int:
         return len(self.polytope_ids)
+
+    # the arrays below are computed once per corridor (a query's problems and certificates
+    # share them), read-only
+    @cached_property
+    def polytope_halfspaces(self) -> Tuple[np.ndarray, np.ndarray]:
+        """:func:`padded_halfspaces` of :attr:`polytopes`."""
+        return padded_halfspaces(self.polytopes)
+
+    @cached_property
+    def extended_halfspaces(self) -> Tuple[np.ndarray, np.ndarray]:
+        """:func:`padded_halfspaces` of :attr:`extended`."""
+        return padded_halfspaces(self.extended)
+
+    @cached_property
+    def transition_halfspaces(self) -> Tuple[np.ndarray, np.ndarray]:
+        """:func:`padded_halfspaces` of :attr:`transitions` (``(0, 1, 2)``, ``(0, 1)`` when
+        ``q = 1``)."""
+        return padded_halfspaces(self.transitions)
+
+    @cached_property
+    def polytope_centres(self) -> np.ndarray:
+        """``(q, 2)`` the :attr:`ConvexSet.interior_point` of each ``S_k``."""
+        return _centres(self.polytopes)
+
+    @cached_property
+    def transition_centres(self) -> np.ndarray:
+        """``(q - 1, 2)`` the :attr:`ConvexSet.interior_point` of each ``T_k``."""
+        return _centres(self.transitions)
+
+    @cached_property
+    def set_rows(self) -> "SetRows":
+        """The rows of every set, stacked (:class:`SetRows`): ``X_1..X_q`` are sets
+        ``0..q-1``, ``T_1..T_{q-1}`` sets ``q..2q-2``, ``S_1..S_q`` sets ``2q-1..3q-2``."""
+        return SetRows.of(self.extended + self.transitions + self.polytopes)
+
+    @cached_property
+    def _crossings(self) -> Dict[int, tuple]:
+        """:func:`portal_crossings` per polyline (by identity, the polyline kept)."""
+        return {}
+
+
+class SetRows(NamedTuple):
+    """The rows of a list of sets, stacked (read-only): set ``c``'s inequalities are rows
+    ``ineq_first[c] : ineq_first[c + 1]`` of ``ineq_a`` / ``ineq_b``, its equalities likewise.
+    A degenerate (segment) set gives one equality (its line) and two inequalities (its end
+    caps); a polygon its half-spaces as inequalities."""
+
+    ineq_first: np.ndarray
+    ineq_a: np.ndarray
+    ineq_b: np.ndarray
+    eq_first: np.ndarray
+    eq_a: np.ndarray
+    eq_b: np.ndarray
+
+    @classmethod
+    def of(cls, sets: Sequence[ConvexSet]) -> "SetRows":
+        """The rows of ``sets``, in their order."""
+        ineq = [(s.A[2:], s.b[2:]) if s.segment else (s.A, s.b) for s in sets]
+        eq = [(s.A[:1], s.b[:1]) if s.segment else (s.A[:0], s.b[:0]) for s in sets]
+        out = []
+        for rows in (ineq, eq):
+            cnt = np.array([b.size for _, b in rows], dtype=np.int64)
+            first = np.concatenate([[0], np.cumsum(cnt)])
+            A = np.concatenate([a for a, _ in rows] + [np.zeros((0, 2))], axis=0)
+            b = np.concatenate([b for _, b in rows] + [np.zeros(0)])
+            out.extend([first, A.reshape(-1, 2).astype(float), b.astype(float)])
+        for a in out:
+            a.flags.writeable = False
+        return cls(*out)
+
+    def gather(self, codes: np.ndarray):
+        """``(ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b)``: the rows of the set
+        ``codes[p]`` of every point ``p``, point by point."""
+        out = []
+        for first, A, b in (
+            (self.ineq_first, self.ineq_a, self.ineq_b),
+            (self.eq_first, self.eq_a, self.eq_b),
+        ):
+            start, c = first[codes], first[codes + 1] - first[codes]
+            total = int(c.sum())
+            rows = np.repeat(start - (np.cumsum(c) - c), c) + np.arange(total)
+            out.extend([np.repeat(np.arange(codes.size), c), A[rows], b[rows]])
+        return tuple(out)
+
+
+def padded_halfspaces(sets: Sequence[ConvexSet]) -> Tuple[np.ndarray, np.ndarray]:
+    """``(len(sets), R, 2)`` rows and ``(len(sets), R)`` offsets, padded with ``0 <= 1``
+    (read-only)."""
+    R = max([s.b.size for s in sets], default=1)
+    A = np.zeros((len(sets), R, 2))
+    b = np.ones((len(sets), R))
+    for k, s in enumerate(sets):
+        A[k, : s.b.size] = s.A
+        b[k, : s.b.size] = s.b
+    A.flags.writeable = False
+    b.flags.writeable = False
+    return A, b
+
+
+def _centres(sets: Sequence[ConvexSet]) -> np.ndarray:
+    out = np.array([s.interior_point for s in sets], dtype=float).reshape(-1, 2)
+    out.flags.writeable = False
+    return out
 
 
 def clip_polygon(vertices: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -437,7 +546,21 @@ def build_corridor(
 
 
 def portal_crossings(corridor: Corridor, polyline: Optional[np.ndarray]) -> np.ndarray:
-    """``(q - 1, 2)``: where ``polyline`` crosses each portal (the midpoint when it does not)."""
+    """``(q - 1, 2)``: where ``polyline`` crosses each portal (the midpoint when it does not).
+
+    Read-only, computed once per corridor and ``polyline`` object (a query's problems and
+    curvature attempts ask for the same crossings)."""
+    memo = corridor._crossings
+    hit = memo.get(id(polyline))
+    if hit is not None and hit[0] is polyline:
+        return hit[1]
+    out = _portal_crossings(corridor, polyline)
+    out.flags.writeable = False
+    memo[id(polyline)] = (polyline, out)
+    return out
+
+
+def _portal_crossings(corridor: Corridor, polyline: Optional[np.ndarray]) -> np.ndarray:
     out = np.array([0.5 * (s[0] + s[1]) for s in corridor.portals]).reshape(-1, 2)
     if polyline is None:
         return out

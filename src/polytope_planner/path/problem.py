@@ -36,6 +36,7 @@ curvature bound (linear cone and bend rows on each interval's hodograph,
 """
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Dict, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
@@ -46,7 +47,7 @@ from ..options import DEFAULT_MARGIN, METHODS, WEIGHTINGS, choice, degree, numbe
 from ..timing import Stopwatch
 from .bezier_matrix import conversion_blocks, to_bezier
 from .bspline import CostTerms, cost_terms, smoothness_terms, terms_matrix
-from .corridor import ConvexSet, Corridor, portal_crossings
+from .corridor import Corridor, portal_crossings
 from .curvature import CurvatureReference, CurvatureRows, curvature_rows
 from .headings import (
     HeadingLeg,
@@ -313,9 +314,10 @@ class PathProblem:
 def _constrained_points(
     method: str, d: int, n: int, corridor: Corridor, blocks, slots, layout=None
 ):
-    """Constrained points of ``method``: ``(support (p, d+1), weights (p, d+1), sets (p,))``,
-    point ``p`` being ``sum_s weights[p, s] P[support[p, s]]`` and ``sets[p]`` its
-    :class:`ConvexSet`."""
+    """Constrained points of ``method``: ``(support (p, d+1), weights (p, d+1), codes (p,))``,
+    point ``p`` being ``sum_s weights[p, s] P[support[p, s]]`` and ``codes[p]`` its set in
+    :attr:`~polytope_planner.path.corridor.Corridor.set_rows` (``X_k`` is ``k``, ``T_k``
+    ``q + k``, ``S_k`` ``2 q - 1 + k``)."""
     q = corridor.q
     if method == "bspline_guarantee" and q > 1:
         kind, index = layout
@@ -323,11 +325,8 @@ def _constrained_points(
         support = np.repeat(idx[:, None], d + 1, axis=1)
         weights = np.zeros((n - 2, d + 1))
         weights[:, 0] = 1.0
-        sets = [
-            corridor.transitions[index[i]] if kind[i] == 1 else corridor.polytopes[index[i]]
-            for i in idx
-        ]
-        return support, weights, sets
+        codes = np.where(kind[idx] == 1, q + index[idx], 2 * q - 1 + index[idx])
+        return support, weights, codes.astype(np.int64)
     m = n - d
     nbar = m * d + 1
     g = np.arange(nbar)
@@ -339,50 +338,18 @@ def _constrained_points(
     prev = np.where((k == 0) & (j > 0), slots[np.maximum(j - 1, 0)], first)
     # a Bezier point joining an interval of X_k to one of X_{k+1} must be in
     # X_k ∩ X_{k+1} = T_k (8): use T_k's own (fewer) half-spaces
-    sets = [
-        corridor.extended[a] if a == b else corridor.transitions[min(a, b)]
-        for a, b in zip(first.tolist(), prev.tolist())
-    ]
-    return support, weights, sets
+    codes = np.where(first == prev, first, q + np.minimum(first, prev))
+    return support, weights, codes.astype(np.int64)
 
 
-def _point_rows(sets: Sequence[ConvexSet]):
-    """Half-space rows of every constrained point: (ineq_point, ineq_a, ineq_b, eq_point,
-    eq_a, eq_b). A degenerate (segment) set gives one equality (its line) and two end caps."""
-    if not len(sets):
+def _point_rows(corridor: Corridor, codes: np.ndarray):
+    """Half-space rows of every constrained point (its set ``codes[p]``, see
+    :func:`_constrained_points`): (ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b). A
+    degenerate (segment) set gives one equality (its line) and two end caps."""
+    if not len(codes):
         e = np.zeros(0, dtype=np.int64)
         return e, np.zeros((0, 2)), np.zeros(0), e.copy(), np.zeros((0, 2)), np.zeros(0)
-    uniq = {}
-    for s in sets:
-        uniq.setdefault(id(s), s)
-    fam = list(uniq.values())
-    pos = {id(s): i for i, s in enumerate(fam)}
-    which = np.array([pos[id(s)] for s in sets], dtype=np.int64)
-    ineqA, ineqb, eqA, eqb = [], [], [], []
-    for s in fam:
-        if s.segment:  # rows: line, -line, cap b, cap a (a segment ConvexSet)
-            ineqA.append(s.A[2:])
-            ineqb.append(s.b[2:])
-            eqA.append(s.A[:1])
-            eqb.append(s.b[:1])
-        else:
-            ineqA.append(s.A)
-            ineqb.append(s.b)
-            eqA.append(np.zeros((0, 2)))
-            eqb.append(np.zeros(0))
-
-    def gather(As, bs):
-        cnt = np.array([b.size for b in bs], dtype=np.int64)
-        off = np.concatenate([[0], np.cumsum(cnt)])[:-1]
-        allA = np.concatenate(As, axis=0)
-        allb = np.concatenate(bs, axis=0)
-        c = cnt[which]
-        rows = np.repeat(off[which], c) + np.arange(c.sum()) - np.repeat(np.cumsum(c) - c, c)
-        return np.repeat(np.arange(which.size), c), allA[rows], allb[rows]
-
-    ip, ia, ib = gather(ineqA, ineqb)
-    ep, ea, eb = gather(eqA, eqb)
-    return ip, ia, ib, ep, ea, eb
+    return corridor.set_rows.gather(codes)
 
 
 def _positions(n: int, free: np.ndarray) -> np.ndarray:
@@ -484,27 +451,38 @@ def algebraic_control_points(
     ``inside`` is False (the route of :func:`route_weights`, which need not be feasible).
     """
     q = corridor.q
-    e = [0] * q if extra is None else list(extra)
+    e = np.zeros(q, dtype=np.int64) if extra is None else np.asarray(extra, dtype=np.int64)
     x = portal_crossings(corridor, polyline)
-    ends = np.vstack([np.asarray(start, dtype=float), x, np.asarray(goal, dtype=float)])
-    pts = [np.asarray(start, dtype=float)]
-    for k in range(q):
-        if e[k]:
-            S = corridor.polytopes[k]
-            c = S.interior_point
-            for f in np.arange(1, e[k] + 1) / (e[k] + 1):
-                p = ends[k] + f * (ends[k + 1] - ends[k])
-                p = p + 0.5 * lam * (c - p)
-                pts.append(p if not inside or S.violation(p)[0] <= 0.0 else c)
-        if k < q - 1:
-            T = corridor.transitions[k]
-            c = T.interior_point
-            y = x[k] + lam * (c - x[k])
-            if inside and T.violation(y)[0] > 0.0:  # off T_k by round-off: use c
-                y = c
-            pts.extend([y] * d)
-    pts.append(np.asarray(goal, dtype=float))
-    return np.array(pts)
+    start = np.asarray(start, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    ends = np.vstack([start, x, goal])
+    # the rows of the result: P_1, then per polytope k its e[k] extra points and (k < q) the
+    # d points of T_k, then P_n
+    off = 1 + np.concatenate([[0], np.cumsum(e)[:-1]]) + d * np.arange(q)
+    out = np.empty((2 + int(e.sum()) + d * (q - 1), 2))
+    out[0], out[-1] = start, goal
+    if q > 1:  # the points of the T_k, all at once
+        c = corridor.transition_centres
+        y = x + lam * (c - x)
+        if inside:  # off T_k by round-off: use c
+            TA, Tb = corridor.transition_halfspaces
+            viol = (y[:, None, 0] * TA[:, :, 0] + y[:, None, 1] * TA[:, :, 1] - Tb).max(axis=1)
+            y = np.where((viol > 0.0)[:, None], c, y)
+        at = off[:-1, None] + e[:-1, None] + np.arange(d)[None, :]
+        out[at.ravel()] = np.repeat(y, d, axis=0)
+    if e.any():  # the extra points of the S_k, all at once
+        k = np.repeat(np.arange(q), e)
+        j = np.arange(k.size) - np.repeat(np.cumsum(e) - e, e)  # 0 .. e[k] - 1
+        f = (j + 1) / (e[k] + 1)
+        p = ends[k] + f[:, None] * (ends[k + 1] - ends[k])
+        c = corridor.polytope_centres[k]
+        p = p + 0.5 * lam * (c - p)
+        if inside:
+            SA, Sb = corridor.polytope_halfspaces
+            viol = (p[:, None, 0] * SA[k, :, 0] + p[:, None, 1] * SA[k, :, 1] - Sb[k]).max(axis=1)
+            p = np.where((viol <= 0.0)[:, None], p, c)
+        out[off[k] + j] = p
+    return out
 
 
 def _polyline_guess(n: int, start, goal, polyline) -> np.ndarray:
@@ -705,6 +683,14 @@ def route_weights(corridor, P_s, P_f, shape, spec, polyline) -> np.ndarray:
     return tau.mean() / tau
 
 
+@lru_cache(maxsize=64)
+def _cost_matrix(n: int, d: int) -> sp.csr_matrix:
+    """The cost's ``n x n`` matrix (of :func:`~polytope_planner.path.bspline.cost_terms`),
+    cached: the repairs of a path rebuild it with the same ``n`` (callers copy it)."""
+    rows, cols, vals = cost_terms(n, d).coo()
+    return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+
+
 def _objective(
     corridor, P_s, P_f, origin, n: int, spec: ProblemSpec, polyline, free, held, weights=None
 ) -> Dict:
@@ -729,8 +715,7 @@ def _objective(
             np.concatenate([terms.wt, extra.wt]),
             np.vstack([terms.V, extra.V]),
         )
-    rows, cols, vals = plain.coo()
-    H = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))  # the cost's, for PathProblem.cost
+    H = _cost_matrix(n, d).copy()  # the cost's, for PathProblem.cost
     # sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c), B the held points: the
     # entries of the objective's terms split by whether their row / column is free
     rows, cols, vals = terms.coo()
@@ -738,11 +723,17 @@ def _objective(
     ri, ci = pos[rows], pos[cols]
     k = free.size
     both = (ri >= 0) & (ci >= 0)
-    r2 = np.concatenate([ri[both], ri[both] + k])
-    c2 = np.concatenate([ci[both], ci[both] + k])
-    v2 = 2.0 * np.concatenate([vals[both], vals[both]])
-    Q = sp.csc_matrix((v2, (r2, c2)), shape=(2 * k, 2 * k))  # sums the duplicates
-    Q.eliminate_zeros()  # IPOPT would see explicit zeros as entries
+    # one block, its duplicates summed, then Q = diag(block, block) from its arrays
+    B = sp.csc_matrix((2.0 * vals[both], (ri[both], ci[both])), shape=(k, k))
+    B.eliminate_zeros()  # IPOPT would see explicit zeros as entries
+    Q = sp.csc_matrix(
+        (
+            np.concatenate([B.data, B.data]),
+            np.concatenate([B.indices, B.indices + k]),
+            np.concatenate([B.indptr, B.indptr[1:] + B.indptr[-1]]),
+        ),
+        shape=(2 * k, 2 * k),
+    )
     mixed = (ri >= 0) & (ci < 0)
     f = np.concatenate(
         [
@@ -770,14 +761,13 @@ def _constraints(
         ineq_b = eq_b = np.zeros(0)
     else:
         method = "bezier_min" if q == 1 else spec.method
-        support, weights, sets = _constrained_points(
+        support, weights, codes = _constrained_points(
             method, d, n, corridor, blocks, shape.slots, shape.layout
         )
         if spec.hold is not None:  # a repair: only the points that move
             moves = np.any((_positions(n, free)[support] >= 0) & (weights != 0.0), axis=1)
-            support, weights = support[moves], weights[moves]
-            sets = [c for c, keep in zip(sets, moves.tolist()) if keep]
-        ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b = _point_rows(sets)
+            support, weights, codes = support[moves], weights[moves], codes[moves]
+        ineq_point, ineq_a, ineq_b, eq_point, eq_a, eq_b = _point_rows(corridor, codes)
     n_set_rows = ineq_point.size  # containment rows (tightened by the margin)
     if shape.headings:
         rows = heading_rows(n, P_s, P_f, shape.legs)

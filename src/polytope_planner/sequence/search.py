@@ -18,12 +18,15 @@
     The route whose polyline start -> portal midpoints -> goal is shortest: Dijkstra over
     directed portals, which finds the same route as enumerating every simple route.
 
-Both search the :class:`~polytope_planner.sequence.mesh.NavigationMesh` and keep no state
-between calls.
+Both search the :class:`~polytope_planner.sequence.mesh.NavigationMesh`. Between calls the
+exact search keeps only a table per mesh (a frozen mesh, held weakly) of each polytope's portal
+sub-edges with their end points, filled as the searches reach the polytopes.
 """
 
 import heapq
 import math
+import threading
+import weakref
 from itertools import chain
 from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
@@ -145,8 +148,9 @@ def search_shortest(
     final, final_cost = -1, math.inf
     pop, push, hyp, inf = heapq.heappop, heapq.heappush, math.hypot, math.inf
     tiny, rel = _TINY, _REL_EPS
-    first, xs, ys, vs = mesh.first, mesh.xs, mesh.ys, mesh.vertex_ids
+    first, vs = mesh.first, mesh.vertex_ids
     nbs, tws, pis = mesh.neighbours, mesh.twins, mesh.portal_ids
+    table = _edge_table(mesh)
     while heap:
         # -- pop; stop at the goal; prune
         f, _, ni = pop(heap)
@@ -164,20 +168,21 @@ def search_shortest(
         dlx, dly = lx - rx, ly - ry
         nq = hyp(dqx, dqy)
         nl = hyp(dlx, dly)
+        edges = table.get(P)
+        if edges is None:
+            edges = _polytope_edges(mesh, table, P)
         if nq <= tiny or nl <= tiny or (dqx * dly - dqy * dlx) <= tiny * nq * nl:
-            succ = _edge_on_intervals(mesh, P, e, nq, nl, lv, qv, goal_set)
+            succ = _edge_on_intervals(mesh, P, e, nq, nl, lv, qv, goal_set, edges)
         else:
             rays = (dqx / nq, dqy / nq, dlx / nl, dly / nl)
-            succ = _visible_intervals(mesh, P, e, rx, ry, lv, qv, rays, goal_set)
+            succ = _visible_intervals(mesh, P, e, rx, ry, lv, qv, rays, goal_set, edges)
         if not succ:
             continue
         # -- child nodes: snap near-end parameters, drop empty intervals, root turned nodes
         #    at the interval end they turn around, prune roots a cheaper path reached
-        o, end = first[P], first[P + 1]  # P's sub-edges in the mesh's flat tuples
-        m = end - o
-        for kind, j, t0, t1 in succ:
-            j1 = j + 1 if j + 1 < end else o
-            ax, ay, bx, by = xs[j], ys[j], xs[j1], ys[j1]
+        o = first[P]  # P's sub-edges in the mesh's flat tuples
+        m = first[P + 1] - o
+        for kind, j, t0, t1, ax, ay, bx, by in succ:
             ex, ey = bx - ax, by - ay
             elen = hyp(ex, ey)
             if t0 * elen <= tiny:
@@ -266,12 +271,12 @@ def _push_start_nodes(mesh, start, target, start_polys, goal_set, nodes, heap) -
             heapq.heappush(heap, (f, -0.0, len(nodes) - 1))
 
 
-def _edge_on_intervals(mesh, P, e, nq, nl, lv, qv, goal_set) -> list:
+def _edge_on_intervals(mesh, P, e, nq, nl, lv, qv, goal_set, edges) -> list:
     """Successors when the root sees the interval edge-on: the whole of every other portal
     sub-edge of ``P``, rooted at the interval's nearer end point (if it is a corner) or at the
-    root itself (when the root is that end point). Sub-edges as in
+    root itself (when the root is that end point). Sub-edges and ``edges`` as in
     :func:`_visible_intervals`."""
-    vs, nbs, exits = mesh.vertex_ids, mesh.neighbours, mesh.exits
+    vs = mesh.vertex_ids
     o, end = mesh.first[P], mesh.first[P + 1]
     m = end - o
     if nl <= _TINY or (nq > _TINY and nl <= nq):
@@ -285,24 +290,26 @@ def _edge_on_intervals(mesh, P, e, nq, nl, lv, qv, goal_set) -> list:
     if kind != 0 and not (at_v and mesh.corner[vtx]):
         return []
     succ = []
-    for j in chain(range(o + e + 1, end), range(o, o + e)):
-        nb = nbs[j]
-        if nb >= 0 and (exits[nb] > 1 or nb in goal_set):
-            succ.append((kind, j, 0.0, 1.0))
+    rows, at = edges
+    p = at[e]
+    for j, ax, ay, bx, by, nb, live in chain(rows[p + 1 :], rows[:p]):
+        if live or nb in goal_set:
+            succ.append((kind, j, 0.0, 1.0, ax, ay, bx, by))
     return succ
 
 
-def _visible_intervals(mesh, P, e, rx, ry, lv, qv, rays, goal_set) -> list:
-    """Successors ``(kind, sub-edge, t0, t1)`` of a proper interval on sub-edge ``e`` of ``P``
+def _visible_intervals(mesh, P, e, rx, ry, lv, qv, rays, goal_set, edges) -> list:
+    """Successors ``(kind, sub-edge, t0, t1, ax, ay, bx, by)`` of a proper interval on
+    sub-edge ``e`` of ``P``
     seen from the root ``(rx, ry)``: per portal sub-edge ``a + t (b - a)`` of ``P``, the part
     between the root's rays through the interval's ends (kind 0, same root), and the parts
     beyond the right ray (kind 1, rooted at the right end) or the left ray (kind 2, rooted at
     the left end) when that end is a corner (``qv`` / ``lv``: the end is a sub-edge end
     point). ``rays`` are the unit directions from the root to the right and the left end.
-    The successors' sub-edges are indices into the mesh's flat tuples, ``e`` counts from
-    ``P``'s first sub-edge."""
-    xs, ys, vs, nbs = mesh.xs, mesh.ys, mesh.vertex_ids, mesh.neighbours
-    exits = mesh.exits
+    The successors' sub-edges are indices into the mesh's flat tuples (with their end points
+    ``a``, ``b``), ``e`` counts from ``P``'s first sub-edge; ``edges`` is ``P``'s entry of
+    :func:`_edge_table`."""
+    vs = mesh.vertex_ids
     o, end = mesh.first[P], mesh.first[P + 1]
     m = end - o
     uqx, uqy, ulx, uly = rays
@@ -310,13 +317,12 @@ def _visible_intervals(mesh, P, e, rx, ry, lv, qv, rays, goal_set) -> list:
     turn_l = lv and mesh.corner[vs[o + e]]
     oeps = _ORIENT_EPS
     succ = []
-    # the other sub-edges of P, from the one after e round to the one before it
-    for j in chain(range(o + e + 1, end), range(o, o + e)):
-        nb = nbs[j]
-        if nb < 0 or not (exits[nb] > 1 or nb in goal_set):
+    # the other portal sub-edges of P, from the one after e round to the one before it
+    rows, at = edges
+    p = at[e]
+    for j, ax, ay, bx, by, nb, live in chain(rows[p + 1 :], rows[:p]):
+        if not live and nb not in goal_set:
             continue
-        j1 = j + 1 if j + 1 < end else o
-        ax, ay, bx, by = xs[j], ys[j], xs[j1], ys[j1]
         # signed distances to the right ray (> 0: inside) and to the left ray (< 0: inside)
         sra = uqx * (ay - ry) - uqy * (ax - rx)
         srb = uqx * (by - ry) - uqy * (bx - rx)
@@ -350,24 +356,59 @@ def _visible_intervals(mesh, P, e, rx, ry, lv, qv, rays, goal_set) -> list:
         t0 = r0 if r0 > l0 else l0
         t1 = r1 if r1 < l1 else l1
         if t0 <= t1:
-            succ.append((0, j, t0, t1))
+            succ.append((0, j, t0, t1, ax, ay, bx, by))
         # kind 1: the part with sr < 0, hidden behind the right end
         if turn_r:
             if sra < 0.0 and srb < 0.0:
-                succ.append((1, j, 0.0, 1.0))
+                succ.append((1, j, 0.0, 1.0, ax, ay, bx, by))
             elif sra < 0.0:
-                succ.append((1, j, 0.0, sra / (sra - srb)))
+                succ.append((1, j, 0.0, sra / (sra - srb), ax, ay, bx, by))
             elif srb < 0.0:
-                succ.append((1, j, sra / (sra - srb), 1.0))
+                succ.append((1, j, sra / (sra - srb), 1.0, ax, ay, bx, by))
         # kind 2: the part with sl > 0, hidden behind the left end
         if turn_l:
             if sla > 0.0 and slb > 0.0:
-                succ.append((2, j, 0.0, 1.0))
+                succ.append((2, j, 0.0, 1.0, ax, ay, bx, by))
             elif slb > 0.0:
-                succ.append((2, j, sla / (sla - slb), 1.0))
+                succ.append((2, j, sla / (sla - slb), 1.0, ax, ay, bx, by))
             elif sla > 0.0:
-                succ.append((2, j, 0.0, sla / (sla - slb)))
+                succ.append((2, j, 0.0, sla / (sla - slb), ax, ay, bx, by))
     return succ
+
+
+# the portal sub-edges per polytope of each mesh the search has walked (a mesh is frozen),
+# filled as the searches reach its polytopes
+_EDGE_TABLES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_EDGE_LOCK = threading.Lock()
+
+
+def _edge_table(mesh: NavigationMesh) -> dict:
+    """The dict ``polytope -> _polytope_edges`` of ``mesh`` (shared by the searches on it)."""
+    table = _EDGE_TABLES.get(mesh)
+    if table is None:
+        with _EDGE_LOCK:
+            table = _EDGE_TABLES.setdefault(mesh, {})
+    return table
+
+
+def _polytope_edges(mesh: NavigationMesh, table: dict, P: int) -> tuple:
+    """``(rows, at)`` of polytope ``P``, stored in ``table``: ``rows`` its portal sub-edges in
+    order as ``(sub-edge, ax, ay, bx, by, neighbour, live)`` (``live``: the neighbour is no
+    dead end, it has another exit), ``at[e]`` the position among them of ``P``'s sub-edge
+    ``e`` (counted from its first)."""
+    xs, ys, nbs, exits = mesh.xs, mesh.ys, mesh.neighbours, mesh.exits
+    o, end = mesh.first[P], mesh.first[P + 1]
+    rows = []
+    at = [0] * (end - o)
+    for j in range(o, end):
+        at[j - o] = len(rows)
+        nb = nbs[j]
+        if nb >= 0:
+            j1 = j + 1 if j + 1 < end else o
+            rows.append((j, xs[j], ys[j], xs[j1], ys[j1], nb, exits[nb] > 1))
+    out = (tuple(rows), tuple(at))
+    table[P] = out
+    return out
 
 
 def _chain_to(nodes: list, final: int) -> Chain:

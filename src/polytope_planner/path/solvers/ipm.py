@@ -9,6 +9,7 @@ There is no infeasibility certificate: an infeasible problem ends as a failure, 
 wrong answer.
 """
 
+import functools
 from typing import Optional
 
 import numpy as np
@@ -18,6 +19,29 @@ from ...timing import Stopwatch
 from . import SolveResult, initial_point
 
 __all__ = ["solve", "solve_qp"]
+
+try:  # scipy's compiled CSR product, without the dispatch of ``M @ x`` (60 us a call)
+    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
+except ImportError:  # pragma: no cover - every scipy since 0.14 has it
+    _csr_matvec = None
+
+
+class _Product:
+    """``x -> M x`` for a CSR matrix ``M`` fixed during a solve (float64 vectors)."""
+
+    def __init__(self, M: sp.csr_matrix):
+        if not (sp.isspmatrix_csr(M) and M.dtype == np.float64):
+            M = sp.csr_matrix(M, dtype=float)
+        self.M = M
+        self.shape = M.shape
+        self._args = (M.shape[0], M.shape[1], M.indptr, M.indices, M.data)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if _csr_matvec is None:  # pragma: no cover
+            return self.M @ x
+        y = np.zeros(self.shape[0])
+        _csr_matvec(*self._args, np.ascontiguousarray(x, dtype=float), y)
+        return y
 
 
 def solve(problem, time_limit: float, tol: float) -> SolveResult:
@@ -43,30 +67,37 @@ class _BandedRows:
             self.start = np.zeros(0, dtype=np.int64)
             self.seg = np.zeros((0, 1))
             self.cols = np.zeros((0, 1), dtype=np.int64)
+            self._G = _Product(sp.csr_matrix((0, N)))
+            self._GT = _Product(sp.csr_matrix((N, 0)))
             return
         counts = np.diff(M.indptr)
         rows = np.repeat(np.arange(R), counts)
         cols = M.indices if order is None else order[M.indices]
-        lo = np.full(R, N, dtype=np.int64)
+        lo = np.zeros(R, dtype=np.int64)
         hi = np.zeros(R, dtype=np.int64)
-        np.minimum.at(lo, rows, cols)
-        np.maximum.at(hi, rows, cols)
-        lo[counts == 0] = 0
-        hi[counts == 0] = 0
+        full = counts > 0  # each row's first and last column (0 for an empty row)
+        if full.any():
+            at = M.indptr[:-1][full]
+            lo[full] = np.minimum.reduceat(cols, at)
+            hi[full] = np.maximum.reduceat(cols, at)
         w = int(min(N, (hi - lo).max() + 1))
         start = np.minimum(lo, N - w)
         seg = np.zeros((R, w))
         seg[rows, cols - start[rows]] = M.data
         self.w, self.start, self.seg = w, start, seg
         self.cols = start[:, None] + np.arange(w)[None, :]
+        # the segments as CSR matrices of G and G^T, for the products (scipy's compiled
+        # loops: a quarter of the time of an einsum / bincount on these sizes)
+        G = sp.csr_matrix(
+            (seg.ravel(), self.cols.ravel(), np.arange(0, R * w + 1, w)), shape=(R, N)
+        )
+        self._G, self._GT = _Product(G), _Product(G.T.tocsr())
 
     def dot(self, x):  # G x
-        return np.einsum("rw,rw->r", self.seg, x[self.cols])
+        return self._G(x)
 
     def tdot(self, v):  # G^T v
-        return np.bincount(
-            self.cols.ravel(), weights=(self.seg * v[:, None]).ravel(), minlength=self.N
-        )
+        return self._GT(v)
 
 
 def _band_of(Q: sp.spmatrix, u: int, order: Optional[np.ndarray] = None) -> np.ndarray:
@@ -102,6 +133,7 @@ def _banded_solve(L: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return x
 
 
+@functools.lru_cache(maxsize=None)
 def _lapack(name: str):
     """The double-precision LAPACK routine ``d<name>``."""
     from scipy.linalg import get_lapack_funcs
@@ -111,8 +143,9 @@ def _lapack(name: str):
 
 def _max_step(v: np.ndarray, dv: np.ndarray) -> float:
     """Largest step in (0, 1] keeping ``v + step * dv >= 0``."""
-    neg = dv < 0
-    return float(min(1.0, (-v[neg] / dv[neg]).min())) if neg.any() else 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(dv < 0, -v / dv, np.inf)  # the same quotients where dv < 0
+    return float(min(1.0, ratio.min())) if ratio.size else 1.0
 
 
 class _BandedKKT:
@@ -185,12 +218,21 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
     # the same at every iteration, only the weights W change
     pair_products = (G.seg[:, aa] * G.seg[:, bb])[:, ok_band]
     idx = band_flat.reshape(R, -1)[:, ok_band].ravel() if R else band_flat
+    # ... so the band is Qband + S W with S[idx, r] = the products of row r: one compiled
+    # product per iteration, its sums in the order of a bincount over idx
+    S = _Product(
+        sp.csr_matrix(
+            (pair_products.ravel(), (idx, np.repeat(np.arange(R), pair_products.shape[1]))),
+            shape=((u + 1) * N, R),
+        )
+    )
     x = np.asarray(x0, dtype=float)[perm].copy()
     y = np.zeros(me)
     Gx = G.dot(x)
     s = np.maximum(h - Gx, 1e-2)  # metres; x0 strictly inside keeps r_g = 0
     z = np.ones(R)
-    Qx = Qo.dot(x[order])[perm]  # Q in the interleaved order
+    Qdot = _Product(Qo)
+    Qx = Qdot(x[order])[perm]  # Q in the interleaved order
     status, it = "not converged", 0
     fnorm = max(1.0, float(np.abs(fi).max()))
     for it in range(1, 101):  # noqa: B007 - reported below
@@ -208,8 +250,7 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
             status = "time limit"
             break
         W = z / s
-        vals = (W[:, None] * pair_products).ravel()
-        M = Qband + np.bincount(idx, weights=vals, minlength=(u + 1) * N).reshape(u + 1, N)
+        M = Qband + S(W).reshape(u + 1, N)
         try:
             kkt = _BandedKKT(_banded_factor(M), E)
         except np.linalg.LinAlgError:
@@ -229,7 +270,7 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
         s += alpha * ds
         z += alpha * dz
         Gx += alpha * Gdx
-        Qx = Qo.dot(x[order])[perm]  # Q in the interleaved order
+        Qx = Qdot(x[order])[perm]  # Q in the interleaved order
         if alpha < 1e-10:
             status = "stalled"
             break
