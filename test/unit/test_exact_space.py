@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 import shapely
 
-from polytope_planner.maps.exact_space import _fans, exact_regions
+from polytope_planner.maps.cracks import crack_rings
+from polytope_planner.maps.exact_space import _fans, crack_length, exact_regions, loss_bound
 from polytope_planner.maps.gridmap import GridMap
 from polytope_planner.maps.mapgen import demo_map, random_map
 from polytope_planner.options import MapBuildOptions
@@ -492,3 +493,17 @@ def test_fanned_rings_enclose_their_obstacles_and_their_offsets_keep_r(seed):
             )
         )
         assert shapely.distance(orig.exterior, shapely.points(pts)).min() >= r - 1e-9
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_crack_length_of_the_mask_is_the_length_of_its_crack_rings(seed):
+    rng = np.random.default_rng(seed)
+    obst = rng.random((23, 31)) < 0.3
+    padded = np.ones((25, 33), dtype=np.uint8)
+    padded[1:-1, 1:-1] = obst
+    rings = crack_rings(obst).rings
+    # summed Euclidean edge lengths of the closed rings
+    length = sum(float(np.hypot(*(np.roll(x, -1, axis=0) - x).T).sum()) for x in rings)
+    assert crack_length(padded) == length
+    n_free = int(np.count_nonzero(~obst))
+    assert loss_bound(rings, n_free, 2.0, crack_length(padded)) == loss_bound(rings, n_free, 2.0)

@@ -8,6 +8,7 @@ the partitioned polygons go to a tolerance-based search for collinear partial ov
 (T-junctions), which an edge-to-edge partition never needs.
 """
 
+from itertools import chain
 from typing import List, NamedTuple, Optional
 
 import numpy as np
@@ -35,9 +36,9 @@ class EdgeTable:
     """
 
     def __init__(self, pieces: List[List[int]]):
-        self.counts = np.array([len(p) for p in pieces], dtype=np.int64)
+        self.counts = np.fromiter(map(len, pieces), dtype=np.int64, count=len(pieces))
         total = int(self.counts.sum())
-        self.u = np.fromiter((v for p in pieces for v in p), dtype=np.int64, count=total)
+        self.u = np.fromiter(chain.from_iterable(pieces), dtype=np.int64, count=total)
         self.starts = np.cumsum(self.counts) - self.counts
         self.piece = np.repeat(np.arange(len(pieces)), self.counts)
         self.local = np.arange(total) - self.starts[self.piece]
@@ -67,7 +68,8 @@ def boundary_keys(parts, coords: np.ndarray) -> np.ndarray:
     q = np.ascontiguousarray(xy, dtype=float).view(np.complex128).ravel()
     ids = np.searchsorted(view, q)
     ids = np.minimum(ids, n - 1)
-    found = (coords[ids] == xy).all(axis=1)
+    hit = coords[ids] == xy
+    found = hit[:, 0] & hit[:, 1]  # (a reduction along a short axis is many times slower)
     same = rid[1:] == rid[:-1]
     a, b = ids[:-1][same], ids[1:][same]
     ok = found[:-1][same] & found[1:][same]

@@ -36,7 +36,13 @@ from .decomposition import convex_partition
 from .exact_space import exact_regions
 from .free_space import CellFreeSpace, eroded_free_space, eroded_regions
 from .gridmap import GridMap
-from .polytope_map import Polytope, PolytopeMap, Portal
+from .polytope_map import (
+    Polytope,
+    PolytopeMap,
+    Portal,
+    polytopes_from_rows,
+    portals_from_rows,
+)
 
 __all__ = [
     "JOIN_STYLES",
@@ -98,10 +104,9 @@ def polytopes_of(world: np.ndarray, edges: EdgeTable, region: np.ndarray) -> Lis
     bb = np.einsum("ij,ij->i", nrm, vx)
     lo = edges.starts.tolist()
     hi = (edges.starts + edges.counts).tolist()
-    return [
-        Polytope(vertices=vx[a:b], A=nrm[a:b], b=bb[a:b], region=r)
-        for a, b, r in zip(lo, hi, np.asarray(region).tolist())
-    ]
+    return polytopes_from_rows(
+        (vx[a:b], nrm[a:b], bb[a:b], r) for a, b, r in zip(lo, hi, np.asarray(region).tolist())
+    )
 
 
 def _portals(grid: GridMap, seg: PortalSegments) -> List[Portal]:
@@ -109,7 +114,7 @@ def _portals(grid: GridMap, seg: PortalSegments) -> List[Portal]:
     order = np.lexsort((seg.j, seg.i))
     PA, PB = grid.cells_to_world(seg.a[order]), grid.cells_to_world(seg.b[order])
     i, j, ei, ej = (x[order].tolist() for x in (seg.i, seg.j, seg.edge_i, seg.edge_j))
-    return [Portal(*row) for row in zip(i, j, PA, PB, ei, ej)]
+    return portals_from_rows(zip(i, j, PA, PB, ei, ej))
 
 
 def _primary_region(

@@ -34,6 +34,11 @@ __all__ = ["CrackRings", "crack_rings", "free_polygons", "obstacle_polygons", "s
 # directions: 0 = +x, 1 = +y, 2 = -x, 3 = -y (y up); a left turn is d + 1 mod 4
 _DX = np.array([1, 0, -1, 0])
 _DY = np.array([0, 1, 0, -1])
+# the cell (column, row offsets from the edge's start) left and right of an edge, by direction
+_LEFT_DX = np.array([0, -1, -1, 0])
+_LEFT_DY = np.array([0, 0, -1, -1])
+_RIGHT_DX = np.array([0, 0, -1, -1])
+_RIGHT_DY = np.array([-1, 0, 0, -1])
 
 
 class CrackRings(NamedTuple):
@@ -165,10 +170,10 @@ def crack_rings(obst: np.ndarray) -> CrackRings:
     ed = np.where(step[:, 0] > 0, 0, np.where(step[:, 1] > 0, 1, np.where(step[:, 0] < 0, 2, 3)))
     ex, ey = first[:, 0].astype(np.int64), first[:, 1].astype(np.int64)
     # cell left of an edge from (x, y) in direction d: for +x the cell above (row y), etc.
-    lcol = np.select([ed == 0, ed == 1, ed == 2, ed == 3], [ex, ex - 1, ex - 1, ex])
-    lrow = np.select([ed == 0, ed == 1, ed == 2, ed == 3], [ey, ey, ey - 1, ey - 1])
-    rcol = np.select([ed == 0, ed == 1, ed == 2, ed == 3], [ex, ex, ex - 1, ex - 1])
-    rrow = np.select([ed == 0, ed == 1, ed == 2, ed == 3], [ey - 1, ey, ey, ey - 1])
+    lcol = ex + _LEFT_DX[ed]
+    lrow = ey + _LEFT_DY[ed]
+    rcol = ex + _RIGHT_DX[ed]
+    rrow = ey + _RIGHT_DY[ed]
     _, obst_lab = cv2.connectedComponents(P.view(np.uint8), connectivity=4)
     _, free_lab = cv2.connectedComponents((~P).view(np.uint8), connectivity=8)
     obstacle = obst_lab[lrow + 1, lcol + 1].astype(np.int64)
@@ -224,8 +229,8 @@ def _split_at_pinches(ring: np.ndarray) -> List[np.ndarray]:
 
 def _corners_only(ring: np.ndarray) -> np.ndarray:
     """The ring without vertices where it goes straight on (axis-aligned rings)."""
-    prev = np.roll(ring, 1, axis=0)
-    nxt = np.roll(ring, -1, axis=0)
+    prev = _before(ring)
+    nxt = _after(ring)
     cross = (ring[:, 0] - prev[:, 0]) * (nxt[:, 1] - ring[:, 1]) - (ring[:, 1] - prev[:, 1]) * (
         nxt[:, 0] - ring[:, 0]
     )
@@ -305,6 +310,10 @@ def _repaired(polys, check) -> np.ndarray:
     return out
 
 
+#: the buffer of the enclosure check of :func:`simplify_rings`
+_NUDGE = dict(join_style="mitre", mitre_limit=5.0)
+
+
 def simplify_rings(
     rings: Sequence[np.ndarray],
     eps: float,
@@ -358,7 +367,8 @@ def simplify_rings(
         keep |= guard
     key = np.stack([ring_of.astype(float), xy[:, 0], xy[:, 1]], axis=1)
     order = np.lexsort((key[:, 2], key[:, 1], key[:, 0]))
-    same = np.all(key[order[1:]] == key[order[:-1]], axis=1)
+    eq = key[order[1:]] == key[order[:-1]]
+    same = eq[:, 0] & eq[:, 1] & eq[:, 2]
     keep[order[1:][same]] = keep[order[:-1][same]] = True
     anchor = np.nonzero(keep)[0]
     a_ring = ring_of[anchor]
@@ -379,10 +389,13 @@ def simplify_rings(
         a, b, rlen, rbase, n = a[has], b[has], rlen[has], rbase[has], n[has]
         if len(a) == 0:
             break
-        span = np.repeat(np.arange(len(a)), n)
-        step = np.arange(len(span)) - np.repeat(np.cumsum(n) - n, n) + 1
-        idx_raw = np.repeat(a, n) + step  # may pass the ring's end: wrap
-        base, ln = np.repeat(rbase, n), np.repeat(rlen, n)
+        # (array methods, not the numpy functions: their wrappers cost more than the work
+        # on a small sub-grid's rings, round after round)
+        span = np.arange(len(a)).repeat(n)
+        starts = n.cumsum() - n  # every span has a skipped vertex: reduceat per span
+        step = np.arange(len(span)) - starts.repeat(n) + 1
+        idx_raw = a.repeat(n) + step  # may pass the ring's end: wrap
+        base, ln = rbase.repeat(n), rlen.repeat(n)
         idx = base + (idx_raw - base) % ln
         pa = xy[rbase + (a - rbase) % rlen][span]
         pb = xy[rbase + (b - rbase) % rlen][span]
@@ -392,7 +405,7 @@ def simplify_rings(
         q = xy[idx] - pa
         right = (q[:, 0] * d[:, 1] - q[:, 1] * d[:, 0]) / L  # > 0: right of a -> b
         # distance to the chord segment (not its line) bounds the loss by eps
-        t = np.clip((q[:, 0] * d[:, 0] + q[:, 1] * d[:, 1]) / (L * L), 0.0, 1.0)
+        t = np.minimum(np.maximum((q[:, 0] * d[:, 0] + q[:, 1] * d[:, 1]) / (L * L), 0.0), 1.0)
         off = np.hypot(q[:, 0] - t * d[:, 0], q[:, 1] - t * d[:, 1])
         # no push next to a protected vertex: it stays where it is
         ia = rbase + (a - rbase) % rlen
@@ -402,18 +415,16 @@ def simplify_rings(
         viol = np.maximum(v_push, off - eps)
         if radius > 0 and math.isfinite(loss):
             along = (q[:, 0] * d[:, 0] + q[:, 1] * d[:, 1]) / L
-            lost = _eroded_loss(span, along, right, L, radius)
-            worst = np.full(len(a), -np.inf)
-            np.maximum.at(worst, span, viol)
+            lost = _eroded_loss(span, starts, along, right, L, radius)
+            worst = np.maximum.reduceat(viol, starts)
             # split where the plain rule would (the vertex farthest out, else the farthest
             # in), and a span that only loses too much at its worst loss
             only_loss = (worst <= 0)[span]
             viol = np.where(only_loss, lost - loss, viol)
-        worst = np.full(len(a), -np.inf)
-        np.maximum.at(worst, span, viol)
+        worst = np.maximum.reduceat(viol, starts)
         bad = worst > 0
         cross = _crossing_spans(
-            np.nonzero(~bad)[0], a, b, n, rlen, rbase, xy, etree, ring_of, edge_pos
+            (~bad).nonzero()[0], a, b, n, rlen, rbase, xy, etree, ring_of, edge_pos
         )
         if len(cross):  # split those at their vertex farthest from the chord
             bad[cross] = True
@@ -426,9 +437,9 @@ def simplify_rings(
         # the worst vertex of each bad span: first position where viol == worst
         hit = bad[span] & (viol == worst[span])
         first_hit = np.full(len(a), -1)
-        pos = np.nonzero(hit)[0]
+        pos = hit.nonzero()[0]
         first_hit[span[pos[::-1]]] = pos[::-1]
-        sel = np.nonzero(bad)[0]
+        sel = bad.nonzero()[0]
         m_raw = idx_raw[first_hit[sel]]
         keep[idx[first_hit[sel]]] = True
         a = np.concatenate([a[sel], m_raw])
@@ -450,18 +461,20 @@ def simplify_rings(
     ccw = np.bincount(ring_of, weights=_cross_next(xy, nxt_v), minlength=len(todo)) > 0
     grow, shrink = valid & ccw, valid & ~ccw
     fine = ~ok & ~ccw  # a free ring that vanished: its region is lost, conservatively
-    fine[grow] = shapely.covers(shapely.buffer(new[grow], 1e-9), orig[grow])
-    fine[shrink] = shapely.covers(shapely.buffer(orig[shrink], 1e-9), new[shrink])
+    # (mitre joins: a vertex per vertex, a fifth of the round buffer's cost; within 5e-9)
+    fine[grow] = shapely.covers(shapely.buffer(new[grow], 1e-9, **_NUDGE), orig[grow])
+    fine[shrink] = shapely.covers(shapely.buffer(orig[shrink], 1e-9, **_NUDGE), new[shrink])
     for j, k in enumerate(todo):
         if fine[j]:
             out[k] = simple[j]
     return out
 
 
-def _eroded_loss(span, along, right, L, r) -> np.ndarray:
+def _eroded_loss(span, starts, along, right, L, r) -> np.ndarray:
     """Per skipped vertex (grouped by ``span``, in ring order): an estimate of how far the
     chord's offset by ``r`` lies inside the offset of the skipped part of the ring, at the
-    vertex and at the midpoints of its two edges (cells).
+    vertex and at the midpoints of its two edges (cells). ``starts``: the first position of
+    each span (none is empty).
 
     In chord coordinates (``along`` the chord, depth ``h`` into the obstacle after the chord
     is pushed out past the vertices ``right`` of it), the offset of the ring at ``t`` is the
@@ -469,30 +482,47 @@ def _eroded_loss(span, along, right, L, r) -> np.ndarray:
     (t - s)^2)``, here over the vertex, its neighbours (the chord's ends for the first and
     last) and the edge midpoints nearby.
     """
-    n_span = int(span[-1]) + 1 if len(span) else 0
-    shift = np.zeros(n_span)
-    np.maximum.at(shift, span, right)
+    shift = np.maximum(np.maximum.reduceat(right, starts), 0.0)
     h = shift[span] - right  # depth into the obstacle, >= 0
     first = np.concatenate(([True], span[1:] != span[:-1]))
     last = np.concatenate((span[1:] != span[:-1], [True]))
     # the neighbours in ring order, the chord's ends (depth = shift) at the span's ends
-    tp = np.where(first, 0.0, np.roll(along, 1))
-    hp = np.where(first, shift[span], np.roll(h, 1))
-    tn = np.where(last, L[span], np.roll(along, -1))
-    hn = np.where(last, shift[span], np.roll(h, -1))
+    tp = np.where(first, 0.0, _before(along))
+    hp = np.where(first, shift[span], _before(h))
+    tn = np.where(last, L[span], _after(along))
+    hn = np.where(last, shift[span], _after(h))
+    # the edge midpoints into and out of the vertex
+    tm1, hm1 = 0.5 * (tp + along), 0.5 * (hp + h)
+    tm2, hm2 = 0.5 * (along + tn), 0.5 * (h + hn)
+    # the discs (centre tc at depth hc) at the points t: at the vertex (2), at the midpoint
+    # in (3) and out (3), in one evaluation
+    tc = np.concatenate([tp, tn, tp, along, tn, along, tn, tp]).reshape(8, -1)
+    hc = np.concatenate([hp, hn, hp, h, hn, h, hn, hp]).reshape(8, -1)
+    t = np.concatenate([along, along, tm1, tm1, tm1, tm2, tm2, tm2]).reshape(8, -1)
     r2 = r * r
-
-    def disc(tc, hc, t):
-        x2 = (t - tc) ** 2
-        return np.where(x2 < r2, hc + r - np.sqrt(np.maximum(r2 - x2, 0.0)), np.inf)
-
-    at_v = np.minimum(h, np.minimum(disc(tp, hp, along), disc(tn, hn, along)))
-    # the edge into the vertex and the edge out of it
-    tm, hm = 0.5 * (tp + along), 0.5 * (hp + h)
-    m_in = np.minimum.reduce([hm, disc(tp, hp, tm), disc(along, h, tm), disc(tn, hn, tm)])
-    tm, hm = 0.5 * (along + tn), 0.5 * (h + hn)
-    m_out = np.minimum.reduce([hm, disc(along, h, tm), disc(tn, hn, tm), disc(tp, hp, tm)])
+    x2 = (t - tc) ** 2
+    disc = np.where(x2 < r2, hc + r - np.sqrt(np.maximum(r2 - x2, 0.0)), np.inf)
+    at_v = np.minimum(h, np.minimum(disc[0], disc[1]))
+    m_in = np.minimum(hm1, disc[2:5].min(axis=0))
+    m_out = np.minimum(hm2, disc[5:8].min(axis=0))
     return np.maximum.reduce([at_v, m_in, m_out])
+
+
+def _before(x: np.ndarray) -> np.ndarray:
+    """``x`` shifted by one place: ``out[i] = x[i - 1]`` (cyclic), ``np.roll(x, 1)`` without
+    its per-call overhead (the rounds of :func:`simplify_rings` call it thousands of times)."""
+    out = np.empty_like(x)
+    out[1:] = x[:-1]
+    out[:1] = x[-1:]
+    return out
+
+
+def _after(x: np.ndarray) -> np.ndarray:
+    """``out[i] = x[i + 1]`` (cyclic), ``np.roll(x, -1)``."""
+    out = np.empty_like(x)
+    out[:-1] = x[1:]
+    out[-1:] = x[:1]
+    return out
 
 
 def _crossing_spans(cand, a, b, n, rlen, rbase, xy, etree, ring_of, edge_pos) -> np.ndarray:
@@ -502,7 +532,7 @@ def _crossing_spans(cand, a, b, n, rlen, rbase, xy, etree, ring_of, edge_pos) ->
         return cand
     ca = rbase[cand] + (a[cand] - rbase[cand]) % rlen[cand]
     cb = rbase[cand] + (b[cand] - rbase[cand]) % rlen[cand]
-    chords = shapely.linestrings(np.stack([xy[ca], xy[cb]], axis=1))
+    chords = shapely.linestrings(np.concatenate([xy[ca], xy[cb]], axis=1).reshape(-1, 2, 2))
     ci, ei = etree.query(chords, predicate="intersects")
     same = ring_of[ei] == ring_of[ca[ci]]
     ci, ei = ci[same], ei[same]
@@ -521,11 +551,11 @@ def _pushed(xy: np.ndarray, keep: np.ndarray, offs: np.ndarray) -> List[np.ndarr
     gives (willow_2010: 10 ms instead of 90)."""
     n_r = len(offs) - 1
     lens = np.diff(offs)
-    ring_of = np.repeat(np.arange(n_r), lens)
+    ring_of = np.arange(n_r).repeat(lens)
     K = np.nonzero(keep)[0]  # global kept indices, ring by ring
     kr = ring_of[K]
     n_k = np.bincount(kr, minlength=n_r)
-    k_first = np.cumsum(n_k) - n_k
+    k_first = n_k.cumsum() - n_k
     pos = np.arange(len(K)) - k_first[kr]
     last = pos + 1 == n_k[kr]
     nxt = np.where(last, k_first[kr], np.arange(len(K)) + 1)
@@ -540,8 +570,8 @@ def _pushed(xy: np.ndarray, keep: np.ndarray, offs: np.ndarray) -> List[np.ndarr
     gaps = (K[nxt] - K) % ln
     gaps[gaps == 0] = ln[gaps == 0]
     cnt = gaps - 1
-    span = np.repeat(np.arange(len(K)), cnt)
-    step = np.arange(len(span)) - np.repeat(np.cumsum(cnt) - cnt, cnt) + 1
+    span = np.arange(len(K)).repeat(cnt)
+    step = np.arange(len(span)) - (cnt.cumsum() - cnt).repeat(cnt) + 1
     base = offs[kr][span]
     idx = base + (K[span] - base + step) % ln[span]
     off = np.einsum("ij,ij->i", xy[idx] - a[span], nrm[span])

@@ -135,18 +135,40 @@ def _vertex_weights(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return (h >> np.uint64(11)).astype(np.float64) / float(1 << 53)
 
 
+def _reverse_edges(u: np.ndarray, v: np.ndarray, n_vertices: int):
+    """Per directed edge ``u -> v``: the index of the edge ``v -> u``, -1 where there is
+    none; None where a directed edge comes twice. One sort of the undirected keys with the
+    direction as the last bit: an edge and its reverse end up side by side (a third of the
+    cost of searching each reversed key among the sorted keys, whose random order defeats
+    the caches)."""
+    lo = np.minimum(u, v)
+    ck = (lo * n_vertices + np.maximum(u, v)) * 2 + (u > v)
+    order = np.argsort(ck)
+    sk = ck[order]
+    if len(sk) > 1 and (sk[1:] == sk[:-1]).any():
+        return None
+    pair = (sk[1:] >> 1) == (sk[:-1] >> 1)  # the same undirected edge: both directions
+    out = np.full(len(u), -1, dtype=np.int64)
+    a, b = order[:-1][pair], order[1:][pair]
+    out[a] = b
+    out[b] = a
+    return out
+
+
 def _neighbours(tris: np.ndarray, n_vertices: int):
     """``nb[k, i]``: the triangle across edge ``i`` (``tris[k, i] -> tris[k, i + 1]``), -1 where
     none, and ``slot[k, i]``: the edge's index in that triangle."""
     u = tris.ravel()
     v = tris[:, [1, 2, 0]].ravel()
-    key = u * n_vertices + v
-    order = np.argsort(key, kind="stable")
-    skey = key[order]
-    rkey = v * n_vertices + u
-    pos = np.minimum(np.searchsorted(skey, rkey), len(skey) - 1)
-    match = skey[pos] == rkey
-    other = order[pos]
+    other = _reverse_edges(u, v, n_vertices)
+    if other is None:  # a directed edge twice (not a triangulation): the first one found
+        key = u * n_vertices + v
+        order = np.argsort(key, kind="stable")
+        skey = key[order]
+        rkey = v * n_vertices + u
+        pos = np.minimum(np.searchsorted(skey, rkey), len(skey) - 1)
+        other = np.where(skey[pos] == rkey, order[pos], -1)
+    match = other >= 0
     nb = np.where(match, other // 3, -1).reshape(-1, 3)
     slot = np.where(match, other % 3, -1).reshape(-1, 3)
     return nb, slot
@@ -241,11 +263,12 @@ def delaunay_flips(coords: np.ndarray, tris: np.ndarray) -> np.ndarray:
         # this round too) its partner; found by the reversed side eb -> ea
         rows = tris[N]
         hit = (rows == eb[:, None]) & (rows[:, [1, 2, 0]] == ea[:, None])
-        miss = ~hit.any(axis=1)
+        # (column by column: a reduction along a short axis is many times slower)
+        miss = ~(hit[:, 0] | hit[:, 1] | hit[:, 2])
         N[miss] = partner[N[miss]]
         rows = tris[N[miss]]
         hit[miss] = (rows == eb[miss, None]) & (rows[:, [1, 2, 0]] == ea[miss, None])
-        M = np.argmax(hit, axis=1)
+        M = np.where(hit[:, 0], 0, np.where(hit[:, 1], 1, np.where(hit[:, 2], 2, 0)))  # argmax
         nb[T, K], slot[T, K] = N, M
         nb[N, M], slot[N, M] = T, K
         partner[tw] = partner[sw] = -1
@@ -436,7 +459,8 @@ def _delaunay_start(polys, uniq, ring_ids, ring_poly, ring_next):
     xy = xy.reshape(-1, 4, 2)[:, :3, :]
     cz = np.ascontiguousarray(xy.reshape(-1, 2)).view(np.complex128).ravel()
     pos = np.minimum(np.searchsorted(uniq, cz), n - 1)
-    exact = (uniq[pos] == cz).reshape(-1, 3).all(axis=1)
+    eq = (uniq[pos] == cz).reshape(-1, 3)
+    exact = eq[:, 0] & eq[:, 1] & eq[:, 2]
     ids = pos.reshape(-1, 3).astype(np.int64)
     ids, owner, xy = ids[exact], owner[exact], xy[exact]
     # a polygon is done when each of its edges is a Delaunay edge (an edge of one of its
@@ -551,16 +575,37 @@ def _interior_edges(tris: np.ndarray, n_vertices: int):
     """Pairs of triangles sharing an edge: (t, s, u, v) with u->v in t and v->u in s."""
     t_idx = np.repeat(np.arange(len(tris)), 3)
     u = tris.ravel()
-    v = np.roll(tris, -1, axis=1).ravel()
-    key = u * n_vertices + v
-    rkey = v * n_vertices + u
-    order = np.argsort(key)
-    pos = np.searchsorted(key[order], rkey)
-    pos = np.minimum(pos, len(order) - 1)
-    match = key[order][pos] == rkey
-    other = order[pos]
-    sel = match & (u < v)
+    v = tris[:, [1, 2, 0]].ravel()
+    other = _reverse_edges(u, v, n_vertices)
+    if other is None:  # a directed edge twice (not a triangulation)
+        key = u * n_vertices + v
+        rkey = v * n_vertices + u
+        order = np.argsort(key)
+        pos = np.searchsorted(key[order], rkey)
+        pos = np.minimum(pos, len(order) - 1)
+        other = np.where(key[order][pos] == rkey, order[pos], -1)
+    sel = (other >= 0) & (u < v)
     return t_idx[sel], t_idx[other[sel]], u[sel], v[sel]
+
+
+def _mergeable(coords, tris, t, s, u, v, sin_tol: float) -> np.ndarray:
+    """Per diagonal ``u -> v`` of the triangles ``t`` (``u -> v``) and ``s`` (``v -> u``):
+    False where the quadrilateral of the two turns at ``u`` or ``v`` by a sine of at most
+    ``sin_tol`` (relative to the edge lengths, as :func:`hertel_mehlhorn` tests it) and by
+    at most 90 degrees. A merge only widens a piece's angle at a vertex, so its turn there
+    only falls: such a diagonal fails the test whatever has been merged before (a turn near
+    180 degrees, a needle, is left to the test itself)."""
+    X, Y = coords[:, 0], coords[:, 1]
+    w = tris[t].sum(axis=1) - u - v  # the third vertex of t
+    x = tris[s].sum(axis=1) - u - v  # ... and of s
+    out = np.ones(len(t), dtype=bool)
+    for a, b, c in ((w, u, x), (x, v, w)):  # at u: w -> u -> x; at v: x -> v -> w
+        ux, uy = X[b] - X[a], Y[b] - Y[a]
+        wx, wy = X[c] - X[b], Y[c] - Y[b]
+        cr = ux * wy - uy * wx
+        flat = cr <= sin_tol * np.sqrt((ux * ux + uy * uy) * (wx * wx + wy * wy))
+        out &= ~(flat & (ux * wx + uy * wy >= 0))
+    return out
 
 
 def hertel_mehlhorn(
@@ -576,6 +621,11 @@ def hertel_mehlhorn(
     if n_tri == 0:
         return []
     t, s, u, v = _interior_edges(tris, len(coords))
+    # a diagonal that the merge of its own two triangles leaves reflex (or flat) at an end
+    # point stays so: the pieces only grow, and with them their angles there. Those are
+    # dropped at once, vectorised (willow_2010: 2300 of 14 400 diagonals)
+    live = _mergeable(coords, tris, t, s, u, v, sin_tol)
+    t, s, u, v = t[live], s[live], u[live], v[live]
     d = coords[u] - coords[v]
     order = np.argsort(-(d[:, 0] ** 2 + d[:, 1] ** 2), kind="stable")
     X = coords[:, 0].tolist()

@@ -54,6 +54,7 @@ __all__ = [
     "arc_loss",
     "arc_segments",
     "covered_caps",
+    "crack_length",
     "exact_regions",
     "free_area_estimate",
     "loss_bound",
@@ -117,9 +118,9 @@ def _ring_frames(rings: Sequence[np.ndarray]):
     the right normals of the edges into and out of it and its turn (> 0: left)."""
     lens = np.array([len(r) for r in rings], dtype=np.int64)
     v = np.concatenate(rings).astype(float)
-    start = np.repeat(np.cumsum(lens) - lens, lens)
+    start = (lens.cumsum() - lens).repeat(lens)
     pos = np.arange(len(v)) - start
-    ln = np.repeat(lens, lens)
+    ln = lens.repeat(lens)
     prv = start + (pos - 1) % ln
     nxt = start + (pos + 1) % ln
     e_in = v - v[prv]
@@ -263,7 +264,8 @@ def _key(ring, xy, shape):
     h, w = shape
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     ix = np.rint(xy).astype(np.int64)
-    on = np.all(ix == xy, axis=1)
+    eq = ix == xy
+    on = eq[:, 0] & eq[:, 1]
     key = (np.asarray(ring, dtype=np.int64) * (w + 3) + ix[:, 0] + 1) * (h + 3) + ix[:, 1] + 1
     return np.where(on, key, -1)
 
@@ -360,8 +362,8 @@ def _fans(
     half = (hi - lo) / (2 * m)
     rr = r if scale is None else scale
     R = rr / np.cos(half)
-    sid = np.repeat(np.arange(len(m)), m)
-    j = np.arange(len(sid)) - np.repeat(np.cumsum(m) - m, m)
+    sid = np.arange(len(m)).repeat(m)
+    j = np.arange(len(sid)) - (m.cumsum() - m).repeat(m)
     ang_arc = a1[sub_corner][sid] + lo[sid] + (2 * j + 1) * half[sid]
     rad_arc = R[sid]
     c_arc = sub_corner[sid]
@@ -528,9 +530,9 @@ def arc_segments(
     n_step = fine - coarse
     budget -= float(arc_loss(sweep, fine, r)[(turn > 0) & ~hide].sum())
     if n_step.sum() > 0 and budget > 0:
-        c = np.repeat(np.arange(len(fine)), n_step)
+        c = np.arange(len(fine)).repeat(n_step)
         # the steps of each corner: from m = fine down to coarse + 1
-        j = np.arange(len(c)) - np.repeat(np.cumsum(n_step) - n_step, n_step)
+        j = np.arange(len(c)) - (n_step.cumsum() - n_step).repeat(n_step)
         mm = fine[c] - j
         cost = arc_loss(sweep[c], mm - 1, r) - arc_loss(sweep[c], mm, r)
         order = np.lexsort((-mm, cost))  # cheapest first; per corner its larger m first
@@ -553,18 +555,31 @@ def free_area_estimate(padded: np.ndarray, r: float) -> float:
     return float(np.count_nonzero(cv2.erode(free, disc, borderValue=0)))
 
 
-def loss_bound(rings, n_free: int, r: float) -> float:
+def loss_bound(rings, n_free: int, r: float, perimeter: Optional[float] = None) -> float:
     """The largest loss of the eroded free space a chord may cause (cells): ``LOSS_SHARE``
-    of the mean free width ``(n_free - r P) / P``, ``P`` the length of the crack ``rings``,
-    within ``[LOSS_MIN_CELLS, SIMPLIFY_CELLS]``."""
+    of the mean free width ``(n_free - r P) / P``, ``P`` the length of the crack ``rings``
+    (``perimeter`` when given: :func:`crack_length` of their mask), within
+    ``[LOSS_MIN_CELLS, SIMPLIFY_CELLS]``."""
     if len(rings) == 0:
         return SIMPLIFY_CELLS
-    v, prv, _, _, _, _ = _ring_frames(rings)
-    perimeter = float(np.abs(v - v[prv]).sum())
+    if perimeter is None:
+        v, prv, _, _, _, _ = _ring_frames(rings)
+        perimeter = float(np.abs(v - v[prv]).sum())
     if perimeter <= 0:
         return SIMPLIFY_CELLS
     width = max(n_free - r * perimeter, 0.0) / perimeter
     return float(min(max(LOSS_SHARE * width, LOSS_MIN_CELLS), SIMPLIFY_CELLS))
+
+
+def crack_length(padded: np.ndarray) -> float:
+    """The length (cells) of the crack rings of the obstacle mask ``padded`` (with its frame
+    of obstacle cells, as :func:`~polytope_planner.maps.cracks.crack_rings` pads it): the
+    number of unit cell edges between an obstacle cell and a free one, the same number as
+    the rings' summed edge lengths without a pass over their vertices."""
+    return float(
+        np.count_nonzero(padded[1:] != padded[:-1])
+        + np.count_nonzero(padded[:, 1:] != padded[:, :-1])
+    )
 
 
 def _shell_of(cr, shell_ring: np.ndarray) -> np.ndarray:
@@ -636,7 +651,7 @@ def exact_regions(
     reach = 2 * r + 2 * arc_tol + SIMPLIFY_CELLS + PUSH_CELLS + 1e-6
     nk = necks(cr.rings, r, reach, obst_mask)
     watch.lap("contours")
-    loss = loss_bound(cr.rings, n_free, r)
+    loss = loss_bound(cr.rings, n_free, r, crack_length(padded))
     rings = simplify_rings(
         cr.rings, SIMPLIFY_CELLS, push=PUSH_CELLS, protect=nk.protect, radius=r, loss=loss
     )

@@ -17,7 +17,15 @@ import numpy as np
 from ..errors import InvalidMapError, InvalidParameterError, MapFileError
 from ..options import number
 
-__all__ = ["FILE_VERSION", "Polytope", "Portal", "PolytopeMap", "halfspaces_from_vertices"]
+__all__ = [
+    "FILE_VERSION",
+    "Polytope",
+    "Portal",
+    "PolytopeMap",
+    "halfspaces_from_vertices",
+    "polytopes_from_rows",
+    "portals_from_rows",
+]
 
 #: version of the ``.npz`` format written by :meth:`PolytopeMap.save` (2: ``safety_offset``)
 FILE_VERSION = 2
@@ -110,6 +118,32 @@ class Portal:
     def edge_of(self, k: int) -> int:
         """Edge index, in polytope ``k`` (``i`` or ``j``), that contains the segment."""
         return self.edge_i if k == self.i else self.edge_j
+
+
+def _from_rows(cls, names, rows) -> list:
+    """Instances of the frozen dataclass ``cls`` with the fields ``names`` set from each of
+    ``rows`` (tuples in field order), as ``cls(*row)`` makes them (the classes have no
+    ``__post_init__``) at a third of the cost: the frozen ``__init__`` sets each field through
+    ``object.__setattr__`` (a map build makes thousands of them)."""
+    new = object.__new__
+    out = []
+    for row in rows:
+        obj = new(cls)
+        obj.__dict__.update(zip(names, row))
+        out.append(obj)
+    return out
+
+
+def polytopes_from_rows(rows) -> List[Polytope]:
+    """:class:`Polytope` objects from ``(vertices, A, b, region)`` tuples, as the constructor
+    makes them, without its per-field overhead."""
+    return _from_rows(Polytope, ("vertices", "A", "b", "region"), rows)
+
+
+def portals_from_rows(rows) -> List[Portal]:
+    """:class:`Portal` objects from ``(i, j, a, b, edge_i, edge_j)`` tuples, as the
+    constructor makes them, without its per-field overhead."""
+    return _from_rows(Portal, ("i", "j", "a", "b", "edge_i", "edge_j"), rows)
 
 
 @dataclass

@@ -84,7 +84,8 @@ def _zero_width_edges(faces, fring, odd):
     q1 = np.where(swap[:, None], p0, p1)
     order = np.lexsort((q1[:, 1], q1[:, 0], q0[:, 1], q0[:, 0], fring[f]))
     k4 = np.column_stack([fring[f], q0, q1])[order]
-    start = np.r_[True, (k4[1:] != k4[:-1]).any(axis=1)]
+    ne = k4[1:] != k4[:-1]
+    start = np.r_[True, ne[:, 0] | ne[:, 1] | ne[:, 2] | ne[:, 3] | ne[:, 4]]
     grp = np.cumsum(start) - 1
     first = order[start]
     cnt = np.bincount(grp)
