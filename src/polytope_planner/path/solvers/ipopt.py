@@ -294,7 +294,9 @@ def solve_qp(
         if duals is None:
             x, info = nlp.solve(np.asarray(x0, dtype=float))
         else:
-            x, info = nlp.solve(np.asarray(x0, dtype=float), lagrange=lagrange)
+            # a list: cyipopt 1.2 (Noetic's pin) tests ``lagrange == []``, which an array
+            # turns into numpy's elementwise comparison
+            x, info = nlp.solve(np.asarray(x0, dtype=float), lagrange=lagrange.tolist())
     finally:
         nlp.close()
     status = int(info["status"])
