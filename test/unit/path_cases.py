@@ -72,11 +72,12 @@ def step_map(ys, xs):
 
 def wedge_map(L=10.0):
     """A straight corridor where bezier_min is infeasible for d = 2..4: wedge-shaped end
-    polytopes make T_1 and T_2 small and ``L`` apart, but bezier_min has a single interval in
-    the long middle polytope (its middle control point is near T_1 and near T_2 at once)."""
-    S1 = Polytope.from_vertices([(-1, -2), (0, -1), (0, 1), (-1, 2)])
-    S2 = Polytope.from_vertices([(0, -1), (L, -1), (L, 1), (0, 1)])
-    S3 = Polytope.from_vertices([(L, -1), (L + 1, -2), (L + 1, 2), (L, 1)])
+    polytopes reach into the long middle one only by small triangles ``L`` apart (the middle
+    one, taller than the portals, cannot reach back over them), but bezier_min has a single
+    interval in the long middle polytope (its middle control point is near both at once)."""
+    S1 = Polytope.from_vertices([(-1, -5), (0, -1), (0, 1), (-1, 5)])
+    S2 = Polytope.from_vertices([(0, -1.5), (L, -1.5), (L, 1.5), (0, 1.5)])
+    S3 = Polytope.from_vertices([(L, -1), (L + 1, -5), (L + 1, 5), (L, 1)])
     portals = [
         Portal(0, 1, np.array([0.0, -1.0]), np.array([0.0, 1.0]), 1, 3),
         Portal(1, 2, np.array([L, -1.0]), np.array([L, 1.0]), 1, 3),

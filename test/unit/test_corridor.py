@@ -23,50 +23,100 @@ def poly(V):
 
 
 def check_corridor(pm, cor):
-    for k in range(cor.q - 1):
-        S, Sn = pm.polytopes[cor.polytope_ids[k]], pm.polytopes[cor.polytope_ids[k + 1]]
-        X, T = cor.extended[k], cor.transitions[k]
+    """The sets of ``cor`` (corridor module docstring): each ``X_k`` convex, holding ``S_k``,
+    inside ``S_k`` and the neighbour it reaches into; each ``T_k`` the zone ``X ∩ S`` (6) of
+    a polytope reaching over its portal, on the other side, or the portal segment; ``T_k`` in
+    both sets of its portal (8) and in their join, the join in both; the reversed sequence
+    gets the same sets, mirrored."""
+    q = cor.q
+    S = [pm.polytopes[i] for i in cor.polytope_ids]
+    for k in range(q):
+        X = cor.extended[k]
+        nb = cor.neighbour(k)
+        assert abs(nb - k) <= 1 and 0 <= nb < q and (nb == k) == (cor.toward[k] == 0)
+        assert cor.toward[k] != 0 or X is cor.polytopes[k]  # reaches nowhere: S_k itself
         assert is_convex_ccw(X.vertices)
-        union = shapely.union(poly(S.vertices), poly(Sn.vertices))
-        assert poly(X.vertices).difference(union).area < 1e-9  # X_k ⊂ S_k ∪ S_{k+1}
-        assert poly(S.vertices).difference(poly(X.vertices)).area < 1e-9  # S_k ⊂ X_k
+        union = shapely.union(poly(S[k].vertices), poly(S[nb].vertices))
+        assert poly(X.vertices).difference(union).area < 1e-9  # X_k ⊂ S_k ∪ S_nb
+        assert poly(S[k].vertices).difference(poly(X.vertices)).area < 1e-9  # S_k ⊂ X_k
         np.testing.assert_allclose(X.violation(X.vertices), 0.0, atol=1e-9)
+    for k in range(q - 1):
+        T = cor.transitions[k]
         if cor.tjunction[k]:
-            assert T.segment and X is cor.polytopes[k]
+            assert T.segment
+            np.testing.assert_allclose(np.sort(T.vertices, axis=0), np.sort(cor.portals[k], axis=0))
         else:
+            near, far = (k, k + 1) if cor.backward[k] else (k + 1, k)  # T in S_near
+            assert cor.neighbour(far) == near  # the polytope reaching over the portal
             assert not T.segment and poly(T.vertices).area > 1e-6  # interior
-            # (6) T_k = X_k ∩ S_{k+1}, (8) T_k ⊂ X_{k+1}
             sym = poly(T.vertices).symmetric_difference(
-                poly(X.vertices).intersection(poly(Sn.vertices))
+                poly(cor.extended[far].vertices).intersection(poly(S[near].vertices))
             )
-            assert sym.area < 1e-9
-        assert np.all(cor.extended[k + 1].violation(T.vertices) <= 1e-9)
-        assert np.all(X.violation(T.vertices) <= 1e-9)
+            assert sym.area < 1e-9  # (6) T = X_far ∩ S_near
+        J = cor.join(k)
+        for X in (cor.extended[k], cor.extended[k + 1], J):  # (8)
+            assert np.all(X.violation(T.vertices) <= 1e-9)
+        for X in (cor.extended[k], cor.extended[k + 1]):
+            assert np.all(X.violation(J.vertices) <= 1e-9)
+    rev = build_corridor(pm, cor.polytope_ids[::-1], sets=ConvexSetCache(pm))
+    for x, y in zip(cor.extended, rev.extended[::-1]):
+        assert poly(x.vertices).symmetric_difference(poly(y.vertices)).area < 1e-9
+    for x, y in zip(cor.transitions + cor.joins, rev.transitions[::-1] + rev.joins[::-1]):
+        if x.segment or y.segment:
+            assert x.segment and y.segment
+            np.testing.assert_allclose(np.sort(x.vertices, axis=0), np.sort(y.vertices, axis=0))
+        else:
+            assert poly(x.vertices).symmetric_difference(poly(y.vertices)).area < 1e-9
+    assert rev.toward == tuple(-t for t in cor.toward[::-1])
 
 
 @pytest.mark.parametrize("seed", range(6))
 def test_corridor_geometry_without_tjunctions(seed):
     pm, _, _ = rung_map(8, seed)
     cor = build_corridor(pm, range(8))
-    assert cor.tjunction == (False,) * 7
+    assert not any(cor.toward[k] == 0 for k in range(8))
     check_corridor(pm, cor)
-    assert cor.extended[-1] is cor.polytopes[-1]  # X_q = S_q
+    # the ends are mirrors: X_1 reaches into S_2, X_q into S_{q-1}
+    assert cor.toward[0] == 1 and cor.toward[-1] == -1
+
+
+def test_each_polytope_reaches_toward_its_neighbour_of_longer_stretch():
+    # rectangles 1, 4, 0.5, 2 m long (stretches 0.5, 4, 0.5, 1 m): S_2 reaches toward S_1
+    # (a tie with S_3: the smaller id), so S_1 and S_2 both reach over portal 1 (its zone
+    # in S_2, the join where their sets overlap); S_3 (a door) reaches into S_2, S_4 into S_3:
+    # the last zone lies in S_3, so a goal on the last portal's line gets an interval in X_4
+    # reaching back into S_3 (the paper's X_4 = S_4 hooks)
+    pm = step_map([(0.0, 1.0)] * 4, [0.0, 1.0, 5.0, 5.5, 7.5])
+    cor = build_corridor(pm, (0, 1, 2, 3))
+    assert cor.toward == (1, -1, -1, -1)
+    assert cor.backward == (False, True, True) and cor.tjunction == (False,) * 3
+    check_corridor(pm, cor)
+    assert poly(cor.extended[3].vertices).equals(Polygon([(5, 0), (7.5, 0), (7.5, 1), (5, 1)]))
+    assert poly(cor.join(0).vertices).equals(Polygon([(0, 0), (5, 0), (5, 1), (0, 1)]))
+    # 4, 1, 4 m (stretches 2, 1, 2 m): the middle one reaches toward S_1 (a tie: the smaller
+    # id), so only S_3 reaches over portal 2: its zone lies in S_2
+    pm = step_map([(0.0, 1.0)] * 3, [0.0, 4.0, 5.0, 9.0])
+    cor = build_corridor(pm, (0, 1, 2))
+    assert cor.toward == (1, -1, -1)
+    check_corridor(pm, cor)
 
 
 def test_tjunction_rule():
     # S_1's edge x = 2 (y 0..2) is longer than the shared segment: S_1 ∪ T_1 is not convex,
-    # so the fall-back X_1 = S_1, T_1 = portal segment is used
+    # so S_1 cannot reach over (X_1 = S_1); S_2 reaches back, its zone lies in S_1
     pm = step_map([(0.0, 2.0), (0.5, 1.5)], [0.0, 2.0, 3.0])
     cor = build_corridor(pm, (0, 1))
-    assert cor.tjunction == (True,)
+    assert cor.toward == (0, -1) and cor.backward == (True,) and cor.tjunction == (False,)
     check_corridor(pm, cor)
-    np.testing.assert_allclose(cor.transitions[0].vertices, [[2.0, 0.5], [2.0, 1.5]])
-    # reversed: S_1's edge lies inside S_2's edge, so X_1 = hull(S_1 ∪ T_1) is exact
-    pm = step_map([(0.5, 1.5), (0.0, 2.0)], [1.0, 2.0, 4.0])
+    # S_2 reaching back: its edge lies inside S_1's, so X_2 = hull(S_2 ∪ T) is exact
+    assert poly(cor.extended[1].vertices).equals(Polygon([(0, 0.5), (3, 0.5), (3, 1.5), (0, 1.5)]))
+    # both ways T-junctions: the portal segment, X_k = S_k
+    pm = step_map([(0.0, 2.0), (0.5, 2.5)], [0.0, 2.0, 3.0])
     cor = build_corridor(pm, (0, 1))
-    assert cor.tjunction == (False,)
+    assert cor.toward == (0, 0) and cor.tjunction == (True,)
     check_corridor(pm, cor)
-    assert poly(cor.extended[0].vertices).equals(Polygon([(1, 0.5), (4, 0.5), (4, 1.5), (1, 1.5)]))
+    np.testing.assert_allclose(cor.transitions[0].vertices, [[2.0, 0.5], [2.0, 2.0]])
+    assert cor.extended[0] is cor.polytopes[0] and cor.join(0) is cor.transitions[0]
 
 
 def hull_contains(H, pts, tol=1e-9):
@@ -122,17 +172,21 @@ def test_convex_hull_contains_its_points(n, seed, jitter):
 
 @pytest.mark.parametrize("name", ["aws_bookstore", "willow_2010"])
 def test_corridor_invariants_on_every_portal_of_a_real_map(name):
-    """S_k ⊂ X_k, T_k ⊂ X_k ∩ S_{k+1} (so T_k ⊂ X_{k+1}), X_k convex, for every directed
-    portal of the map."""
+    """S_k ⊂ X_k, T in X_1 ∩ X_2 and in the polytope on its side, the join in X_1 ∩ X_2,
+    X_k convex, for every directed portal of the map."""
     _, pm = real_map(name)
     for p in pm.portals:
         for a, b in ((p.i, p.j), (p.j, p.i)):
             cor = build_corridor(pm, (a, b))
-            X, T = cor.extended[0], cor.transitions[0]
-            assert X.violation(pm.polytopes[a].vertices).max() <= 1e-9
-            assert X.violation(T.vertices).max() <= 1e-9
-            assert cor.polytopes[1].violation(T.vertices).max() <= 1e-9
-            assert is_convex_ccw(X.vertices)
+            near = 0 if cor.backward[0] else 1  # the zone's side
+            T = cor.transitions[0]
+            for k in (0, 1):
+                X = cor.extended[k]
+                assert X.violation(pm.polytopes[cor.polytope_ids[k]].vertices).max() <= 1e-9
+                assert X.violation(T.vertices).max() <= 1e-9
+                assert X.violation(cor.join(0).vertices).max() <= 1e-9
+                assert is_convex_ccw(X.vertices)
+            assert cor.polytopes[near].violation(T.vertices).max() <= 1e-9
 
 
 @pytest.mark.parametrize("offset", [(0.0, 1e5), (-3e4, 7e4)])
@@ -168,19 +222,25 @@ def test_corridor_rejects_non_neighbours():
 
 
 # ----------------------------------------------------------------------------- the cache
+def cor_joins(cor):
+    return sum(cor.toward[k] == 1 and cor.toward[k + 1] == -1 for k in range(cor.q - 1))
+
+
 def test_the_cache_builds_each_set_once_and_never_touches_the_map():
     pm, s, g = rung_map(6, 3)
     before = dict(vars(pm))
     sets = ConvexSetCache(pm)
     a = build_corridor(pm, range(6), sets=sets)
     built = len(sets)
-    assert built == 6 + 5  # the polytopes and the directed transitions
+    # the polytopes, each polytope's reach, the joins of portals both reach over
+    assert built == 6 + 6 + cor_joins(a)
     b = build_corridor(pm, range(6), sets=sets)
     assert len(sets) == built
     assert all(x is y for x, y in zip(a.transitions, b.transitions))
     assert all(x is y for x, y in zip(a.polytopes, b.polytopes))
-    back = build_corridor(pm, range(5, -1, -1), sets=sets)  # the other direction: new sets
-    assert len(sets) == built + 5 and back.polytopes[0] is a.polytopes[-1]
+    back = build_corridor(pm, range(5, -1, -1), sets=sets)  # the other direction: the same
+    assert len(sets) == built and back.polytopes[0] is a.polytopes[-1]
+    assert all(x is y for x, y in zip(a.transitions, back.transitions[::-1]))
     plan_path(pm, sequence(pm, range(6), s, g), sets=sets)
     assert vars(pm).keys() == before.keys()
     assert all(vars(pm)[k] is v for k, v in before.items())
@@ -205,7 +265,7 @@ def test_the_cache_is_shared_safely_by_threads():
     for cor, want in zip(cors, ref):
         for x, y in zip(cor.extended + cor.transitions, want.extended + want.transitions):
             np.testing.assert_array_equal(x.vertices, y.vertices)
-    assert len(sets) == 12 + 2 * 11
+    assert len(sets) <= 12 + 2 * 11 + 11  # each built once: polytopes, transitions, joins
 
 
 def test_a_cache_of_another_map_is_rejected():

@@ -55,7 +55,8 @@ def test_tjunction_corridor_all_methods(method):
     pm = step_map([(0.0, 2.0), (0.5, 1.5), (0.0, 3.0), (1.0, 2.5)], [0.0, 2.0, 3.0, 5.0, 6.0])
     seq = sequence(pm, (0, 1, 2, 3), (0.3, 0.2), (5.7, 2.3))
     cor = build_corridor(pm, seq.indices)
-    assert cor.tjunction == (True, False, True)
+    # S_1 and S_3 cannot reach over their longer edges; S_4 reaches back over portal 3
+    assert cor.tjunction == (True, False, False) and cor.toward == (0, 1, 0, -1)
     for d in (2, 3, 5):
         opts = PathOptions(degree=d, method=method)
         path = plan_path(pm, seq, options=opts)

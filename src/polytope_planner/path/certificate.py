@@ -8,8 +8,9 @@ and the goal (within 1e-9 m):
    extended polytope ``X_k = S_{k,k+1}`` within ``tol`` (1e-9 m). By the convex hull
    property (paper (19)) the interval then lies in ``X_k``.
 2. **union**: dense samples of every interval (evaluated from the Bézier form) lie in
-   ``S_k ∪ S_{k+1}`` within ``union_tol``. This follows from 1. because ``X_k ⊂ S_k ∪ S_{k+1}``;
-   it is checked anyway, as an independent guard on the geometry.
+   ``S_k ∪ S_{k+1}`` (``S_k`` and the neighbour ``X_k`` reaches into, ``S_{k-1}`` after the
+   corridor's split polytope) within ``union_tol``. This follows from 1. because ``X_k`` lies
+   in that union; it is checked anyway, as an independent guard on the geometry.
 3. **clearance** (when a grid is given): the same samples, spaced at most half a cell apart,
    have ``grid.clearance >= safety_offset - clearance_tol``: the exact distance to the
    obstacle cell squares. On a polytope map of the exact free space (``free_space: exact``)
@@ -432,7 +433,8 @@ def _check_union(pts, interval, corridor: Corridor, slots: np.ndarray, union_tol
     SA, Sb = corridor.polytope_halfspaces
     q = corridor.q
     k1 = slots[interval]
-    k2 = np.minimum(k1 + 1, q - 1)
+    # the neighbour each X_k reaches into (corridor module docstring)
+    k2 = np.array([corridor.neighbour(k) for k in range(q)], dtype=np.int64)[k1]
     v1 = (np.einsum("kc,krc->kr", pts, SA[k1]) - Sb[k1]).max(axis=1)
     v2 = (np.einsum("kc,krc->kr", pts, SA[k2]) - Sb[k2]).max(axis=1)
     vu = np.minimum(v1, v2)

@@ -7,6 +7,27 @@ For consecutive polytopes ``S_k``, ``S_{k+1}`` sharing the portal segment ``E_k`
 - ``X_k = S_{k,k+1} = S_k ∪ T_k`` (7), computed as the convex hull of the vertices of ``S_k``
   and ``T_k``; ``X_q = S_q``.
 
+Both directions alike (this package; the paper's sets above run from the start to the goal).
+The paper's construction is directed: ``X_k`` reaches forward into ``S_{k+1}``, so the curve
+may leave ``S_k`` early but may enter ``S_{k+1}`` only through ``T_k``, and the last interval
+lies in ``S_q``; the reversed query gets other sets. A goal on (or a millimetre inside) the
+last portal then forced a hook into ``S_q`` that the reverse did not have (demo map at
+0.356 m, (9.2, 0.8) -> (5.9, 0.8): 3.3954 m against 3.3001 m reversed on a 3.30 m corridor).
+Here each polytope reaches over one of its portals, chosen from the sequence's geometry
+alone, so that a sequence and its reverse get the same sets (mirrored): ``S_1`` and ``S_q``
+into their neighbour, any other ``S_k`` toward its neighbour of longer *stretch* (the length
+of the polyline through the end polytopes' vertex means and the portal midpoints inside it;
+ties to the smaller polytope id), so a short polytope such as a door reaches into the room
+beside it. ``X_k = S_k ∪ T`` with ``T`` the zone (6) of the portal it reaches over, on the
+neighbour's side. Per portal: the zone of the polytope that reaches over it (in the other
+polytope); when both do, the zone in the polytope of larger id, and the Bézier point joining
+their intervals lies in ``X_k ∩ X_{k+1}`` (``join``); when neither does, the portal segment
+(as at a T-junction below). Proposition 1 holds as in the paper: every ``X_k`` is convex,
+holds ``S_k`` and lies in ``S_k`` and one neighbour, every ``T_k`` lies in both sets of its
+portal, so any ``d + 1`` consecutive control points of
+:func:`~polytope_planner.path.layout.control_layout` (whose ``d`` points of a portal lie in
+that portal's ``T_k``) lie in one set.
+
 T-junctions. ``S_k ∪ T_k`` is convex iff the edge of ``S_k`` on the portal line lies in
 ``S_{k+1}``: a segment from ``p ∈ S_k`` to ``t ∈ T_k`` crosses the line of ``E_k`` at a point
 of that edge, which must be in ``S_{k+1}``. When ``S_k``'s edge is (within ``tol``) inside the
@@ -90,11 +111,19 @@ class Corridor:
     ----------
     polytope_ids : indices into ``pmap.polytopes`` (``S_1..S_q``).
     polytopes : the ``S_k`` as :class:`ConvexSet`.
-    extended : ``X_k = S_{k,k+1}`` for ``k = 1..q`` (``X_q = S_q``).
-    transitions : ``T_k`` for ``k = 1..q-1``.
-    tjunction : per portal, True when ``S_k``'s edge extends beyond the shared segment (the
-        fall-back ``X_k = S_k``, ``T_k = E_k`` was used).
+    extended : the set ``X_k`` of each polytope's intervals, ``k = 1..q`` (module docstring:
+        ``S_k`` reaching into the neighbour ``toward[k]``).
+    transitions : ``T_k`` for ``k = 1..q-1``: the zone of portal ``k`` (module docstring), in
+        ``S_{k+1}`` or, ``backward``, in ``S_k``.
+    tjunction : per portal, True when ``T_k`` is the portal segment ``E_k`` (no polytope
+        reaches over it, at a T-junction or by the choice of each polytope's portal).
     portals : per portal, the shared segment ``(a, b)`` as a ``(2, 2)`` array.
+    toward : per polytope, the neighbour its ``X_k`` reaches into: ``+1``, ``-1`` or ``0``
+        (none: a T-junction); empty: the paper's ``+1`` but ``0`` for ``S_q``.
+    backward : per portal, ``T_k`` lies in ``S_k`` (``S_{k+1}`` reaches back over it).
+    joins : per portal, the set of the Bézier point joining an interval of ``X_k`` to one of
+        ``X_{k+1}``: ``T_k``, or their intersection where both reach over the portal; empty:
+        ``T_k``.
     """
 
     polytope_ids: Tuple[int, ...]
@@ -103,10 +132,25 @@ class Corridor:
     transitions: Tuple[ConvexSet, ...]
     tjunction: Tuple[bool, ...]
     portals: Tuple[np.ndarray, ...]
+    toward: Tuple[int, ...] = ()
+    backward: Tuple[bool, ...] = ()
+    joins: Tuple[ConvexSet, ...] = ()
 
     @property
     def q(self) -> int:
         return len(self.polytope_ids)
+
+    def join(self, k: int) -> ConvexSet:
+        """The set of the Bézier point joining an interval of ``X_k`` to one of ``X_{k+1}``
+        (0-based ``k``)."""
+        return self.joins[k] if self.joins else self.transitions[k]
+
+    def neighbour(self, k: int) -> int:
+        """The polytope (0-based) besides ``S_k`` that ``X_k`` may reach into (``k`` if
+        none)."""
+        if self.toward:
+            return k + self.toward[k]
+        return min(k + 1, self.q - 1)
 
     # the arrays below are computed once per corridor (a query's problems and certificates
     # share them), read-only
@@ -139,8 +183,10 @@ class Corridor:
     @cached_property
     def set_rows(self) -> "SetRows":
         """The rows of every set, stacked (:class:`SetRows`): ``X_1..X_q`` are sets
-        ``0..q-1``, ``T_1..T_{q-1}`` sets ``q..2q-2``, ``S_1..S_q`` sets ``2q-1..3q-2``."""
-        return SetRows.of(self.extended + self.transitions + self.polytopes)
+        ``0..q-1``, ``T_1..T_{q-1}`` sets ``q..2q-2``, ``S_1..S_q`` sets ``2q-1..3q-2``, the
+        joins ``J_1..J_{q-1}`` (:meth:`join`) sets ``3q-1..4q-3``."""
+        joins = tuple(self.join(k) for k in range(self.q - 1))
+        return SetRows.of(self.extended + self.transitions + self.polytopes + joins)
 
     @cached_property
     def _crossings(self) -> Dict[int, tuple]:
@@ -385,6 +431,9 @@ class ConvexSetCache:
         # per polytope, the keys of the transitions from or to it (a superset: the lists
         # may be shared with the caches of other versions of the map, see updated())
         self._keys_of: Dict[int, List[tuple]] = {}
+        # portal segments and two-sided joins: not carried over by updated() (rebuilt when
+        # first asked for)
+        self._joins: Dict[tuple, ConvexSet] = {}
 
     def updated(self, update) -> "ConvexSetCache":
         """The cache of ``update.polytope_map`` (see :mod:`polytope_planner.maps.reuse`; a
@@ -431,9 +480,9 @@ class ConvexSetCache:
         return new
 
     def __len__(self) -> int:
-        """Number of sets built so far (polytopes and transitions)."""
+        """Number of sets built so far (polytopes, transitions and joins)."""
         with self._lock:
-            return len(self._polytopes) + len(self._transitions)
+            return len(self._polytopes) + len(self._transitions) + len(self._joins)
 
     def polytope(self, i: int) -> ConvexSet:
         """``S_i``: the half-spaces (finite rows) and vertices of ``pmap.polytopes[i]``."""
@@ -468,6 +517,54 @@ class ConvexSetCache:
                         self._keys_of.setdefault(k, []).append(key)
                 hit = self._transitions[key]
         return hit
+
+    def segment(self, portal) -> ConvexSet:
+        """The portal segment as a (degenerate) set."""
+        pa = np.asarray(portal.a, dtype=float)
+        pb = np.asarray(portal.b, dtype=float)
+        key = ("segment", pa.tobytes(), pb.tobytes())
+        hit = self._joins.get(key)
+        if hit is None:
+            hit = _segment_set(pa, pb)
+            with self._lock:
+                hit = self._joins.setdefault(key, hit)
+        return hit
+
+    def both_ways(self, i: int, j: int, portal) -> ConvexSet:
+        """``X_{i→j} ∩ X_{j→i}``: where the extended polytopes of ``portal`` from both sides
+        overlap (it holds both transition zones); the zone in the polytope of larger id when
+        either is a T-junction or the overlap is degenerate. The same set for ``(j, i)``."""
+        i, j = min(i, j), max(i, j)
+        pa = np.asarray(portal.a, dtype=float)
+        pb = np.asarray(portal.b, dtype=float)
+        key = (i, j, pa.tobytes(), pb.tobytes())
+        hit = self._joins.get(key)
+        if hit is None:
+            X, T, junction = self.transition(i, j, portal)
+            Xb, _, back = self.transition(j, i, portal)
+            hit = T
+            if not (junction or back):
+                try:
+                    hit = _polygon_set(clip_polygon(X.vertices, Xb.A, Xb.b))
+                except InvalidParameterError:
+                    hit = T
+            with self._lock:
+                hit = self._joins.setdefault(key, hit)
+        return hit
+
+
+def _stretches(polytopes, segs) -> np.ndarray:
+    """``(q,)`` the stretch of each polytope (m, rounded to 1e-9 m): the length of the polyline
+    through the vertex mean of ``S_1``, the portal midpoints ``segs`` and the vertex mean of
+    ``S_q`` inside it; the same, reversed, for the reversed sequence."""
+    mids = [0.5 * (np.asarray(p[0], dtype=float) + np.asarray(p[1], dtype=float)) for p in segs]
+    x = np.vstack([polytopes[0].interior_point] + mids + [polytopes[-1].interior_point])
+    return np.round(np.linalg.norm(np.diff(x, axis=0), axis=1), 9)
+
+
+def _longest(ell, ids, candidates) -> int:
+    """The candidate of longest stretch ``ell``, ties to the smaller id."""
+    return min(candidates, key=lambda k: (-float(ell[k]), int(ids[k])))
 
 
 def _sequence_portal(pmap, portals, idx: Tuple[int, ...], k: int):
@@ -523,18 +620,35 @@ def build_corridor(
                 "polytope index %d out of range 0..%d" % (i, len(pmap.polytopes) - 1)
             )
     S = tuple(sets.polytope(i) for i in idx)
-    ext: List[ConvexSet] = []
-    trans: List[ConvexSet] = []
-    tj: List[bool] = []
-    segs: List[np.ndarray] = []
-    for k in range(len(idx) - 1):
-        portal = _sequence_portal(pmap, portals, idx, k)
-        X, T, junction = sets.transition(idx[k], idx[k + 1], portal)
-        segs.append(np.array([portal.a, portal.b], dtype=float))
-        ext.append(X)
+    q = len(idx)
+    ports = [_sequence_portal(pmap, portals, idx, k) for k in range(q - 1)]
+    segs = [np.array([p.a, p.b], dtype=float) for p in ports]
+    if q == 1:
+        return Corridor(idx, S, S, (), (), (), toward=(0,), backward=(), joins=())
+    ell = _stretches(S, segs)
+    # each polytope reaches over one portal: the ends into their neighbour, the others
+    # toward the neighbour of longer stretch (ties: the smaller polytope id)
+    toward = [1] + [_longest(ell, idx, (k - 1, k + 1)) - k for k in range(1, q - 1)] + [-1]
+    ext = list(S)
+    for k in range(q):
+        j = k + toward[k]
+        X = sets.transition(idx[k], idx[j], ports[min(k, j)])[0]
+        if X is S[k]:  # a T-junction: it cannot reach over
+            toward[k] = 0
+        ext[k] = X
+    trans, tj, back, joins = [], [], [], []
+    for k in range(q - 1):
+        ahead, behind = toward[k] == 1, toward[k + 1] == -1
+        if ahead and (not behind or idx[k] < idx[k + 1]):  # T in S_{k+1}
+            T = sets.transition(idx[k], idx[k + 1], ports[k])[1]
+        elif behind:  # T in S_k
+            T = sets.transition(idx[k + 1], idx[k], ports[k])[1]
+        else:  # neither reaches over: the portal segment, as at a T-junction
+            T = sets.segment(ports[k])
         trans.append(T)
-        tj.append(junction)
-    ext.append(S[-1])
+        tj.append(T.segment)
+        back.append(behind and not (ahead and idx[k] < idx[k + 1]))
+        joins.append(sets.both_ways(idx[k], idx[k + 1], ports[k]) if ahead and behind else T)
     return Corridor(
         polytope_ids=idx,
         polytopes=S,
@@ -542,6 +656,9 @@ def build_corridor(
         transitions=tuple(trans),
         tjunction=tuple(tj),
         portals=tuple(segs),
+        toward=tuple(toward),
+        backward=tuple(back),
+        joins=tuple(joins),
     )
 
 

@@ -138,7 +138,7 @@ def active_legs(legs: Sequence[Optional[HeadingLeg]]) -> Tuple[bool, ...]:
 def heading_set(corridor: Corridor, method: str, end: str) -> ConvexSet:
     """The set whose (tightened) half-spaces hold the heading points ``P_2``, ``P_3``
     (``end = "start"``) or ``P_{n-1}``, ``P_{n-2}`` (``"goal"``): the first / last interval's
-    extended polytope ``X_1`` / ``X_q = S_q`` for the Bézier methods and when ``q = 1``, the
+    extended polytope ``X_1`` / ``X_q`` for the Bézier methods and when ``q = 1``, the
     control points' polytope ``S_1`` / ``S_q`` for ``bspline_guarantee``."""
     if end not in ("start", "goal"):
         raise InvalidParameterError("end must be 'start' or 'goal', got %r" % (end,))

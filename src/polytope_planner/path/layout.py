@@ -9,7 +9,8 @@ every interval to one ``X_k`` (its *slot*, 0-based ``k``):
 - ``bezier_min``: ``n = q + d``; interval ``j`` in ``X_j`` (the fewest control points).
 - ``bezier_guarantee`` and ``bspline_guarantee``: ``n = d (q - 1) + 2``; interval 1 in
   ``X_1``, intervals ``d (k - 2) + 2 .. d (k - 1) + 1`` in ``X_k`` (``k = 2..q-1``), the last
-  in ``X_q = S_q`` (paper Prop. 1). :func:`control_layout` generalises it with extra control
+  in ``X_q`` (paper Prop. 1; ``X_q = S_q`` there, here its mirror of ``X_1``: see
+  :mod:`~polytope_planner.path.corridor`). :func:`control_layout` generalises it with extra control
   points per polytope, which keep the algebraic feasible point (paper (25)).
 
 With ``q = 1`` every method has ``n = d + 1`` and one interval in ``S_1``.
@@ -207,18 +208,31 @@ def _run_inside(G, arc, s0: float, seg: int, A: np.ndarray, b: np.ndarray) -> fl
 
 def guide_extents(corridor: Corridor, start, goal, polyline=None):
     """``(length, crossing (q - 1,), transit (q - 1,))``: the shortest polyline's length,
-    the arc length where it crosses each portal, and its length inside ``T_k`` beyond that
-    crossing (0 for a degenerate ``T_k``)."""
+    the arc length where it crosses each portal, and its length inside ``T_k`` on the far
+    side of that crossing (0 for a degenerate ``T_k``): beyond it, or, for a zone of the
+    corridor's mirrored part (``corridor.backward``, ``T_k`` in ``S_k``), before it, as a
+    negative length."""
     G = _guide(corridor, start, goal, polyline)
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(G, axis=0), axis=1))])
     x = portal_crossings(corridor, polyline)
+    back = corridor.backward or (False,) * (corridor.q - 1)
+    Gr, arc_r = None, None
     cross, transit = [], []
     seg = 0
     for k in range(corridor.q - 1):
         s, seg = _locate(G, arc, x[k], seg)
         T = corridor.transitions[k]
         cross.append(s)
-        transit.append(0.0 if T.segment else _run_inside(G, arc, s, seg, T.A, T.b))
+        if T.segment:
+            transit.append(0.0)
+        elif not back[k]:
+            transit.append(_run_inside(G, arc, s, seg, T.A, T.b))
+        else:  # along the reversed guide, from the crossing
+            if Gr is None:
+                Gr = G[::-1]
+                arc_r = arc[-1] - arc[::-1]
+            s_r, seg_r = _locate(Gr, arc_r, x[k], 0)
+            transit.append(-_run_inside(Gr, arc_r, s_r, seg_r, T.A, T.b))
     return float(arc[-1]), np.array(cross, dtype=float), np.array(transit, dtype=float)
 
 
@@ -239,7 +253,8 @@ def extra_points_graded(
     by default): the length grows by ``growth`` times the distance from that stretch.
 
     A polytope's stretch runs from where the path crosses into it to the end of its run
-    inside ``T_k`` (where the intervals of the next polytope may start). The curve's speed
+    inside ``T_k`` (where the intervals of the next polytope may start); in the corridor's
+    mirrored part, from the start of its run inside the zone before it. The curve's speed
     (in its uniform parameter) follows the interval lengths, so graded lengths let it slow
     down gradually into a short polytope instead of hooking (a curvature bound needs that).
     """
@@ -252,8 +267,9 @@ def extra_points_graded(
     L, cross, transit = guide_extents(corridor, start, goal, polyline)
     if L <= 0:
         return [0] * q
-    lo = np.concatenate([[0.0], cross])
-    hi = np.concatenate([cross + transit, [L]])
+    ahead, behind = np.maximum(transit, 0.0), np.maximum(-transit, 0.0)
+    lo = np.concatenate([[0.0], cross - behind])
+    hi = np.concatenate([cross + ahead, [L]])
     mid = np.concatenate([[0.0], cross + 0.5 * transit, [L]])
     h_len = L / max(int(minimum.sum()), int(min_intervals), 1)
     s = np.linspace(0.0, L, 4096)

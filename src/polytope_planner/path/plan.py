@@ -30,7 +30,10 @@ tries, until one meets it:
    bound and :data:`REPAIR_WINDOW` intervals each side, every other control point held where
    it is (a small problem); if it fails, the same in :data:`HOMOTOPY_STEPS` steps of bounds
    decreasing geometrically from the path's curvature to the bound, each step made from the
-   last one's path (its turns widen gradually);
+   last one's path (its turns widen gradually; a step that fails is split in two, at most
+   :data:`HOMOTOPY_SPLITS` times); a repair is then moved back toward the path it repaired
+   as far as the bound allows (:meth:`_Run._relax`: the rows are sufficient conditions, so a
+   repair alone turns more tightly than it must);
 2. the problem again with intervals graded by length
    (:func:`~polytope_planner.path.layout.extra_points_graded`: short ones toward a polytope the
    corridor crosses briefly, so that the curve can slow down into it; skipped for
@@ -129,6 +132,13 @@ STEPS = ("corridor", "build", "solve", "certificate", "sampling", "total")
 REPAIR_WINDOW = 10
 #: a failed repair is tried again in this many steps of decreasing bounds
 HOMOTOPY_STEPS = 3
+#: a homotopy step that fails is split in two (geometric mean of the bounds) up to this many
+#: times per repair
+HOMOTOPY_SPLITS = 2
+#: bisection steps of :meth:`_Run._relax` (a repair moved back toward the path it repaired)
+RELAX_STEPS = 10
+#: :meth:`_Run._relax` aims this fraction below the bound (room for the certificate's bound)
+RELAX_MARGIN = 1e-3
 #: a curvature attempt's path is used only if at most this much longer than the corridor's
 #: shortest polyline (within 0.5 % of the exact optimum on the shared maps), when the turning
 #: radius is at most the safety offset (:meth:`_Run._short`): graded intervals met the bound
@@ -677,23 +687,86 @@ class _Run:
         """Curvature rows around the intervals of ``base`` above the bound, the other control
         points held where they are (:meth:`_repair_to`); if that fails, the same in
         :data:`HOMOTOPY_STEPS` steps of bounds decreasing geometrically to the bound, each
-        from the last one's path (its turns widen step by step). The certified repair, or
-        None."""
+        from the last one's path (its turns widen step by step; a step that fails is split,
+        :data:`HOMOTOPY_SPLITS`). The certified repair moved back toward ``base`` as far as
+        the bound allows (:meth:`_relax`), or None."""
         got = self._repair_to(base, self.kappa, last and HOMOTOPY_STEPS < 2)
         if got is not None or HOMOTOPY_STEPS < 2 or not math.isfinite(base.curvature):
-            return got if got is None or self._good(got) else None
+            return self._relax(base, got) if got is not None and self._good(got) else None
         ratio = base.curvature / self.kappa
-        current = base
-        for i in range(1, HOMOTOPY_STEPS + 1):
+        steps = [
+            self.kappa * ratio ** ((HOMOTOPY_STEPS - i) / HOMOTOPY_STEPS)
+            for i in range(1, HOMOTOPY_STEPS)
+        ]
+        steps.append(self.kappa)
+        current, splits = base, HOMOTOPY_SPLITS
+        while steps:
             if not self._curvature_time():
                 return None
-            target = self.kappa * ratio ** ((HOMOTOPY_STEPS - i) / HOMOTOPY_STEPS)
-            final = i == HOMOTOPY_STEPS
-            got = self._repair_to(current, target if not final else self.kappa, last and final)
+            final = len(steps) == 1
+            got = self._repair_to(current, steps[0], last and final)
             if got is None:
-                return None
+                # a step too large for the rows made from the current path: halve it (in
+                # the logarithm of the bound) and go on from the same path
+                mid = math.sqrt(current.curvature * steps[0])
+                if splits == 0 or mid >= current.curvature * (1.0 - 1e-3):
+                    return None
+                splits -= 1
+                steps.insert(0, mid)
+                continue
             current = got
-        return current if self._good(current) else None
+            steps.pop(0)
+        return self._relax(base, current) if self._good(current) else None
+
+    def _relax(self, base: _Found, got: _Found) -> _Found:
+        """``got`` (a repair of ``base`` that meets the bound) moved back toward ``base`` as
+        far as the bound allows: the point ``(1 - t) got + t base`` of largest ``t`` found by
+        :data:`RELAX_STEPS` bisection steps on the certified curvature bound, certified; else
+        ``got``.
+
+        The rows of a repair are sufficient conditions (a cone and a speed per interval), so
+        a repair often turns more tightly than it must, at a cost in length (1.9 1/m under a
+        bound of 2.81 on the demo map). Both points satisfy every row of the problem but the
+        curvature rows (``base`` holds the control points ``got`` holds), so every point
+        between them does (convexity), and ``int |z'|^2`` along the segment is at most the
+        mix of the two."""
+        problem = got.problem
+        if base.P.shape != got.P.shape or not np.array_equal(base.problem.slots, problem.slots):
+            return got
+        d = problem.degree
+        x0, x1 = got.x, problem.variables(base.P)
+        Pb0, Pb1 = got.Pb, problem.bezier_points(x1)
+        m = (Pb0.shape[0] - 1) // d
+        win = np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]
+        limit = self.kappa * (1.0 - RELAX_MARGIN)
+        lo, hi = 0.0, 1.0
+        for _ in range(RELAX_STEPS):
+            t = 0.5 * (lo + hi)
+            segs = ((1.0 - t) * Pb0 + t * Pb1)[win]
+            if float(interval_curvature(segs, limit=limit)[1].max()) <= limit:
+                lo = t
+            else:
+                hi = t
+        if lo <= 0.0:
+            return got
+        x = problem.snap_headings((1.0 - lo) * x0 + lo * x1)
+        try:
+            found = self._certify(problem, x, got.method, got.extra, self.kappa)
+        except CertificateError:
+            return got
+        finally:
+            self.watch.lap("certificate")
+        if not self._meets(found) or problem.cost(found.x) > problem.cost(got.x):
+            return got
+        solver = self.curvature_attempts[-1].solver if self.curvature_attempts else None
+        self._record_curvature(
+            Attempt(
+                got.method, any(active_legs(problem.heading_legs)), CERTIFIED, solver=solver,
+                status="moved %.2f of the way back toward the path without the bound" % lo,
+                curvature=CURVATURE_ROWS, max_curvature=found.curvature,
+            )
+        )  # fmt: skip
+        return found
 
     def _repair_to(self, base: _Found, bound: float, last: bool) -> Optional[_Found]:
         """One repair of ``base`` to ``bound`` (1/m): rows on the intervals above it and

@@ -317,7 +317,7 @@ def _constrained_points(
     """Constrained points of ``method``: ``(support (p, d+1), weights (p, d+1), codes (p,))``,
     point ``p`` being ``sum_s weights[p, s] P[support[p, s]]`` and ``codes[p]`` its set in
     :attr:`~polytope_planner.path.corridor.Corridor.set_rows` (``X_k`` is ``k``, ``T_k``
-    ``q + k``, ``S_k`` ``2 q - 1 + k``)."""
+    ``q + k``, ``S_k`` ``2 q - 1 + k``, the join ``J_k`` ``3 q - 1 + k``)."""
     q = corridor.q
     if method == "bspline_guarantee" and q > 1:
         kind, index = layout
@@ -337,8 +337,9 @@ def _constrained_points(
     first = slots[j]
     prev = np.where((k == 0) & (j > 0), slots[np.maximum(j - 1, 0)], first)
     # a Bezier point joining an interval of X_k to one of X_{k+1} must be in
-    # X_k ∩ X_{k+1} = T_k (8): use T_k's own (fewer) half-spaces
-    codes = np.where(first == prev, first, q + np.minimum(first, prev))
+    # X_k ∩ X_{k+1} (8): the join set J_k (T_k's own, fewer half-spaces, or the overlap of the
+    # two extended polytopes where both reach over the portal)
+    codes = np.where(first == prev, first, 3 * q - 1 + np.minimum(first, prev))
     return support, weights, codes.astype(np.int64)
 
 
