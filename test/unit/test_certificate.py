@@ -93,3 +93,36 @@ def test_clearance_tolerance_is_one_cell_on_contour_maps_and_1_mm_on_exact_maps(
     with pytest.raises(CertificateError, match="tolerance 0.0010 m"):
         certify_path(*args, path.points[-1], grid=grid, safety_offset=more, clearance_tol=1e-3)
     certify_path(*args, path.points[-1], grid=grid, safety_offset=more)
+
+
+def test_least_clearance_only_decides_and_measures_as_every_sample():
+    """``sample_clearances=False`` (the grid's ``min_clearance``) gives the same minimum and the
+    same pass / fail as the clearance of every sample, on the threshold and just beside it."""
+    from polytope_planner.maps.builder import build_polytope_map
+    from polytope_planner.maps.mapgen import demo_map
+    from polytope_planner.options import MapBuildOptions
+
+    grid = demo_map()
+    pm = build_polytope_map(grid, MapBuildOptions(safety_offset=0.2, free_space="exact"))
+    for seq in queries(pm, 4, 5):
+        path = plan_path(pm, seq, grid)
+        cor = build_corridor(pm, seq.indices)
+        args = (path.bezier_points, path.degree, cor, path.interval_slots)
+        args += (path.points[0], path.points[-1])
+        full, clear = certify_path(*args, grid=grid)
+        least, none = certify_path(*args, grid=grid, sample_clearances=False)
+        assert len(clear) == full.samples and len(none) == 0
+        assert least.min_clearance == full.min_clearance == clear.min()
+        tol = 1e-3
+        for extra in (-2e-9, -1e-9, 0.0, 1e-9, 2e-9, 1e-6):
+            need = full.min_clearance + tol + extra
+            outcome = []
+            for per_sample in (True, False):
+                try:
+                    certify_path(*args, grid=grid, safety_offset=need, clearance_tol=tol,
+                                 sample_clearances=per_sample)  # fmt: skip
+                    outcome.append("pass")
+                except CertificateError as e:
+                    outcome.append(str(e))
+            assert outcome[0] == outcome[1]
+            assert (outcome[0] == "pass") == bool(np.all(clear >= need - tol - 1e-9))

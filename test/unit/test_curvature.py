@@ -124,6 +124,43 @@ def test_certified_curvature_against_dense_sampling(d, smooth):
             assert kappa <= dense * (1 + 1.5e-3)
 
 
+def _call_into(out, segs, limit):
+    out.append(interval_curvature(segs, limit=limit))
+
+
+@pytest.mark.parametrize("d", [2, 3, 5])
+def test_interval_curvature_does_not_depend_on_the_calls_before(d):
+    """The refinement the thread keeps of the last intervals (the repairs ask for one path
+    with several limits) changes no bound: each call equals a call on the same intervals
+    after a call on other intervals (a fresh refinement), in any order of limits, and in
+    another thread."""
+    import threading
+
+    rng = np.random.default_rng(d)
+    other = segments(to_bezier(random_spline(rng, d, d + 4, True), d), d)
+
+    def fresh(segs, limit):
+        interval_curvature(other)  # the thread's record is now other's
+        return interval_curvature(segs, limit=limit)
+
+    for _ in range(4):
+        segs = segments(to_bezier(random_spline(rng, d, int(rng.integers(d + 3, 30)), False), d), d)
+        top = fresh(segs, None)[1].max()
+        limits = [None, 0.5 * top, 0.5 * top * (1 + 1e-6), 0.1 * top, None, 0.9 * top]
+        want = [fresh(segs, lim) for lim in limits]
+        for order in (limits, limits[::-1]):
+            got = {}
+            for lim in order:  # the same intervals again and again: the record is reused
+                got[lim] = interval_curvature(segs, limit=lim)
+            for lim, (lo, hi) in zip(limits, want):
+                assert np.array_equal(got[lim][0], lo) and np.array_equal(got[lim][1], hi)
+        seen = []
+        t = threading.Thread(target=_call_into, args=(seen, segs, limits[3]))
+        t.start()
+        t.join()
+        assert np.array_equal(seen[0][1], want[3][1])
+
+
 def test_curvature_of_special_curves():
     # a circle's arc: exactly 1 / radius
     th = np.linspace(0.0, math.pi, 4)

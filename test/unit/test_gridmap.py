@@ -385,6 +385,104 @@ def test_distance_field():
     assert d[2, 2] == 0.0 and d[2, 3] == pytest.approx(0.5) and d[0, 0] == pytest.approx(0.5)
 
 
+def brute_clearance_cells(occ, pts):
+    """Exact clearance in cells by brute force (every occupied square, the grid outside)."""
+    h, w = occ.shape
+    rows, cols = np.nonzero(occ)
+    out = np.empty(len(pts))
+    for k, (x, y) in enumerate(pts):
+        if not (np.isfinite(x) and np.isfinite(y) and 0 <= x <= w and 0 <= y <= h):
+            out[k] = 0.0
+            continue
+        dx = np.maximum(np.abs(x - (cols + 0.5)) - 0.5, 0)
+        dy = np.maximum(np.abs(y - (rows + 0.5)) - 0.5, 0)
+        d = np.hypot(dx, dy).min() if len(rows) else np.inf
+        out[k] = min(d, x, w - x, y, h - y)
+    return out
+
+
+def adversarial_points(occ, rng):
+    """Cell corners, edge midpoints and centres of the grid and a ring outside it, each also
+    nudged by +-1e-9 and +-1e-6 cells, plus points inside obstacle cells and non-finite ones."""
+    h, w = occ.shape
+    xs, ys = np.meshgrid(np.arange(-1.0, w + 1.5, 0.5), np.arange(-1.0, h + 1.5, 0.5))
+    lattice = np.column_stack([xs.ravel(), ys.ravel()])
+    nudges = [np.zeros(2)] + [
+        e * np.array(v) for e in (1e-9, 1e-6) for v in ((1, 0), (0, 1), (-1, -1), (1, -1))
+    ]
+    pts = [lattice + n for n in nudges]
+    rows, cols = np.nonzero(occ)
+    pts.append(np.column_stack([cols, rows]) + rng.random((len(rows), 2)))
+    pts.append(np.array([[np.nan, 1.0], [np.inf, 2.0], [1.0, -np.inf]]))
+    return np.vstack(pts)
+
+
+@pytest.mark.parametrize("seed, density", [(0, 0.02), (1, 0.08), (2, 0.3)])
+def test_clearance_lower_bound_is_safe_and_within_1_62_cells(seed, density):
+    """The cheap bound never exceeds the exact clearance (random and adversarial points: cell
+    corners, edges, centres, just beside them, inside obstacles, outside the grid), and it is
+    useful: at most 2 sqrt(1/2) + (sqrt(1/2) - 1/2) cells below it inside the grid."""
+    rng = np.random.default_rng(seed)
+    occ = rng.random((23, 31)) < density
+    occ[8:14, 10:13] = True  # a block: long straight edges and convex corners
+    g = GridMap(occ, np.zeros_like(occ), 0.05, (0.3, -0.2, 0.7))
+    pts = np.vstack([rng.uniform([-2, -2], [33, 25], (3000, 2)), adversarial_points(occ, rng)])
+    exact = brute_clearance_cells(occ, pts)
+    assert np.allclose(g.clearance_cells(pts), exact, atol=1e-12)
+    lb = g.clearance_lower_bound_cells(pts)
+    assert lb.shape == exact.shape and np.all(lb <= exact)
+    inside = np.all(np.isfinite(pts), axis=1)
+    inside &= (pts[:, 0] >= 0) & (pts[:, 0] <= 31) & (pts[:, 1] >= 0) & (pts[:, 1] <= 23)
+    assert np.all(exact[inside] - lb[inside] <= 2 * math.sqrt(0.5) + math.sqrt(0.5) - 0.5 + 1e-4)
+
+
+def test_min_clearance_is_the_exact_minimum_and_its_first_point():
+    """``min_clearance`` gives ``clearance(xy).min()`` and its first minimiser, on random
+    paths, on point sets whose minimum is repeated (ties) and whose minimum is exactly at an
+    obstacle corner or on an edge."""
+    rng = np.random.default_rng(7)
+    occ = rng.random((40, 50)) < 0.05
+    g = GridMap(occ, np.zeros_like(occ), 0.1, (1.0, 2.0, -0.4))
+    cases = []
+    for _ in range(40):  # polylines sampled half a cell apart, as the certificate's samples
+        a, b = rng.uniform([0, 0], [50, 40], (2, 2))
+        n = int(np.hypot(*(b - a)) / 0.5) + 2
+        cases.append(a + np.linspace(0, 1, n)[:, None] * (b - a))
+    r, c = np.argwhere(occ)[0]
+    corner = np.array([[c + 1.0, r + 1.0]])
+    line = np.column_stack([np.linspace(0.3, 49.7, 200), np.full(200, 17.3)])
+    cases += [
+        np.vstack([line, corner, line[::-1], corner]),  # a tie: the corner twice (0 clearance)
+        np.vstack([line[:50], line[:50]]),  # every value twice
+        np.repeat(line[:1], 30, axis=0),  # one point repeated
+        rng.uniform([-5, -5], [55, 45], (500, 2)),
+    ]
+    for pts in cases:
+        exact = g.clearance_cells(pts)
+        m, i = g.min_clearance_cells(pts)
+        assert m == exact.min() and i == int(np.argmin(exact))
+        world = g.cells_to_world(pts)
+        mw, iw = g.min_clearance(world)
+        assert mw == g.clearance(world).min() and iw == i
+    with pytest.raises(ValueError):
+        g.min_clearance_cells(np.zeros((0, 2)))
+
+
+def test_min_clearance_decides_a_threshold_as_the_exact_clearance():
+    """On the threshold itself and 1e-12 around it, ``min >= t`` agrees with the exact
+    clearance of every sample (the certificate's decision)."""
+    rng = np.random.default_rng(11)
+    occ = rng.random((30, 30)) < 0.06
+    g = GridMap(occ, np.zeros_like(occ), 1.0)
+    for _ in range(30):
+        pts = rng.uniform(0, 30, (300, 2))
+        exact = brute_clearance_cells(occ, pts)
+        m, _ = g.min_clearance_cells(pts)
+        for t in (exact.min(), np.median(exact), exact.max()):
+            for e in (-1e-12, 0.0, 1e-12):
+                assert (m >= t + e) == bool(np.all(exact >= t + e))
+
+
 # ---------------------------------------------------------------------- MovingAI
 def test_movingai_map():
     path = os.path.join(MAPS_DIR, "movingai_room_32room_000", "32room_000.map")

@@ -18,6 +18,13 @@ so that a republished grid is map_server's, scale-mode values included.
 Clearance (:meth:`GridMap.clearance`) is the exact Euclidean distance from a point to the
 nearest occupied cell *square*, where everything outside the grid counts as occupied (a robot
 never leaves the map). Points inside an occupied cell or outside the grid have clearance 0.
+:meth:`GridMap.min_clearance` gives the same minimum over many points at a fraction of the
+cost: a cached distance transform bounds every point's clearance from below, and only the
+points whose bound does not exceed the minimum get the exact computation.
+
+The grid is immutable; what it derives from its masks (the k-d tree of the obstacle boundary,
+the distance transform) is computed on first use and cached whole under one key, so that
+threads that plan on the same grid at once at worst compute it twice.
 """
 
 import logging
@@ -45,6 +52,12 @@ LOG = logging.getLogger("polytope_planner")
 
 #: valid values of the map_server ``mode`` key
 MAP_MODES = ("trinary", "scale", "raw")
+
+#: float32 rounding of OpenCV's distance transform, absolute and relative (cells); the
+#: lower bounds of :meth:`GridMap.clearance_lower_bound_cells` subtract it (observed: 1e-6 at
+#: 100 cells against scipy's float64 transform, i.e. 1e-8 relative)
+FIELD_ROUNDING_ABS = 1e-5
+FIELD_ROUNDING_REL = 1e-6
 
 #: MovingAI terrain characters that are passable (the others are obstacles)
 MOVINGAI_PASSABLE = frozenset(".GS")
@@ -203,10 +216,11 @@ class GridMap:
 
     # ------------------------------------------------------------------ clearance
     def _boundary_tree(self):
-        """KD-tree over the centres of the obstacle cells that touch a free cell (8-nbhd),
-        including a ring of virtual obstacle cells just outside the grid."""
-        tree = self._cache.get("tree")
-        if tree is None:
+        """``(KD-tree, centres)`` over the centres of the obstacle cells that touch a free cell
+        (8-nbhd), including a ring of virtual obstacle cells just outside the grid (cell units;
+        the tree is None without such cells)."""
+        cached = self._cache.get("tree")
+        if cached is None:
             from scipy.spatial import cKDTree
 
             occ = np.pad(self.occupied, 1, constant_values=True)
@@ -220,10 +234,9 @@ class GridMap:
                         near |= fp[1 + dr : 1 + dr + occ.shape[0], 1 + dc : 1 + dc + occ.shape[1]]
             rows, cols = np.nonzero(occ & near)
             centres = np.column_stack([cols - 1 + 0.5, rows - 1 + 0.5])  # cell units
-            tree = cKDTree(centres) if len(centres) else None
-            self._cache["tree"] = tree
-            self._cache["tree_pts"] = centres
-        return tree
+            cached = (cKDTree(centres) if len(centres) else None, centres)
+            self._cache["tree"] = cached  # one assignment: tree and centres always agree
+        return cached
 
     def clearance_cells(self, xy_cells) -> np.ndarray:
         """Exact distance, in cells, from cell-unit points to the nearest obstacle square."""
@@ -240,10 +253,9 @@ class GridMap:
         q = p[idx]
         c = np.clip(np.floor(q).astype(np.int64), 0, [w - 1, h - 1])
         inside_occ = self.occupied[c[:, 1], c[:, 0]]
-        tree = self._boundary_tree()
+        tree, pts = self._boundary_tree()
         if tree is None:  # no obstacle at all cannot happen (outside ring); keep safe
             return out
-        pts = self._cache["tree_pts"]
 
         def sqdist(points, centres):
             d = np.maximum(np.abs(points - centres) - 0.5, 0.0)
@@ -264,6 +276,86 @@ class GridMap:
         best[inside_occ] = 0.0
         out[idx] = best
         return out
+
+    def _centre_bound_field(self) -> np.ndarray:
+        """(H + 2, W + 2) read-only float: for the centre of each cell of the grid padded with
+        one ring of obstacle cells, a lower bound, in cells, on its exact clearance.
+
+        ``D(c) - sqrt(1/2)`` less OpenCV's float32 rounding, with ``D(c)`` the distance from
+        the centre ``c`` to the nearest obstacle cell *centre* (ring included): every obstacle
+        square lies within ``sqrt(1/2)`` of its centre, which is at least ``D(c)`` away.
+        Negative at obstacle cells (``D = 0``), which is still a lower bound.
+        """
+        field_ = self._cache.get("bound_field")
+        if field_ is None:
+            import cv2
+
+            free = np.pad(~self.occupied, 1, constant_values=False).astype(np.uint8)
+            d = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(float)
+            field_ = d * (1.0 - FIELD_ROUNDING_REL) - (FIELD_ROUNDING_ABS + math.sqrt(0.5))
+            field_.setflags(write=False)
+            self._cache["bound_field"] = field_
+        return field_
+
+    def clearance_lower_bound_cells(self, xy_cells) -> np.ndarray:
+        """(k,) lower bounds, in cells, on :meth:`clearance_cells` of cell-unit points (cheap:
+        four look-ups in a cached distance transform per point).
+
+        The clearance is 1-Lipschitz, so from any cell centre ``c`` it is at least
+        ``B(c) - |p - c|`` with ``B`` the centre bound of :meth:`_centre_bound_field`; the
+        bound is the largest of these over the four centres around ``p``. Non-finite points
+        get ``-inf``, points outside the grid 0 (their clearance).
+        """
+        p = np.asarray(xy_cells, dtype=float).reshape(-1, 2)
+        out = np.full(len(p), -np.inf)
+        if len(p) == 0:
+            return out
+        h, w = self.shape
+        fin = np.all(np.isfinite(p), axis=1)
+        q = np.where(fin[:, None], p, 0.0)
+        field_ = self._centre_bound_field()
+        # the centres (bx + 0.5, by + 0.5) and (bx + 1.5, by + 1.5) around q; padded index + 1
+        b = np.clip(np.floor(q - 0.5).astype(np.int64), -1, [w - 1, h - 1])
+        fx = q[:, 0] - b[:, 0] - 0.5
+        fy = q[:, 1] - b[:, 1] - 0.5
+        fx2, fy2 = fx * fx, fy * fy
+        gx2, gy2 = (1.0 - fx) ** 2, (1.0 - fy) ** 2
+        r, c = b[:, 1] + 1, b[:, 0] + 1
+        best = field_[r, c] - np.sqrt(fx2 + fy2)
+        np.maximum(best, field_[r, c + 1] - np.sqrt(gx2 + fy2), out=best)
+        np.maximum(best, field_[r + 1, c] - np.sqrt(fx2 + gy2), out=best)
+        np.maximum(best, field_[r + 1, c + 1] - np.sqrt(gx2 + gy2), out=best)
+        outside = (q[:, 0] < 0) | (q[:, 0] > w) | (q[:, 1] < 0) | (q[:, 1] > h)
+        best[outside] = np.minimum(best[outside], 0.0)
+        out[fin] = best[fin]
+        return out
+
+    def min_clearance_cells(self, xy_cells) -> Tuple[float, int]:
+        """``(min, i)``: the exact minimum of :meth:`clearance_cells` over the points (cells) and
+        the first point that attains it, as ``clearance_cells(xy_cells)`` gives them.
+
+        Only the points whose lower bound (:meth:`clearance_lower_bound_cells`) does not
+        exceed the minimum get the exact computation; the others have a larger clearance.
+        """
+        p = np.asarray(xy_cells, dtype=float).reshape(-1, 2)
+        if len(p) == 0:
+            raise ValueError("min_clearance of no points")
+        lb = self.clearance_lower_bound_cells(p)
+        # a first minimum from the points of the smallest bounds, then every point whose
+        # bound does not exceed it (ties included, so that the first minimiser is found)
+        first = np.argpartition(lb, min(16, len(p)) - 1)[:16]
+        m = float(self.clearance_cells(p[first]).min())
+        cand = np.nonzero(lb <= m)[0]
+        exact = self.clearance_cells(p[cand])
+        m = float(exact.min())
+        return m, int(cand[np.argmax(exact == m)])
+
+    def min_clearance(self, xy) -> Tuple[float, int]:
+        """``(min, i)``: the minimum of :meth:`clearance` over the world points (metres, the
+        same value as ``clearance(xy).min()``) and the first point of least clearance in
+        cells, at a fraction of the cost (see :meth:`min_clearance_cells`)."""
+        m, i = self.min_clearance_cells(self.world_to_cells(xy))
+        return m * self.resolution, i
 
     def clearance(self, xy) -> np.ndarray:
         """(k,) metres from each world point to the nearest obstacle cell square.

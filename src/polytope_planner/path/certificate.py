@@ -39,6 +39,7 @@ failed check and the amount; it returns a :class:`Certificate` with the figures 
 
 import functools
 import math
+import threading
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
@@ -146,6 +147,7 @@ def certify_path(
     max_curvature: Optional[float] = None,
     curvature_tol: float = CURVATURE_TOL,
     clearance_tol: Optional[float] = None,
+    sample_clearances: bool = True,
 ) -> Tuple[Certificate, np.ndarray]:
     """Certify a path or raise :class:`CertificateError`.
 
@@ -166,10 +168,15 @@ def certify_path(
     max_curvature : (1/m) a curvature bound the path claims to meet (check 5); None or inf
         skips the check (the curvature is computed anyway).
     curvature_tol : relative tolerance of check 5.
+    sample_clearances : False: check 3 needs only the samples' least clearance, which a grid
+        with ``min_clearance`` (:meth:`~polytope_planner.maps.gridmap.GridMap.min_clearance`)
+        gives at a fraction of the cost, the same value and the same decision; the
+        clearances returned are then empty.
 
     Returns
     -------
-    ``(Certificate, clearance of each sample)`` (the clearances are empty without grid).
+    ``(Certificate, clearance of each sample)`` (the clearances are empty without grid or
+    with ``sample_clearances=False``).
     """
     watch = Stopwatch()
     d = int(degree)
@@ -201,7 +208,9 @@ def certify_path(
     if grid is not None:
         checks.append("clearance")
         tol3 = res if clearance_tol is None else float(clearance_tol)
-        clear, min_clear, required = _check_clearance(pts, grid, tol3, safety_offset)
+        clear, min_clear, required = _check_clearance(
+            pts, grid, tol3, safety_offset, sample_clearances
+        )
     cert = Certificate(
         containment_violation=cont,
         union_violation=union,
@@ -333,13 +342,14 @@ def interval_curvature(
     if dp1 < 3:
         z = np.zeros(m)
         return z, z.copy()
-    at, pub = _piece_bounds(segs, 9)
+    tree = _refinement(segs, max_depth)
+    pieces, at, pub = tree.intervals()
     lower = at.max(axis=1)
     upper = np.zeros(m)
-    pieces, owner = segs, np.arange(m)
+    owner, ids = np.arange(m), np.arange(m, dtype=np.int64)
     size = np.abs(segs - segs[:, :1]).max(axis=(1, 2))  # an interval that is a point stops
     scale = max(float(size.max()), 1e-300)
-    for _ in range(max_depth):
+    for depth in range(max_depth):
         # a piece is settled when its bound cannot raise the maximum by more than rtol, or is
         # within rtol of its own interval's maximum (or negligible, or a point: a stop)
         top = float(lower.max())
@@ -353,13 +363,85 @@ def interval_curvature(
             np.maximum.at(upper, owner[open_], pub[open_])
             pieces = pieces[:0]
             break
-        pieces = _halves(pieces[open_])
         owner = np.repeat(owner[open_], 2)
-        at, pub = _piece_bounds(pieces, 3)
+        pieces, at, pub, ids = tree.children(depth, ids[open_], pieces[open_])
         np.maximum.at(lower, owner, at.max(axis=1))
     if pieces.shape[0]:  # the depth ran out (a stop: zero speed)
         np.maximum.at(upper, owner, pub)
     return lower, np.maximum(upper, lower)
+
+
+class _Refinement:
+    """The pieces of the intervals ``segs`` that :func:`interval_curvature` has halved so far
+    and their bounds, per depth: the repairs ask for the same path's intervals with several
+    limits (the certificate, then the intervals above a bound, then the reference of the
+    rows), and each call refines a few pieces more than the last. A piece is named by the
+    binary digits of its halvings under its interval (``id = 2 id_parent + half``), so that
+    the pieces of a depth kept sorted by id are in the order the refinement lists them; a
+    piece and its bounds are computed once, from its parent, as without the record."""
+
+    def __init__(self, segs: np.ndarray):
+        self.key = (segs.shape, segs.tobytes())
+        self.levels = {}  # depth -> (sorted ids, pieces, sample curvatures, upper bounds)
+
+    def intervals(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Depth 0: ``(the intervals, their curvature at 9 samples, their bounds)``."""
+        got = self.levels.get(0)
+        if got is None:
+            segs = np.frombuffer(self.key[1], dtype=float).reshape(self.key[0])
+            at, pub = _piece_bounds(segs, 9)
+            got = (np.arange(segs.shape[0], dtype=np.int64), segs, at, pub)
+            self.levels[0] = got
+        return got[1], got[2], got[3]
+
+    def children(self, depth: int, parent_ids: np.ndarray, parents: np.ndarray):
+        """``(pieces, sample curvatures, bounds, ids)`` of the halves of ``parents`` (depth
+        ``depth``, sorted ``parent_ids``), left and right alternating."""
+        ids = np.empty(2 * parent_ids.size, dtype=np.int64)
+        ids[0::2] = 2 * parent_ids
+        ids[1::2] = 2 * parent_ids + 1
+        known = self.levels.get(depth + 1)
+        if known is not None:
+            pos = np.minimum(np.searchsorted(known[0], ids[0::2]), known[0].size - 1)
+            new = known[0][pos] != ids[0::2]
+        else:
+            new = np.ones(parent_ids.size, dtype=bool)
+        if new.any():
+            halves = _halves(parents[new])
+            at, pub = _piece_bounds(halves, 3)
+            add = np.repeat(new, 2)
+            if known is None:
+                known = (ids, halves, at, pub)
+            else:
+                merged = np.concatenate([known[0], ids[add]])
+                order = np.argsort(merged, kind="stable")
+                known = (
+                    merged[order],
+                    np.concatenate([known[1], halves])[order],
+                    np.concatenate([known[2], at])[order],
+                    np.concatenate([known[3], pub])[order],
+                )
+            self.levels[depth + 1] = known
+        pos = np.searchsorted(known[0], ids)
+        return known[1][pos], known[2][pos], known[3][pos], ids
+
+
+#: the refinement of the last intervals :func:`interval_curvature` was given, per thread
+_LAST_REFINEMENT = threading.local()
+
+
+def _refinement(segs: np.ndarray, max_depth: int) -> _Refinement:
+    """The :class:`_Refinement` of ``segs``: the last one of this thread when it was of the
+    same intervals (bit for bit), else a new one (which then becomes the last, unless the
+    ids of ``max_depth`` halvings would not fit in 62 bits: then it serves this call only,
+    which visits each depth once and never looks an id up)."""
+    last = getattr(_LAST_REFINEMENT, "tree", None)
+    if last is not None and last.key[0] == segs.shape and last.key[1] == segs.tobytes():
+        return last
+    tree = _Refinement(np.ascontiguousarray(segs))
+    if segs.shape[0] * 2.0 ** max(int(max_depth), 0) < 2.0**62:
+        _LAST_REFINEMENT.tree = tree
+    return tree
 
 
 def max_curvature(bezier_points: np.ndarray, degree: int) -> float:
@@ -454,15 +536,22 @@ def _check_union(pts, interval, corridor: Corridor, slots: np.ndarray, union_tol
     return union
 
 
-def _check_clearance(pts, grid, tol: float, safety_offset):
-    """3. ``(clearance of each sample, its minimum, the required clearance or nan)``."""
-    clear = np.asarray(grid.clearance(pts), dtype=float)
-    min_clear = float(clear.min())
+def _check_clearance(pts, grid, tol: float, safety_offset, per_sample: bool = True):
+    """3. ``(clearance of each sample, its minimum, the required clearance or nan)``; without
+    ``per_sample`` the clearances are empty and the minimum comes from ``grid.min_clearance``
+    when the grid has it (the same value)."""
+    least = None if per_sample else getattr(grid, "min_clearance", None)
+    if least is None:
+        clear = np.asarray(grid.clearance(pts), dtype=float)
+        min_clear, i = float(clear.min()), int(np.argmin(clear))
+    else:
+        clear = np.zeros(0)
+        min_clear, i = least(pts)
+        min_clear = float(min_clear)
     required = math.nan
     if safety_offset is not None and math.isfinite(float(safety_offset)):
         required = float(safety_offset) - tol
         if min_clear < required - 1e-9:
-            i = int(np.argmin(clear))
             raise CertificateError(
                 "curve sample %s has clearance %.4f m < safety offset %.4f m - tolerance "
                 "%.4f m" % (pts[i], min_clear, float(safety_offset), tol)

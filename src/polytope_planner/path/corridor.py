@@ -57,7 +57,6 @@ from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 import numpy as np
 
 from ..errors import InvalidParameterError
-from ..maps.polytope_map import halfspaces_from_vertices
 from ..maps.reuse import reuse_of
 
 __all__ = [
@@ -302,9 +301,14 @@ def convex_hull(points, tol: float = GEOM_TOL) -> np.ndarray:
     differ by round-off sort out of order along the line, and the real end point would be
     popped as "collinear".)
     """
+    return np.array(_hull(points, tol), dtype=float).reshape(-1, 2)
+
+
+def _hull(points, tol: float = GEOM_TOL) -> List[Tuple[float, float]]:
+    """:func:`convex_hull` as a list of ``(x, y)`` tuples."""
     P = sorted(set(map(tuple, np.asarray(points, dtype=float).reshape(-1, 2).tolist())))
     if len(P) <= 2:
-        return np.array(P, dtype=float).reshape(-1, 2)
+        return P
 
     def cross(o, a, b):
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
@@ -330,15 +334,25 @@ def convex_hull(points, tol: float = GEOM_TOL) -> np.ndarray:
                 del H[i]
                 changed = True
                 break
-    return np.array(H, dtype=float)
+    return H
 
 
 def _polygon_set(vertices: np.ndarray) -> ConvexSet:
-    V = convex_hull(vertices)
-    if V.shape[0] < 3:
-        raise InvalidParameterError("degenerate polygon with %d distinct vertices" % V.shape[0])
-    A, b = halfspaces_from_vertices(V)
-    return ConvexSet(A=A, b=b, vertices=V)
+    """The set of the convex hull of ``vertices``; its rows are those of
+    :func:`~polytope_planner.maps.polytope_map.halfspaces_from_vertices`, computed on the
+    hull's few vertices in Python floats (the same operations, in the same order: the
+    same values; numpy's per-call overhead was most of a transition zone's first build)."""
+    H = _hull(vertices)
+    if len(H) < 3:
+        raise InvalidParameterError("degenerate polygon with %d distinct vertices" % len(H))
+    rows = []
+    for (x0, y0), (x1, y1) in zip(H, H[1:] + H[:1]):
+        nx, ny = y1 - y0, -(x1 - x0)  # outward for ccw
+        norm = math.sqrt(nx * nx + ny * ny)
+        ax, ay = nx / norm, ny / norm
+        rows.append((ax, ay, ax * x0 + ay * y0))
+    R = np.array(rows, dtype=float)
+    return ConvexSet(A=R[:, :2].copy(), b=R[:, 2].copy(), vertices=np.array(H, dtype=float))
 
 
 def _segment_set(a: np.ndarray, b: np.ndarray) -> ConvexSet:
@@ -361,9 +375,10 @@ def _polytope_set(poly) -> ConvexSet:
 def _local_tol(V: np.ndarray) -> float:
     """Geometric tolerance (m) for a polygon: relative to its size, with a floor for the
     round-off of its absolute coordinates (maps far from their origin)."""
-    V = np.asarray(V, dtype=float)
-    extent = float(np.ptp(V, axis=0).max()) if V.size else 1.0
-    return GEOM_TOL * max(1.0, extent) + 1e-14 * max(1.0, float(np.abs(V).max()))
+    V = np.asarray(V, dtype=float).reshape(-1, 2)
+    # the extent (ptp) and the largest |coordinate| from the corners of the bounding box
+    (x0, y0), (x1, y1) = V.min(axis=0).tolist(), V.max(axis=0).tolist()
+    return GEOM_TOL * max(1.0, x1 - x0, y1 - y0) + 1e-14 * max(1.0, -x0, -y0, x1, y1)
 
 
 def _portal_rows(S: ConvexSet, a: np.ndarray, b: np.ndarray, edge: Optional[int]) -> np.ndarray:

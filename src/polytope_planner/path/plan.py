@@ -843,6 +843,7 @@ class _Run:
             Pb, problem.degree, self.corridor, problem.slots, problem.start, problem.goal,
             grid=self.grid, safety_offset=self.safety_offset, start_heading=hs,
             goal_heading=hg, max_curvature=claim, clearance_tol=self.clearance_tol,
+            sample_clearances=False,
         )  # fmt: skip
         if problem.degree == 1:  # the corners between the straight intervals
             from .certificate import max_curvature
