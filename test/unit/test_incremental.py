@@ -282,6 +282,19 @@ def check_contract(old, up, grid):
         assert (q.edge_i, q.edge_j) == edges
     if up.arrays is not None:
         assert up.arrays.is_for(new, grid)
+    # the fresh entries: every other entry of the new lists is the old list's object there
+    for fresh, olds, news in (
+        (up.fresh_polytopes, old.polytopes, new.polytopes),
+        (up.fresh_portals, old.portals, new.portals),
+    ):
+        if fresh is None:
+            assert up.full_rebuild
+            continue
+        fresh = set(np.asarray(fresh).tolist())
+        assert fresh <= set(range(len(news)))
+        for k, item in enumerate(news):
+            if k not in fresh:
+                assert k < len(olds) and item is olds[k]
     assert new.stats["n_polytopes"] == n_new and new.stats["n_portals"] == len(new.portals)
     covered = sum(p.area for p in new.polytopes)
     assert new.stats["covered_area"] == pytest.approx(covered, rel=1e-9, abs=1e-12)

@@ -384,9 +384,8 @@ def test_row_gather_copies_each_polytopes_rows(monkeypatch, max_runs):
     got = gather.take(stacked[0], stacked[1])
     np.testing.assert_array_equal(got, expect)
     np.testing.assert_array_equal(gather.offsets, np.concatenate([[0], np.cumsum(counts)]))
-    column = tuple(stacked[0][:, 0].tolist())
-    new_column = gather.take(stacked[0][:, 0], stacked[1][:, 0])
-    assert gather.take_tuple(column, new_column) == tuple(expect[:, 0].tolist())
+    column = gather.take(stacked[0][:, 0], stacked[1][:, 0])
+    np.testing.assert_array_equal(column, expect[:, 0])
 
 
 @pytest.mark.parametrize("renumber", [False, True])
@@ -425,6 +424,9 @@ def test_updated_meshes_keep_vertex_ids_until_renumbered(monkeypatch, renumber):
                     assert old_mesh.polygon(k).vertex_ids == mesh.polygon(k).vertex_ids
                     same += 1
             assert same > 0.5 * mesh.n
+            # and their per-polytope tuples are the old mesh's (copied references, not remade)
+            shared_views = sum(a is b for a, b in zip(old_mesh.polys, mesh.polys))
+            assert shared_views > 0.5 * mesh.n
         check_equivalent(new, up.polytope_map, seed=step, n_points=60, n_pairs=6)
         index, g, arrays = new, new_grid, up.arrays
 
@@ -524,3 +526,21 @@ def test_kept_portals_are_checked_and_only_a_hint():
     for hint in (np.full(len(pm.portals), -1, dtype=np.int64), rolled):
         check_equivalent(index.updated(dataclasses.replace(up, kept_portals=hint)), up.polytope_map)
     check_equivalent(index.updated(up), up.polytope_map)
+
+
+def test_patched_ids_read_only_the_fresh_entries():
+    from polytope_planner.maps.reuse import object_ids, patched_ids
+
+    old = [object() for _ in range(6)]
+    new = list(old[:5]) + [object(), object()]
+    new[2] = object()
+    old_ids = object_ids(old)
+    fresh = np.array([2, 5, 6])
+    assert patched_ids(new, old_ids, fresh).tolist() == [id(x) for x in new]
+    # an appended entry not named: every entry is read
+    assert patched_ids(new, old_ids, np.array([2, 5])).tolist() == [id(x) for x in new]
+    # without old ids or a hint: read
+    assert patched_ids(new, None, fresh).tolist() == [id(x) for x in new]
+    assert patched_ids(new, old_ids, None).tolist() == [id(x) for x in new]
+    # the hint is trusted: an entry it does not name keeps the old id
+    assert patched_ids(new, old_ids, np.array([5, 6]))[2] == id(old[2])

@@ -160,6 +160,10 @@ class MapUpdate:
         Wall time of each step, milliseconds (``total`` included).
     arrays : MapArrays or None
         The flat arrays of the new map, for the next update (None after a full build).
+    fresh_polytopes, fresh_portals : int arrays or None
+        The new indices whose polytope (portal) may be another object than the old map's at
+        the same index: the new lists are copies of the old ones written at these indices
+        only (see :mod:`polytope_planner.maps.reuse`); None after a full build.
     """
 
     polytope_map: PolytopeMap
@@ -171,6 +175,8 @@ class MapUpdate:
     kept_portals: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     timings_ms: Dict[str, float] = field(default_factory=dict)
     arrays: Optional["MapArrays"] = field(default=None, repr=False)
+    fresh_polytopes: Optional[np.ndarray] = field(default=None, repr=False)
+    fresh_portals: Optional[np.ndarray] = field(default=None, repr=False)
 
     @property
     def n_rebuilt(self) -> int:
@@ -405,6 +411,8 @@ def _unchanged(pmap, grid, arrays, t0, window=None) -> MapUpdate:
         kept_portals=np.arange(len(pmap.portals), dtype=np.int64),
         timings_ms=dict(new.timings_ms),
         arrays=arrays,
+        fresh_polytopes=np.zeros(0, dtype=np.int64),
+        fresh_portals=np.zeros(0, dtype=np.int64),
     )
 
 
@@ -757,7 +765,8 @@ def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> 
         for a, q in zip(new_at.tolist(), (q for q, v in zip(new_polys, alive_new) if v)):
             out[a] = q
     changed = np.sort(new_at)
-    ports, kept_portals, pi, pj = _new_portals(
+    fresh_polys = np.unique(np.concatenate([moved_to, kept_at[relabel], new_at]).astype(np.int64))
+    ports, kept_portals, pi, pj, fresh_ports = _new_portals(
         pmap, arr, part, seg, seam, both_kept, prov, final, n_keep, new_world
     )
     timings["output"] = _ms(t)
@@ -833,6 +842,8 @@ def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> 
         kept_portals=kept_portals,
         timings_ms=timings,
         arrays=new_arrays,
+        fresh_polytopes=fresh_polys,
+        fresh_portals=fresh_ports,
     )
 
 
@@ -960,7 +971,8 @@ def _new_portals(pmap, arr, part, seg, seam, both_kept, prov, final, n_keep, new
     """The portals of the new map, with stable indices (:func:`_slots`): the kept ones (both
     polytopes kept) at their old index, the same objects where their polytopes' indices
     hold; the new ones, sorted by ``(i, j)``, in the freed slots; with the old -> new
-    portal index map and the new ``i``, ``j`` arrays."""
+    portal index map, the new ``i``, ``j`` arrays and the indices written (moved, reindexed
+    or new portals: ``fresh_portals``)."""
     old = pmap.portals
     fi, fj = final[prov[arr.pi[both_kept]]], final[prov[arr.pj[both_kept]]]
     live = fi >= 0
@@ -1010,7 +1022,8 @@ def _new_portals(pmap, arr, part, seg, seam, both_kept, prov, final, n_keep, new
         ports[d] = Portal(a, b, pa, pb, ea, eb)
     kept_portals = np.full(len(old), -1, dtype=np.int64)
     kept_portals[src] = kept_at
-    return ports, kept_portals, pi, pj
+    fresh = np.unique(np.concatenate([moved_to, kept_at[moved], new_at]).astype(np.int64))
+    return ports, kept_portals, pi, pj, fresh
 
 
 def _coord_rows(coords: np.ndarray, pts: np.ndarray) -> np.ndarray:

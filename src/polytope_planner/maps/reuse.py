@@ -23,6 +23,14 @@ and, optionally,
     correctness. :func:`~polytope_planner.maps.incremental.update_polytope_map` keeps indices
     stable (a kept polytope or portal keeps its index, the new ones fill the freed slots),
     which lets the indexes copy nearly everything as array slices.
+``fresh_polytopes``, ``fresh_portals``
+    int arrays of the *new* indices whose list entry may be another object than the old
+    list's entry at the same index (every index past the old list's end among them). With
+    them, the object ids of the new lists (:func:`object_ids`, which the checks compare) are
+    the old ones copied, with the ids of these entries only read: the update vouches for the
+    other entries being the old objects (as
+    :func:`~polytope_planner.maps.incremental.update_polytope_map`, which writes only those
+    entries into a copy of the old lists, does). Without them every entry is read.
 
 :func:`reuse_of` checks such an object against the old map and returns a :class:`Reuse`,
 which the per-map indexes (:meth:`polytope_planner.planner.MapIndex.updated` and the parts
@@ -45,7 +53,7 @@ import numpy as np
 from ..errors import InvalidParameterError
 from .polytope_map import PolytopeMap
 
-__all__ = ["Reuse", "object_ids", "reuse_of"]
+__all__ = ["Reuse", "object_ids", "patched_ids", "reuse_of"]
 
 
 class Reuse(NamedTuple):
@@ -64,6 +72,8 @@ class Reuse(NamedTuple):
     #: sorted new indices of the kept polytopes that are new objects (relabelled to another
     #: region, same vertex array); None: not known
     relabelled: Optional[np.ndarray] = None
+    #: the update's ``fresh_portals`` (see the module), checked; None: not given
+    fresh_portals: Optional[np.ndarray] = None
 
 
 def object_ids(items) -> np.ndarray:
@@ -71,6 +81,34 @@ def object_ids(items) -> np.ndarray:
     two entries are the same object exactly when their ids are equal, so identity over
     whole lists is an array comparison."""
     return np.fromiter(map(id, items), dtype=np.int64, count=len(items))
+
+
+def patched_ids(items, old_ids: Optional[np.ndarray], fresh) -> np.ndarray:
+    """:func:`object_ids` of the list ``items``, made from a list whose object ids are
+    ``old_ids`` by writing new objects at the indices ``fresh`` only (the update's
+    ``fresh_polytopes`` or ``fresh_portals``, see the module): ``old_ids`` copied, the ids of
+    the ``fresh`` entries read. Every entry is read when ``old_ids`` or ``fresh`` is None, or
+    ``fresh`` misses an index past the end of ``old_ids``."""
+    n = len(items)
+    if old_ids is None or fresh is None:
+        return object_ids(items)
+    m = min(n, len(old_ids))
+    fresh = fresh[(fresh >= 0) & (fresh < n)]
+    if n > m and np.count_nonzero(fresh >= m) < n - m:  # not every appended entry
+        return object_ids(items)
+    ids = np.empty(n, dtype=np.int64)
+    ids[:m] = old_ids[:m]
+    got = [items[k] for k in fresh.tolist()]
+    ids[fresh] = np.fromiter(map(id, got), dtype=np.int64, count=len(got))
+    return ids
+
+
+def _fresh(update, name: str) -> Optional[np.ndarray]:
+    """The update's ``fresh_polytopes`` or ``fresh_portals`` as an int array, or None."""
+    value = getattr(update, name, None)
+    if value is None:
+        return None
+    return _int_vector(value, name)
 
 
 def _int_vector(value, name: str) -> np.ndarray:
@@ -145,9 +183,9 @@ def reuse_of(old: PolytopeMap, update, old_ids: Optional[np.ndarray] = None) -> 
     new_polys, old_polys = pmap.polytopes, old.polytopes
     # identity first, on the objects' ids (both lists hold them alive: distinct ids), in
     # whole-array operations; the others one by one
-    poly_ids = object_ids(new_polys)
     if old_ids is None or len(old_ids) != n_old:
         old_ids = object_ids(old_polys)
+    poly_ids = patched_ids(new_polys, old_ids, _fresh(update, "fresh_polytopes"))
     same = poly_ids[kept[old_idx]] == old_ids[old_idx]
     relabelled = np.sort(kept[old_idx[~same]])
     for k in np.flatnonzero(~same).tolist():
@@ -179,4 +217,7 @@ def reuse_of(old: PolytopeMap, update, old_ids: Optional[np.ndarray] = None) -> 
     source[kept[old_idx]] = old_idx
     for a in (kept, changed, source, poly_ids, relabelled):
         a.flags.writeable = False
-    return Reuse(old, pmap, kept, changed, source, kept_portals, poly_ids, relabelled)
+    fresh_portals = _fresh(update, "fresh_portals")
+    return Reuse(
+        old, pmap, kept, changed, source, kept_portals, poly_ids, relabelled, fresh_portals
+    )

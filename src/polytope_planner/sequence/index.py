@@ -110,7 +110,11 @@ class SequenceIndex:
         portal_ids = None
         if reuse.kept_portals is not None:
             portals, source, portal_ids = self._mesh.portal_arrays.updated_ids(
-                self._pmap.portals, reuse.pmap.portals, reuse.kept_portals, self._ids[1]
+                self._pmap.portals,
+                reuse.pmap.portals,
+                reuse.kept_portals,
+                self._ids[1],
+                getattr(reuse, "fresh_portals", None),
             )
         else:
             portals, source = PortalArrays.of(reuse.pmap.portals), None

@@ -203,10 +203,21 @@ class PointLocator:
         # a polytope's boundary edges are its own: copied with its rows
         fresh_d, fresh_l2 = _edges(fresh.vertices, fresh.offsets)
         edges = (take(self.edge_d, fresh_d), take(self.edge_l2, fresh_l2))
-        one = np.ones(len(source), dtype=np.int64)
-        per = RowGather(source, np.arange(self.n + 1), np.arange(len(reuse.changed) + 1), one)
         old_poly = (self.xmin, self.ymin, self.xmax, self.ymax, self.centre)
-        per_poly = tuple(per.take(o, f) for o, f in zip(old_poly, fresh_poly))
+        # one row per polytope: with stable indices nearly all at home, copied as one slice
+        n_new = len(source)
+        away = np.flatnonzero(source != np.arange(n_new, dtype=np.int64))
+        from_old, from_fresh = away[source[away] >= 0], away[source[away] < 0]
+        old_src, fresh_src = source[from_old], -1 - source[from_fresh]
+        home = min(n_new, self.n)
+        per_poly = []
+        for o, f in zip(old_poly, fresh_poly):
+            out = np.empty((n_new,) + o.shape[1:], dtype=o.dtype)
+            out[:home] = o[:home]  # the rows not at home are overwritten below
+            out[from_old] = o[old_src]
+            out[from_fresh] = f[fresh_src]
+            per_poly.append(out)
+        per_poly = tuple(per_poly)
         # an update may relabel kept polytopes (a region split or joined): those, known to
         # the check (reuse.relabelled, new objects), and the changed ones are read from the
         # new map, the others are the old objects with their old region

@@ -11,21 +11,26 @@ The mesh is computed with whole-array operations over all edges, portal sides an
 from the stacked vertices of the polytopes and the portals as arrays (:class:`PortalArrays`):
 first what each polytope determines alone (:func:`sub_edges`: its edges cut at its portals'
 end points, its interior angles), then what links them (twins, shared vertices, corners).
-Only the flat tuples the search reads are Python objects. After a map update
+Only the per-polytope tuples the search reads are Python objects. After a map update
 (:meth:`NavigationMesh.updated`) the first part is copied for the kept polytopes whose
-portals did not change and computed for the others only.
+portals did not change and computed for the others only, and the per-polytope tuples of the
+polytopes next to no change are the old mesh's (the new mesh's tuple of them is a copy of the
+old one's references, patched where something changed).
 """
 
+import gc
 import math
 import operator
+from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import cached_property
 from itertools import chain
 from typing import NamedTuple, Tuple
 
 import numpy as np
 
 from ..maps.polytope_map import PolytopeMap
-from ..maps.reuse import object_ids
+from ..maps.reuse import object_ids, patched_ids
 
 __all__ = [
     "MeshLinks",
@@ -93,15 +98,17 @@ class PortalArrays(NamedTuple):
         arrays, source, _ = self.updated_ids(old_portals, new_portals, kept_portals)
         return arrays, source
 
-    def updated_ids(self, old_portals, new_portals, kept_portals=None, old_ids=None):
+    def updated_ids(self, old_portals, new_portals, kept_portals=None, old_ids=None, fresh=None):
         """:meth:`updated`, and the :func:`~polytope_planner.maps.reuse.object_ids` of
         ``new_portals``: ``(arrays, source, ids)``. ``old_ids``, those of ``old_portals``
         when the caller has them (the ``ids`` of the update that made them, while the list
-        holds its portals), saves reading them again."""
+        holds its portals), saves reading them again; with ``fresh`` too (the update's
+        ``fresh_portals``, :mod:`polytope_planner.maps.reuse`) only the new list's entries
+        at those indices are read (:func:`~polytope_planner.maps.reuse.patched_ids`)."""
         m, m_old = len(new_portals), len(old_portals)
-        new_ids = object_ids(new_portals)
         if old_ids is None or len(old_ids) != m_old:
             old_ids = object_ids(old_portals)
+        new_ids = patched_ids(new_portals, old_ids, fresh)
         cand = np.full(m, -1, dtype=np.int64)
         if kept_portals is not None:
             live = np.flatnonzero(kept_portals >= 0)
@@ -172,9 +179,9 @@ class NavigationMesh:
     """Sub-edges, shared vertices, corners and portal adjacency of a polytope map
     (:meth:`build`).
 
-    The sub-edges of all polytopes are stored flat: those of polytope ``k`` are the entries
-    ``first[k]:first[k + 1]`` of the tuples below, in counter-clockwise order (sub-edge ``s``
-    of ``k`` runs from its point ``s`` to point ``s + 1``, cyclically):
+    The sub-edges of polytope ``k`` are ``polys[k]`` (a :class:`PolygonView`, also
+    :meth:`polygon`), tuples in counter-clockwise order (sub-edge ``s`` of ``k`` runs from
+    its point ``s`` to point ``s + 1``, cyclically):
 
     - ``xs``, ``ys``: the coordinates of the sub-edges' first points (m);
     - ``vertex_ids``: the shared vertex id of those points (``corner[id]`` tells whether a
@@ -187,30 +194,27 @@ class NavigationMesh:
       neighbour's first one), -1 for a wall;
 
     and per polytope ``exits[k]``, the number of its sub-edges that lead to a neighbour.
+    The same values of all polytopes one after the other are the flat tuples ``xs``, ``ys``,
+    ``vertex_ids``, ``neighbours``, ``portal_ids`` and ``twins`` (polytope ``k``'s entries
+    are ``first[k]:first[k + 1]``), made on first use: per-polytope tuples let an update
+    replace only the changed polytopes' entries.
 
-    For the midpoint rule: ``portal_midpoints`` (P, 2) and, flat in the same way with the
-    offsets ``poly_portal_first``, the portals ``poly_portal_ids`` of each polytope in map
-    order with the neighbour ``poly_portal_nbrs`` across each.
+    For the midpoint rule: ``portal_midpoints`` (P, 2) and per polytope ``portal_lists[k]``
+    (:meth:`poly_portals`), its ``(portal, neighbour)`` pairs in map order; flat, made on
+    first use: ``poly_portal_ids``, ``poly_portal_nbrs`` with the offsets
+    ``poly_portal_first``.
 
     Frozen, made of tuples and read-only arrays, so one mesh may serve several threads.
     :meth:`updated` makes the mesh of an updated map from this one.
     """
 
     n: int
-    first: Tuple[int, ...]
-    xs: Tuple[float, ...]
-    ys: Tuple[float, ...]
-    vertex_ids: Tuple[int, ...]
-    neighbours: Tuple[int, ...]
-    portal_ids: Tuple[int, ...]
-    twins: Tuple[int, ...]
+    polys: Tuple[PolygonView, ...]  #: per polytope its sub-edges (:meth:`polygon`)
     exits: Tuple[int, ...]
     corner: Tuple[bool, ...]
     n_vertices: int
     portal_midpoints: np.ndarray
-    poly_portal_first: Tuple[int, ...]
-    poly_portal_ids: Tuple[int, ...]
-    poly_portal_nbrs: Tuple[int, ...]
+    portal_lists: Tuple[Tuple[Tuple[int, int], ...], ...]  #: per polytope :meth:`poly_portals`
 
     arrays: SubEdges  #: the per-polytope part as arrays (read-only), which updates copy
     portal_arrays: PortalArrays  #: the map's portals as arrays (read-only)
@@ -256,10 +260,9 @@ class NavigationMesh:
         points) keeps its sub-edges, copied from this mesh; the others (the changed
         polytopes and the kept ones next to a change) are cut again. Twins, walls, exits and
         the per-polytope portal lists are then linked for the polytopes whose values may
-        have changed (the others keep this mesh's: :func:`_unchanged_runs`), or over the
-        whole new map when the unchanged runs would be too many, shared vertices and corners
-        over the whole new map, as :meth:`build` does, so the result equals the mesh built
-        from scratch. This mesh is not modified.
+        have changed (:func:`_suspect`; the others keep this mesh's per-polytope tuples),
+        shared vertices and corners over the whole new map's arrays, as :meth:`build` does,
+        so the result equals the mesh built from scratch. This mesh is not modified.
         """
         n = len(locator.offsets) - 1
         if portal_source is not None:
@@ -275,10 +278,10 @@ class NavigationMesh:
         verts = locator.edge_a[np.repeat(locator.offsets[redo], counts) + pos]
         local = np.full(n, -1, dtype=np.int64)
         local[redo] = np.arange(len(redo), dtype=np.int64)
-        poly, edge, _, _ = _sides(portals)
+        sides = _sides(portals)
+        poly, edge = sides[0], sides[1]
         mine = np.flatnonzero(dirty[poly]) if len(poly) else np.zeros(0, dtype=np.int64)
-        pa = np.repeat(portals.a, 2, axis=0)[mine]
-        pb = np.repeat(portals.b, 2, axis=0)[mine]
+        pa, pb = portals.a[mine >> 1], portals.b[mine >> 1]  # side 2 p + s is portal p's
         fresh = sub_edges(verts, local_off, local[poly[mine]], edge[mine], mine, pa, pb)
         # -- every polytope's sub-edges: copied (kept, same portals) or cut again
         old = self.arrays
@@ -301,42 +304,35 @@ class NavigationMesh:
             rows(old_side, fresh.side),
             rows(old.angle, fresh.angle),
         )
-        xs = gather.take_tuple(self.xs, arrays.x)
-        ys = gather.take_tuple(self.ys, arrays.y)
         # per new sub-edge, the old one it was copied from (-1: cut again)
         cp = np.flatnonzero((source >= 0) & (sub_counts > 0))
         c = sub_counts[cp]
         pos = np.arange(int(c.sum()), dtype=np.int64) - np.repeat(np.cumsum(c) - c, c)
         src_rows = np.full(len(arrays.x), -1, dtype=np.int64)
         src_rows[np.repeat(arrays.first[cp], c) + pos] = np.repeat(old.first[source[cp]], c) + pos
-        pieces = suspect = None
+        suspect = None
         if portal_source is not None:
-            pieces, suspect = _unchanged_runs(
-                reuse, dirty, portals, portal_source, sub_counts, src_rows
-            )
-        return self._assemble(arrays, portals, xs, ys, prev=(self, src_rows, pieces, suspect))
+            suspect = _suspect(reuse, dirty, portals, portal_source)
+        return self._assemble(arrays, portals, prev=(self, src_rows, suspect), sides=sides)
 
     @classmethod
     def _assemble(
-        cls, arr: SubEdges, portals: PortalArrays, xs=None, ys=None, prev=None
+        cls, arr: SubEdges, portals: PortalArrays, prev=None, sides=None
     ) -> "NavigationMesh":
         """The mesh from its per-polytope part: twins, walls, exits, shared vertices,
-        corners and the midpoint rule's portal lists, as tuples (``xs`` and ``ys``, those of
-        ``arr.x`` and ``arr.y``, when the caller has them).
+        corners and the midpoint rule's portal lists.
 
-        ``prev``, ``(old mesh, src_rows, pieces, suspect)`` with per sub-edge the old one it
-        was copied from (-1: none), keeps the old mesh's vertex ids
+        ``prev``, ``(old mesh, src_rows, suspect)`` with per sub-edge the old one it was
+        copied from (-1: none), keeps the old mesh's vertex ids
         (:func:`_stable_vertex_ids`: no renumbering of the whole map's vertices after a small
-        change); ``pieces`` (:func:`_unchanged_runs`, or None), the runs of sub-edges whose
-        linked values cannot have changed, which are sliced from the old tuples: then the
-        links are computed for the ``suspect`` polytopes' sub-edges only
-        (:func:`_link_suspect`), the only ones read."""
+        change); ``suspect`` (:func:`_suspect`, or None), the polytopes whose linked values
+        may have changed: the links are then computed for their sub-edges only
+        (:func:`_link_suspect`), and the other polytopes keep the old mesh's per-polytope
+        tuples (a copy of the list of references, patched at the suspect polytopes), as do
+        the exits and corners that did not change. ``sides``: :func:`_sides` of ``portals``
+        if the caller has them."""
         n = len(arr.first) - 1
-        sides = _sides(portals)
-        if prev is not None and prev[2] is not None:
-            neighbour, portal, twin, exits = _link_suspect(arr, sides, prev[3], prev[0].links.exits)
-        else:
-            neighbour, portal, twin, exits = _link(arr, portals, n, sides)
+        sides = _sides(portals) if sides is None else sides
         if prev is None:
             vertex_id, n_vertices = _vertex_ids(arr.x, arr.y)
             keys = np.empty(n_vertices, dtype=np.complex128)
@@ -345,67 +341,103 @@ class NavigationMesh:
         else:
             vertex_id, keys, key_ids, renumbered = _stable_vertex_ids(arr, prev[0].links, prev[1])
             n_vertices = len(keys)
+        # renumbered vertex ids hold in no old polytope's tuples: every polytope is made anew
+        suspect = prev[2] if prev is not None and not renumbered else None
+        if suspect is not None:
+            neighbour, portal, twin, exits = _link_suspect(arr, sides, suspect, prev[0].links.exits)
+        else:
+            neighbour, portal, twin, exits = _link(arr, portals, n, sides)
         angle_sum = np.bincount(vertex_id, weights=arr.angle, minlength=n_vertices)
         corner = angle_sum < 2.0 * math.pi - _FULL_TURN_EPS
-        values = (neighbour, portal, twin, vertex_id)
-        if prev is None or prev[2] is None:
-            tuples = [tuple(a.tolist()) for a in values + (corner,)]
+        columns = (arr.x, arr.y, vertex_id, neighbour, portal, twin)
+        side_poly, _, side_nbr, side_pid = sides
+        if suspect is None:
+            everyone = np.arange(n, dtype=np.int64)
+            with _gc_paused():
+                polys = tuple(_views(arr.first, columns, everyone))
+                lists = tuple(_portal_lists(side_poly, side_nbr, side_pid, everyone, n))
+            exits_t = tuple(exits.tolist())
+            corner_t = tuple(corner.tolist())
         else:
-            old, _, pieces, _ = prev
-            olds = (old.neighbours, old.portal_ids, old.twins, old.vertex_ids)
-            tuples = [_from_pieces(t, a, pieces) for t, a in zip(olds, values)]
-            if renumbered:  # the ids were numbered afresh: the old tuple's do not hold
-                tuples[3] = tuple(vertex_id.tolist())
-            tuples.append(_changed_values(old.corner, old.links.corner, corner))
-        pp = None
-        if prev is not None and prev[2] is not None:
-            pp = _poly_portals_suspect(sides, n, prev[0], prev[3])
-        if pp is None:
-            side_poly, _, side_nbr, side_pid = sides
-            order = stable_order(side_poly, n)
-            pp_first = np.searchsorted(side_poly[order], np.arange(n + 1), side="left")
-            pp = (pp_first, tuple(side_pid[order].tolist()), tuple(side_nbr[order].tolist()))
-        links = MeshLinks(vertex_id, keys, key_ids, corner, exits, pp[0])
+            old = prev[0]
+            redo = np.flatnonzero(suspect)
+            polys = _patched_list(old.polys, n, redo, _views(arr.first, columns, redo))
+            exits_t = _patched(old.exits, old.links.exits, exits)
+            corner_t = _patched(old.corner, old.links.corner, corner)
+            fresh = _portal_lists(side_poly, side_nbr, side_pid, redo, n)
+            lists = _patched_list(old.portal_lists, n, redo, fresh)
+        counts = np.bincount(side_poly, minlength=n) if len(side_poly) else np.zeros(n, np.int64)
+        pp_first = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(counts, out=pp_first[1:])
+        links = MeshLinks(vertex_id, keys, key_ids, corner, exits, pp_first)
         mid = 0.5 * (portals.a + portals.b)
         for a in tuple(arr) + tuple(portals) + tuple(links) + (mid,):
             a.flags.writeable = False
         return cls(
             n=n,
-            first=tuple(arr.first.tolist()),
-            xs=tuple(arr.x.tolist()) if xs is None else xs,
-            ys=tuple(arr.y.tolist()) if ys is None else ys,
-            vertex_ids=tuples[3],
-            neighbours=tuples[0],
-            portal_ids=tuples[1],
-            twins=tuples[2],
-            exits=tuple(exits.tolist()),
-            corner=tuples[4],
+            polys=polys,
+            exits=exits_t,
+            corner=corner_t,
             n_vertices=n_vertices,
             portal_midpoints=mid,
-            poly_portal_first=tuple(pp[0].tolist()),
-            poly_portal_ids=pp[1],
-            poly_portal_nbrs=pp[2],
+            portal_lists=lists,
             arrays=arr,
             portal_arrays=portals,
             links=links,
         )
 
+    # -- the flat tuples (global sub-edge order), made on first use from the per-polytope ones
+    @cached_property
+    def first(self) -> Tuple[int, ...]:
+        """``first[k]:first[k + 1]``: the entries of polytope ``k`` in the flat tuples."""
+        return tuple(self.arrays.first.tolist())
+
+    def _flat(self, field: int) -> tuple:
+        return tuple(chain.from_iterable(view[field] for view in self.polys))
+
+    @cached_property
+    def xs(self) -> Tuple[float, ...]:
+        return self._flat(0)
+
+    @cached_property
+    def ys(self) -> Tuple[float, ...]:
+        return self._flat(1)
+
+    @cached_property
+    def vertex_ids(self) -> Tuple[int, ...]:
+        return self._flat(2)
+
+    @cached_property
+    def neighbours(self) -> Tuple[int, ...]:
+        return self._flat(3)
+
+    @cached_property
+    def portal_ids(self) -> Tuple[int, ...]:
+        return self._flat(4)
+
+    @cached_property
+    def twins(self) -> Tuple[int, ...]:
+        return self._flat(5)
+
+    @cached_property
+    def poly_portal_first(self) -> Tuple[int, ...]:
+        return tuple(self.links.portal_first.tolist())
+
+    @cached_property
+    def poly_portal_ids(self) -> Tuple[int, ...]:
+        return tuple(pid for pairs in self.portal_lists for pid, _ in pairs)
+
+    @cached_property
+    def poly_portal_nbrs(self) -> Tuple[int, ...]:
+        return tuple(nb for pairs in self.portal_lists for _, nb in pairs)
+
     def polygon(self, k: int) -> PolygonView:
         """The sub-edges of polytope ``k`` as per-polytope tuples (indices ``0..m-1``)."""
-        lo, hi = self.first[k], self.first[k + 1]
-        return PolygonView(
-            self.xs[lo:hi],
-            self.ys[lo:hi],
-            self.vertex_ids[lo:hi],
-            self.neighbours[lo:hi],
-            self.portal_ids[lo:hi],
-            self.twins[lo:hi],
-        )
+        return self.polys[k]
 
     def poly_portals(self, k: int) -> Tuple[Tuple[int, int], ...]:
         """The ``(portal index, neighbour)`` pairs of polytope ``k``, in map order."""
-        lo, hi = self.poly_portal_first[k], self.poly_portal_first[k + 1]
-        return tuple(zip(self.poly_portal_ids[lo:hi], self.poly_portal_nbrs[lo:hi]))
+        return self.portal_lists[k]
 
 
 # ----------------------------------------------------------------------------- arrays
@@ -414,7 +446,7 @@ class RowGather:
     takes the rows ``old_off[s]:old_off[s + 1]`` of an old stacked array for
     ``s = source[k] >= 0``, else those of polytope ``-1 - s`` of a fresh one (row offsets
     ``fresh_off``); ``counts[k]`` is its number of rows. Built once, applied to every stacked
-    array of the same polytopes (:meth:`take`, :meth:`take_tuple`).
+    array of the same polytopes (:meth:`take`).
 
     Polytopes that follow each other in both maps make one run of rows, copied as a slice;
     when the rows come in many short runs they are gathered by index instead.
@@ -458,27 +490,6 @@ class RowGather:
             elif len(dest):
                 out[dest] = rows[src]
         return out
-
-    def take_tuple(self, old: tuple, new: np.ndarray) -> tuple:
-        """``tuple(new.tolist())`` for ``new``, the result of :meth:`take` of an old array
-        whose values ``old`` holds as a tuple: the runs copied from the old array are sliced
-        from ``old``, which saves making new Python objects for them."""
-        runs = self._parts[0][0]
-        if runs is None or len(old) == 0:
-            return tuple(new.tolist())
-        pieces = [(d0, old[s0 : s0 + d1 - d0]) for d0, d1, s0 in runs]
-        fresh_runs, dest, _ = self._parts[1]
-        if fresh_runs is not None:
-            pieces += [(d0, tuple(new[d0:d1].tolist())) for d0, d1, _ in fresh_runs]
-        elif len(dest):
-            breaks = np.flatnonzero(np.diff(dest) != 1) + 1
-            for chunk in np.split(dest, breaks):
-                pieces.append((int(chunk[0]), tuple(new[chunk[0] : chunk[-1] + 1].tolist())))
-        pieces.sort(key=lambda piece: piece[0])
-        out: list = []
-        for _, piece in pieces:
-            out.extend(piece)
-        return tuple(out)
 
 
 def _sides(portals: PortalArrays):
@@ -625,7 +636,7 @@ def _link_suspect(arr: SubEdges, sides, suspect: np.ndarray, old_exits: np.ndarr
     """:func:`_link` where only the sub-edges of the ``suspect`` polytopes are needed: their
     ``(neighbour, portal, twin)`` (the other entries are -1) and every polytope's exits,
     those of the others being ``old_exits`` (an unsuspected polytope kept its index, its
-    sub-edges and its portals, :func:`_unchanged_runs`).
+    sub-edges and its portals, :func:`_suspect`).
 
     A suspect polytope's twins are sub-edges of its neighbours: the sub-edges read are those
     of the suspect polytopes and of the polytopes across their portal sides."""
@@ -667,42 +678,6 @@ def _link_suspect(arr: SubEdges, sides, suspect: np.ndarray, old_exits: np.ndarr
     if len(at):
         exits += np.bincount(side_poly[s_ok], minlength=n)
     return neighbour, portal, twin, exits
-
-
-def _poly_portals_suspect(sides, n: int, old: "NavigationMesh", suspect: np.ndarray):
-    """``(poly_portal_first, poly_portal_ids, poly_portal_nbrs)`` of an updated mesh whose
-    polytopes not ``suspect`` (:func:`_unchanged_runs`) have the old mesh's portal lists
-    (same index, same portals at the same indices, so the same list): those are sliced from
-    the old tuples, the suspect polytopes' lists made from ``sides``; None when the runs
-    would be too many."""
-    side_poly, _, side_nbr, side_pid = sides
-    counts = np.bincount(side_poly, minlength=n) if len(side_poly) else np.zeros(n, np.int64)
-    pp_first = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(counts, out=pp_first[1:])
-    brk = np.ones(n, dtype=bool)
-    brk[1:] = suspect[1:] != suspect[:-1]
-    starts = np.flatnonzero(brk)
-    if len(starts) > _MAX_PIECES:
-        return None
-    ends = np.append(starts[1:], n)
-    sel = np.flatnonzero(suspect[side_poly])  # sides of suspect polytopes, in side order
-    sel = sel[stable_order(side_poly[sel], n)]
-    new_ids, new_nbrs = side_pid[sel].tolist(), side_nbr[sel].tolist()
-    old_first, old_ids, old_nbrs = old.links.portal_first, old.poly_portal_ids, old.poly_portal_nbrs
-    ids: list = []
-    nbrs: list = []
-    pos = 0
-    for a, b, sus in zip(starts.tolist(), ends.tolist(), suspect[starts].tolist()):
-        if sus:
-            c = int(pp_first[b] - pp_first[a])
-            ids.extend(new_ids[pos : pos + c])
-            nbrs.extend(new_nbrs[pos : pos + c])
-            pos += c
-        else:  # unsuspected polytopes kept their index: a < b <= the old count
-            lo, hi = int(old_first[a]), int(old_first[b])
-            ids.extend(old_ids[lo:hi])
-            nbrs.extend(old_nbrs[lo:hi])
-    return pp_first, tuple(ids), tuple(nbrs)
 
 
 def _same_portals(reuse, old: PortalArrays, new: PortalArrays, source: np.ndarray, n: int):
@@ -902,22 +877,16 @@ def _stable_vertex_ids(arr: SubEdges, links: MeshLinks, src_rows: np.ndarray):
     return vertex_id, keys, np.arange(n_vertices, dtype=np.int64), True
 
 
-#: at most this many runs (and at most one per this many sub-edges) are sliced from the old
-#: tuples by :func:`_from_pieces`; more, and the tuples are made afresh
-_MAX_PIECES, _ROWS_PER_PIECE = 4096, 8
-
-
-def _unchanged_runs(reuse, dirty, portals: PortalArrays, portal_source, sub_counts, src_rows):
-    """``(pieces, suspect)``: the new sub-edges as runs ``(start, end, old start,
-    unchanged)`` (``unchanged`` runs hold sub-edges copied from consecutive old ones whose
-    neighbour, portal, twin and vertex id are the old ones, the others are taken from the new
-    values; None when there would be too many runs), and the (n,) bool mask of the suspect
-    polytopes (below), whose sub-edges are all in runs that are not ``unchanged``.
+def _suspect(reuse, dirty, portals: PortalArrays, portal_source) -> np.ndarray:
+    """(n,) bool, the *suspect* polytopes of an updated mesh: those whose sub-edges'
+    neighbours, portals, twins or vertex ids may differ from the old mesh's at the same
+    index.
 
     A copied polytope's sub-edges keep those values unless it moved (its index changed), or
     one of its portals moved or leads to a polytope that was cut again or moved (twins are
     indices among the neighbour's sub-edges); its vertex ids are kept
-    (:func:`_stable_vertex_ids`). Such polytopes, and those cut again, are *suspect*."""
+    (:func:`_stable_vertex_ids`). Such polytopes, and those cut again (``dirty``), are
+    suspect; the others kept their index (below the old count), sub-edges and portals."""
     n = len(dirty)
     moved = reuse.source != np.arange(n, dtype=np.int64)  # changed ones included (-1)
     suspect = dirty | moved
@@ -925,46 +894,72 @@ def _unchanged_runs(reuse, dirty, portals: PortalArrays, portal_source, sub_coun
     bad |= suspect[portals.i] | suspect[portals.j]
     suspect[portals.i[bad]] = True
     suspect[portals.j[bad]] = True
-    n_rows = len(src_rows)
-    if n_rows == 0:
-        return None, suspect
-    keep = (src_rows >= 0) & ~np.repeat(suspect, sub_counts)
-    brk = np.ones(n_rows, dtype=bool)
-    brk[1:] = (keep[1:] != keep[:-1]) | (keep[1:] & (src_rows[1:] != src_rows[:-1] + 1))
-    starts = np.flatnonzero(brk)
-    if len(starts) > min(_MAX_PIECES, n_rows // _ROWS_PER_PIECE + 1):
-        return None, suspect
-    ends = np.append(starts[1:], n_rows)
-    pieces = list(
-        zip(starts.tolist(), ends.tolist(), src_rows[starts].tolist(), keep[starts].tolist())
-    )
-    return pieces, suspect
+    return suspect
 
 
-def _from_pieces(old: tuple, values: np.ndarray, pieces) -> tuple:
-    """``tuple(values.tolist())``, the unchanged runs of ``pieces`` (:func:`_unchanged_runs`)
-    sliced from the tuple ``old``: no new Python objects for them."""
-    out: list = []
-    for a, b, s, unchanged in pieces:
-        out.extend(old[s : s + b - a] if unchanged else values[a:b].tolist())
+@contextmanager
+def _gc_paused():
+    """No automatic garbage collection inside: making the tuples of a whole map (tens of
+    thousands of small tuples of numbers, which hold no cycles) otherwise triggers
+    collections that traverse them again and again; the first collection after untracks
+    them for good."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+def _views(first: np.ndarray, columns, polys: np.ndarray) -> list:
+    """The :class:`PolygonView` of each polytope of ``polys``, whose sub-edges are the rows
+    ``first[k]:first[k + 1]`` of the stacked ``columns`` (x, y, vertex id, neighbour, portal,
+    twin)."""
+    lo = first[polys]
+    counts = first[polys + 1] - lo
+    c0 = np.cumsum(counts) - counts
+    rows = np.repeat(lo - c0, counts) + np.arange(int(counts.sum()), dtype=np.int64)
+    bounds = np.append(c0, int(counts.sum())).tolist()
+    cuts = list(map(slice, bounds[:-1], bounds[1:]))
+    per_column = [list(map(tuple, map(c[rows].tolist().__getitem__, cuts))) for c in columns]
+    return list(map(PolygonView._make, zip(*per_column)))
+
+
+def _portal_lists(side_poly, side_nbr, side_pid, polys: np.ndarray, n: int) -> list:
+    """Per polytope of ``polys`` (ascending, of ``n``), its ``(portal, neighbour)`` pairs in
+    map order (the sides with ``side_poly`` the polytope, in side order)."""
+    mask = np.zeros(n, dtype=bool)
+    mask[polys] = True
+    sel = np.flatnonzero(mask[side_poly]) if len(side_poly) else np.zeros(0, dtype=np.int64)
+    sel = sel[stable_order(side_poly[sel], n)]
+    owner = side_poly[sel]
+    lo = np.searchsorted(owner, polys, side="left").tolist()
+    hi = np.searchsorted(owner, polys, side="right").tolist()
+    pairs = list(zip(side_pid[sel].tolist(), side_nbr[sel].tolist()))
+    return [tuple(pairs[a:b]) for a, b in zip(lo, hi)]
+
+
+def _patched_list(old: tuple, n: int, at: np.ndarray, values: list) -> tuple:
+    """``old`` cut or padded to ``n`` entries, with ``values`` at the indices ``at`` (which
+    hold every index past ``len(old)``): one copy of the references, then the patches."""
+    out = list(old[:n])
+    if n > len(out):
+        out.extend([None] * (n - len(out)))
+    for k, v in zip(at.tolist(), values):
+        out[k] = v
     return tuple(out)
 
 
-def _changed_values(old: tuple, old_values: np.ndarray, values: np.ndarray) -> tuple:
-    """``tuple(values.tolist())`` from ``old``, the tuple of ``old_values`` (a prefix of the
-    same items): the runs of equal values are sliced from ``old``."""
+def _patched(old: tuple, old_values: np.ndarray, values: np.ndarray) -> tuple:
+    """``tuple(values.tolist())`` from ``old``, the tuple of ``old_values``: a copy of its
+    references patched where the values differ (and cut or extended to ``len(values)``)."""
     n, m = len(values), min(len(values), len(old_values))
-    same = np.zeros(n, dtype=bool)
-    same[:m] = old_values[:m] == values[:m]
-    brk = np.ones(n, dtype=bool)
-    brk[1:] = same[1:] != same[:-1]
-    starts = np.flatnonzero(brk) if n else brk
-    if len(starts) > min(_MAX_PIECES, n // _ROWS_PER_PIECE + 1):
-        return tuple(values.tolist())
-    ends = np.append(starts[1:], n)
-    out: list = []
-    for a, b, unchanged in zip(starts.tolist(), ends.tolist(), same[starts].tolist()):
-        out.extend(old[a:b] if unchanged else values[a:b].tolist())
+    diff = np.flatnonzero(old_values[:m] != values[:m])
+    out = list(old[:m])
+    for k, v in zip(diff.tolist(), values[diff].tolist()):
+        out[k] = v
+    out.extend(values[m:n].tolist())
     return tuple(out)
 
 

@@ -119,7 +119,7 @@ def remove_loops(chain: Chain) -> Chain:
 # root r = (rx, ry) with vertex id rv (-1: the start) and g = |path to r|; the interval runs
 # from its right end q to its left end l as seen from r, ``*_at_vertex`` when that end is a
 # sub-edge end point; poly is the polytope the interval leads into, entry its sub-edge there
-# (counted from poly's first sub-edge, mesh.first[poly]), parent the index of the parent node
+# (an index into the tuples of mesh.polys[poly]), parent the index of the parent node
 # (-1 - polytope for a start node), portal the index into pmap.portals the interval lies on.
 _POLY, _PARENT, _PORTAL = 10, 12, 13
 
@@ -148,8 +148,7 @@ def search_shortest(
     final, final_cost = -1, math.inf
     pop, push, hyp, inf = heapq.heappop, heapq.heappush, math.hypot, math.inf
     tiny, rel = _TINY, _REL_EPS
-    first, vs = mesh.first, mesh.vertex_ids
-    nbs, tws, pis = mesh.neighbours, mesh.twins, mesh.portal_ids
+    polys = mesh.polys
     table = _edge_table(mesh)
     while heap:
         # -- pop; stop at the goal; prune
@@ -171,17 +170,18 @@ def search_shortest(
         edges = table.get(P)
         if edges is None:
             edges = _polytope_edges(mesh, table, P)
+        view = polys[P]
         if nq <= tiny or nl <= tiny or (dqx * dly - dqy * dlx) <= tiny * nq * nl:
-            succ = _edge_on_intervals(mesh, P, e, nq, nl, lv, qv, goal_set, edges)
+            succ = _edge_on_intervals(mesh, view, e, nq, nl, lv, qv, goal_set, edges)
         else:
             rays = (dqx / nq, dqy / nq, dlx / nl, dly / nl)
-            succ = _visible_intervals(mesh, P, e, rx, ry, lv, qv, rays, goal_set, edges)
+            succ = _visible_intervals(mesh, view, e, rx, ry, lv, qv, rays, goal_set, edges)
         if not succ:
             continue
         # -- child nodes: snap near-end parameters, drop empty intervals, root turned nodes
         #    at the interval end they turn around, prune roots a cheaper path reached
-        o = first[P]  # P's sub-edges in the mesh's flat tuples
-        m = first[P + 1] - o
+        vs, nbs, pis, tws = view[2], view[3], view[4], view[5]
+        m = len(vs)
         for kind, j, t0, t1, ax, ay, bx, by in succ:
             ex, ey = bx - ax, by - ay
             elen = hyp(ex, ey)
@@ -194,9 +194,9 @@ def search_shortest(
             if kind == 0:
                 ng, nrx, nry, nrv = g, rx, ry, rv
             elif kind == 1:
-                ng, nrx, nry, nrv = g + nq, qx, qy, vs[o + (e + 1) % m]
+                ng, nrx, nry, nrv = g + nq, qx, qy, vs[(e + 1) % m]
             else:
-                ng, nrx, nry, nrv = g + nl, lx, ly, vs[o + e]
+                ng, nrx, nry, nrv = g + nl, lx, ly, vs[e]
             if kind != 0 and nrv >= 0:
                 old = best_root.get(nrv)
                 if old is not None and old * (1.0 + rel) + rel < ng:
@@ -242,16 +242,16 @@ def _push_start_nodes(mesh, start, target, start_polys, goal_set, nodes, heap) -
     sx, sy = float(start[0]), float(start[1])
     tx, ty = target
     oeps = _ORIENT_EPS
-    exits, first, xs, ys = mesh.exits, mesh.first, mesh.xs, mesh.ys
-    nbs, tws, pis = mesh.neighbours, mesh.twins, mesh.portal_ids
+    exits = mesh.exits
     for sp in start_polys:
-        o, end = first[sp], first[sp + 1]
-        for j in range(o, end):
+        xs, ys, _, nbs, pis, tws = mesh.polys[sp]
+        end = len(xs)
+        for j in range(end):
             nb = nbs[j]
             # a dead end (one exit) is entered only if it holds the goal
             if nb < 0 or not (exits[nb] > 1 or nb in goal_set):
                 continue
-            j1 = j + 1 if j + 1 < end else o
+            j1 = j + 1 if j + 1 < end else 0
             ax, ay, bx, by = xs[j], ys[j], xs[j1], ys[j1]
             ex, ey = bx - ax, by - ay
             el = math.hypot(ex, ey)
@@ -271,20 +271,19 @@ def _push_start_nodes(mesh, start, target, start_polys, goal_set, nodes, heap) -
             heapq.heappush(heap, (f, -0.0, len(nodes) - 1))
 
 
-def _edge_on_intervals(mesh, P, e, nq, nl, lv, qv, goal_set, edges) -> list:
+def _edge_on_intervals(mesh, view, e, nq, nl, lv, qv, goal_set, edges) -> list:
     """Successors when the root sees the interval edge-on: the whole of every other portal
-    sub-edge of ``P``, rooted at the interval's nearer end point (if it is a corner) or at the
-    root itself (when the root is that end point). Sub-edges and ``edges`` as in
-    :func:`_visible_intervals`."""
-    vs = mesh.vertex_ids
-    o, end = mesh.first[P], mesh.first[P + 1]
-    m = end - o
+    sub-edge of the polytope (whose sub-edges are ``view``), rooted at the interval's nearer
+    end point (if it is a corner) or at the root itself (when the root is that end point).
+    Sub-edges and ``edges`` as in :func:`_visible_intervals`."""
+    vs = view[2]
+    m = len(vs)
     if nl <= _TINY or (nq > _TINY and nl <= nq):
-        kind, at_v, vtx = 2, lv, vs[o + e]
+        kind, at_v, vtx = 2, lv, vs[e]
         if nl <= _TINY:
             kind = 0  # the root is that end point
     else:
-        kind, at_v, vtx = 1, qv, vs[o + (e + 1) % m]
+        kind, at_v, vtx = 1, qv, vs[(e + 1) % m]
         if nq <= _TINY:
             kind = 0
     if kind != 0 and not (at_v and mesh.corner[vtx]):
@@ -298,23 +297,21 @@ def _edge_on_intervals(mesh, P, e, nq, nl, lv, qv, goal_set, edges) -> list:
     return succ
 
 
-def _visible_intervals(mesh, P, e, rx, ry, lv, qv, rays, goal_set, edges) -> list:
+def _visible_intervals(mesh, view, e, rx, ry, lv, qv, rays, goal_set, edges) -> list:
     """Successors ``(kind, sub-edge, t0, t1, ax, ay, bx, by)`` of a proper interval on
-    sub-edge ``e`` of ``P``
+    sub-edge ``e`` of the polytope ``P`` whose sub-edges are ``view``
     seen from the root ``(rx, ry)``: per portal sub-edge ``a + t (b - a)`` of ``P``, the part
     between the root's rays through the interval's ends (kind 0, same root), and the parts
     beyond the right ray (kind 1, rooted at the right end) or the left ray (kind 2, rooted at
     the left end) when that end is a corner (``qv`` / ``lv``: the end is a sub-edge end
     point). ``rays`` are the unit directions from the root to the right and the left end.
-    The successors' sub-edges are indices into the mesh's flat tuples (with their end points
-    ``a``, ``b``), ``e`` counts from ``P``'s first sub-edge; ``edges`` is ``P``'s entry of
-    :func:`_edge_table`."""
-    vs = mesh.vertex_ids
-    o, end = mesh.first[P], mesh.first[P + 1]
-    m = end - o
+    The successors' sub-edges, like ``e``, are indices into ``view``'s tuples (with their end
+    points ``a``, ``b``); ``edges`` is ``P``'s entry of :func:`_edge_table`."""
+    vs = view[2]
+    m = len(vs)
     uqx, uqy, ulx, uly = rays
-    turn_r = qv and mesh.corner[vs[o + (e + 1) % m]]
-    turn_l = lv and mesh.corner[vs[o + e]]
+    turn_r = qv and mesh.corner[vs[(e + 1) % m]]
+    turn_l = lv and mesh.corner[vs[e]]
     oeps = _ORIENT_EPS
     succ = []
     # the other portal sub-edges of P, from the one after e round to the one before it
@@ -393,18 +390,20 @@ def _edge_table(mesh: NavigationMesh) -> dict:
 
 def _polytope_edges(mesh: NavigationMesh, table: dict, P: int) -> tuple:
     """``(rows, at)`` of polytope ``P``, stored in ``table``: ``rows`` its portal sub-edges in
-    order as ``(sub-edge, ax, ay, bx, by, neighbour, live)`` (``live``: the neighbour is no
+    order as ``(sub-edge, ax, ay, bx, by, neighbour, live)`` (the sub-edge's index among
+    ``P``'s; ``live``: the neighbour is no
     dead end, it has another exit), ``at[e]`` the position among them of ``P``'s sub-edge
     ``e`` (counted from its first)."""
-    xs, ys, nbs, exits = mesh.xs, mesh.ys, mesh.neighbours, mesh.exits
-    o, end = mesh.first[P], mesh.first[P + 1]
+    xs, ys, _, nbs, _, _ = mesh.polys[P]
+    exits = mesh.exits
+    end = len(xs)
     rows = []
-    at = [0] * (end - o)
-    for j in range(o, end):
-        at[j - o] = len(rows)
+    at = [0] * end
+    for j in range(end):
+        at[j] = len(rows)
         nb = nbs[j]
         if nb >= 0:
-            j1 = j + 1 if j + 1 < end else o
+            j1 = j + 1 if j + 1 < end else 0
             rows.append((j, xs[j], ys[j], xs[j1], ys[j1], nb, exits[nb] > 1))
     out = (tuple(rows), tuple(at))
     table[P] = out
@@ -470,7 +469,7 @@ def search_midpoint(
     """The corridor of the shortest polyline start -> portal midpoints -> goal (Dijkstra over
     directed portals); ``cost`` is that polyline's length."""
     mid = mesh.portal_midpoints
-    pp_first, pp_ids, pp_nbrs = mesh.poly_portal_first, mesh.poly_portal_ids, mesh.poly_portal_nbrs
+    lists = mesh.portal_lists
     goal_set = set(goal_polys)
     sx, sy = float(start[0]), float(start[1])
     tx, ty = float(goal[0]), float(goal[1])
@@ -479,8 +478,7 @@ def search_midpoint(
     heap: list = []
     counter = 0
     for sp in start_polys:
-        for r in range(pp_first[sp], pp_first[sp + 1]):
-            pi, nb = pp_ids[r], pp_nbrs[r]
+        for pi, nb in lists[sp]:
             state = (pi, nb)
             d = math.hypot(mid[pi, 0] - sx, mid[pi, 1] - sy)
             if d < dist.get(state, math.inf):
@@ -502,8 +500,7 @@ def search_midpoint(
             tot = d + math.hypot(tx - mx, ty - my)
             if tot < best:
                 best, best_state = tot, state
-        for r in range(pp_first[P], pp_first[P + 1]):
-            pj, nb = pp_ids[r], pp_nbrs[r]
+        for pj, nb in lists[P]:
             if pj == pi:
                 continue
             nd = d + math.hypot(mid[pj, 0] - mx, mid[pj, 1] - my)
