@@ -93,3 +93,26 @@ def test_reversal_on_shared_maps(name):
     rng = np.random.default_rng(5)
     pairs = list(zip(sample_points(planner.pmap, 5, rng), sample_points(planner.pmap, 5, rng)))
     check_reversal(planner, pairs)
+
+
+#: a demo-map pair whose repair turns more tightly than the bound needs (2.55 1/m under 2.81)
+RELAX_PAIR = ((9.388, 1.402), (6.045, 2.555))
+
+
+def test_a_repair_is_moved_back_toward_the_bound(monkeypatch):
+    """The relaxed repair meets the bound by dense sampling, turns closer to it and is no
+    longer than the repair left as it was (``RELAX_STEPS = 0``: no bisection)."""
+    import polytope_planner.path.plan as plan_module
+
+    planner = planner_of("demo", DEMO_OFFSET)
+    relaxed = planner.plan(*RELAX_PAIR, **DETERMINISTIC).path
+    statuses = [a.status or "" for a in relaxed.record.curvature_attempts]
+    assert any(s.startswith("moved") for s in statuses), statuses
+    assert relaxed.curvature_ok
+    check_bounded(relaxed, relaxed.curvature_limit)
+    monkeypatch.setattr(plan_module, "RELAX_STEPS", 0)
+    plain = planner.plan(*RELAX_PAIR, **DETERMINISTIC).path
+    assert plain.curvature_ok
+    assert not any((a.status or "").startswith("moved") for a in plain.record.curvature_attempts)
+    assert relaxed.length <= plain.length + 1e-9
+    assert relaxed.max_curvature >= plain.max_curvature - 1e-9

@@ -136,9 +136,13 @@ HOMOTOPY_STEPS = 3
 #: times per repair
 HOMOTOPY_SPLITS = 2
 #: bisection steps of :meth:`_Run._relax` (a repair moved back toward the path it repaired)
-RELAX_STEPS = 10
-#: :meth:`_Run._relax` aims this fraction below the bound (room for the certificate's bound)
-RELAX_MARGIN = 1e-3
+RELAX_STEPS = 6
+#: :meth:`_Run._relax` aims this fraction below the bound with the sampled curvature (room
+#: for the certified bound, which may lie above the samples)
+RELAX_MARGIN = 1e-2
+#: :meth:`_Run._relax` leaves a repair whose curvature is within this fraction of the bound
+#: (what is left to gain in length is then a few 1e-5; the bisection costs a few ms)
+RELAX_SKIP = 0.05
 #: a curvature attempt's path is used only if at most this much longer than the corridor's
 #: shortest polyline (within 0.5 % of the exact optimum on the shared maps), when the turning
 #: radius is at most the safety offset (:meth:`_Run._short`): graded intervals met the bound
@@ -721,8 +725,9 @@ class _Run:
     def _relax(self, base: _Found, got: _Found) -> _Found:
         """``got`` (a repair of ``base`` that meets the bound) moved back toward ``base`` as
         far as the bound allows: the point ``(1 - t) got + t base`` of largest ``t`` found by
-        :data:`RELAX_STEPS` bisection steps on the certified curvature bound, certified; else
-        ``got``.
+        :data:`RELAX_STEPS` bisection steps on the sampled curvature of the repair window's
+        intervals (:data:`RELAX_MARGIN` below the bound), then certified; else ``got`` (also
+        when ``got`` is within :data:`RELAX_SKIP` of the bound).
 
         The rows of a repair are sufficient conditions (a cone and a speed per interval), so
         a repair often turns more tightly than it must, at a cost in length (1.9 1/m under a
@@ -739,11 +744,19 @@ class _Run:
         m = (Pb0.shape[0] - 1) // d
         win = np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]
         limit = self.kappa * (1.0 - RELAX_MARGIN)
+        if got.curvature >= self.kappa * (1.0 - RELAX_SKIP):
+            return got
+        # the repair moved only the control points of its window: the other intervals of
+        # every mix are got's own, which meet the bound (the certificate below checks all)
+        win = win[np.any(Pb0[win] != Pb1[win], axis=(1, 2))]
+        if len(win) == 0:
+            return got
         lo, hi = 0.0, 1.0
         for _ in range(RELAX_STEPS):
             t = 0.5 * (lo + hi)
             segs = ((1.0 - t) * Pb0 + t * Pb1)[win]
-            if float(interval_curvature(segs, limit=limit)[1].max()) <= limit:
+            # the attained (sampled) curvature, no refinement: the certificate below decides
+            if float(interval_curvature(segs, max_depth=0)[0].max()) <= limit:
                 lo = t
             else:
                 hi = t
