@@ -249,7 +249,8 @@ def test_tracker_doctests():
 # ------------------------------------------------------------------------- the seam
 def test_updated_planner_plans_on_the_new_grid():
     """The seam's planner is the new grid's: a box on the straight route is avoided by the
-    safety offset, measured on the new grid's cells."""
+    safety offset, measured on the new grid's cells (with the clearance bound inherited from
+    the old grid)."""
     grid = demo_map()
     planner = updated_planner(None, grid, PlannerConfig())
     assert planner.grid is grid
@@ -265,6 +266,8 @@ def test_updated_planner_plans_on_the_new_grid():
     window = (cols.start, rows.start, cols.stop, rows.stop)
     new = updated_planner(planner, boxed, PlannerConfig(), window)
     assert new.grid is boxed
+    # the certificate's clearance bound came from the old grid's, loosened at the box
+    assert boxed._cache.get("bound_generation") == 1
     offset = new.config.map.safety_offset
     result = new.plan((6.0, 3.6), (9.5, 3.6))
     cells = np.argwhere(occ)

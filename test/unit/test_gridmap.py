@@ -505,3 +505,36 @@ def test_movingai_malformed(tmp_path):
     p.write_text("type octile\nmap\n....\n")
     with pytest.raises(MapFileError, match="height/width"):
         load_movingai_map(str(p))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_an_inherited_clearance_bound_stays_safe_over_chained_edits(seed):
+    """A costmap version seeds its clearance bound from the previous version's, loosened at
+    the changed windows (obstacles added and removed): after every one of 12 chained edits the
+    bound is still below the exact clearance (brute force) at random and adversarial points,
+    and the exact minimum along paths is the fresh grid's."""
+    rng = np.random.default_rng(seed)
+    h, w = 23, 31
+    occ = rng.random((h, w)) < 0.05
+    g = GridMap(occ, np.zeros_like(occ), 0.05, (0.3, -0.2, 0.7))
+    g.clearance_lower_bound_cells(np.zeros((1, 2)))  # compute the first field
+    for _ in range(12):
+        x0, y0 = int(rng.integers(0, w - 3)), int(rng.integers(0, h - 3))
+        x1, y1 = x0 + int(rng.integers(1, 6)), y0 + int(rng.integers(1, 6))
+        new = g.occupied.copy()
+        new[y0:y1, x0:x1] = rng.random(new[y0:y1, x0:x1].shape) < 0.5  # adds and removes
+        nxt = GridMap(new, np.zeros_like(new), g.resolution, g.origin)
+        assert nxt.inherit_clearance_bound(g, [(x0, y0, x1, y1)])
+        pts = np.vstack([rng.uniform([-2, -2], [33, 25], (1500, 2)), adversarial_points(new, rng)])
+        exact = brute_clearance_cells(new, pts)
+        assert np.all(nxt.clearance_lower_bound_cells(pts) <= exact)
+        fresh = GridMap(new, np.zeros_like(new), g.resolution, g.origin)
+        for _ in range(10):
+            a, b = rng.uniform([0, 0], [w, h], (2, 2))
+            line = a + np.linspace(0, 1, 60)[:, None] * (b - a)
+            assert nxt.min_clearance_cells(line) == fresh.min_clearance_cells(line)
+        g = nxt
+    # a field is not inherited from a grid that has none, nor onto one of another shape
+    other = GridMap(np.zeros((5, 5), bool), np.zeros((5, 5), bool), 0.05)
+    assert not other.inherit_clearance_bound(GridMap(occ, np.zeros_like(occ), 0.05), [])
+    assert not other.inherit_clearance_bound(g, [])

@@ -58,6 +58,9 @@ MAP_MODES = ("trinary", "scale", "raw")
 #: 100 cells against scipy's float64 transform, i.e. 1e-8 relative)
 FIELD_ROUNDING_ABS = 1e-5
 FIELD_ROUNDING_REL = 1e-6
+#: a grid's clearance bound field is inherited from its predecessor's at most this many times
+#: in a row (:meth:`GridMap.inherit_clearance_bound`), then computed afresh
+MAX_BOUND_GENERATIONS = 50
 
 #: MovingAI terrain characters that are passable (the others are obstacles)
 MOVINGAI_PASSABLE = frozenset(".GS")
@@ -296,6 +299,54 @@ class GridMap:
             field_.setflags(write=False)
             self._cache["bound_field"] = field_
         return field_
+
+    def inherit_clearance_bound(self, previous: "GridMap", windows) -> bool:
+        """Seed this grid's centre bound field (:meth:`_centre_bound_field`) from
+        ``previous``'s, when this grid differs from it only inside ``windows`` (``(x0, y0,
+        x1, y1)`` cells, x1/y1 exclusive) and ``previous`` has computed its field: a costmap
+        version then does not pay a new distance transform (18 ms on willow_2010).
+
+        Removing obstacles only raises the distance ``D(c)`` to the nearest obstacle centre,
+        and a cell made an obstacle inside a window is at least the distance to the window's
+        box of cell centres away, so ``min(old bound, f(box distance))`` (``f`` the field's
+        own monotone rounding) is still a lower bound of the new clearance at every centre:
+        looser near the windows, which only sends more samples to the exact computation.
+        After :data:`MAX_BOUND_GENERATIONS` inheritances in a row the field is left to be
+        computed afresh. Returns whether it was seeded."""
+        old = previous._cache.get("bound_field")
+        gen = previous._cache.get("bound_generation", 0) + 1
+        if (
+            old is None
+            or gen > MAX_BOUND_GENERATIONS
+            or previous.shape != self.shape
+            or "bound_field" in self._cache
+        ):
+            return False
+        field_ = np.array(old)
+        hp, wp = field_.shape
+        const = FIELD_ROUNDING_ABS + math.sqrt(0.5)
+        # beyond this distance from a box its bound exceeds every old one: nothing changes
+        reach = int(math.ceil((float(field_.max()) + const) / (1.0 - FIELD_ROUNDING_REL))) + 1
+        for x0, y0, x1, y1 in windows:
+            x0, y0, x1, y1 = int(x0), int(y0), int(x1), int(y1)
+            if x1 <= x0 or y1 <= y0:
+                continue
+            # padded indices: the window's centres span columns x0 + 1 .. x1, rows y0 + 1 .. y1
+            r0, r1 = max(0, y0 + 1 - reach), min(hp, y1 + 1 + reach)
+            c0, c1 = max(0, x0 + 1 - reach), min(wp, x1 + 1 + reach)
+            rows = np.arange(r0, r1, dtype=float)
+            cols = np.arange(c0, c1, dtype=float)
+            dy = np.maximum(np.maximum(y0 + 1 - rows, rows - y1), 0.0)
+            dx = np.maximum(np.maximum(x0 + 1 - cols, cols - x1), 0.0)
+            box = np.sqrt(dy[:, None] ** 2 + dx[None, :] ** 2)
+            np.minimum(
+                field_[r0:r1, c0:c1], box * (1.0 - FIELD_ROUNDING_REL) - const,
+                out=field_[r0:r1, c0:c1],
+            )  # fmt: skip
+        field_.setflags(write=False)
+        self._cache["bound_generation"] = gen
+        self._cache["bound_field"] = field_
+        return True
 
     def clearance_lower_bound_cells(self, xy_cells) -> np.ndarray:
         """(k,) lower bounds, in cells, on :meth:`clearance_cells` of cell-unit points (cheap:

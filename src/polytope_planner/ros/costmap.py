@@ -364,6 +364,8 @@ def updated_planner(
         current = current.updated(step, window=(y0, x0, y1 - y0, x1 - x0))
         map_ms, index_ms = map_ms + current.map_ms, index_ms + current.index_ms
     current.map_ms, current.index_ms = map_ms, index_ms  # the whole chain
+    # the certificate's clearance bound of the old grid, loosened at the windows
+    grid.inherit_clearance_bound(planner.grid, windows)
     return current
 
 
