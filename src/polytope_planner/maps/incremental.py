@@ -108,6 +108,7 @@ from .free_space import SNAP_CELLS
 from .gridmap import GridMap
 from .map_arrays import MapArrays, vertex_rows, world_to_cells
 from .polytope_map import Polytope, PolytopeMap, Portal
+from .ring_repair import coverage_union
 
 __all__ = [
     "MAX_LOCAL_SHARE",
@@ -451,18 +452,24 @@ def _new_polytopes(grid: GridMap, part, lookup: _Lookup, region: np.ndarray):
     return polys, world
 
 
+def _bounds_near(arr: MapArrays, x0: float, y0: float, x1: float, y1: float, e: float):
+    """Indices of the polytopes whose bounding boxes come within ``e`` of the box ``x0, y0,
+    x1, y1`` (cell units): the candidates of an exact test."""
+    return np.nonzero(
+        (arr.lo[:, 0] <= x1 + e)
+        & (arr.hi[:, 0] >= x0 - e)
+        & (arr.lo[:, 1] <= y1 + e)
+        & (arr.hi[:, 1] >= y0 - e)
+    )[0]
+
+
 def _touched(arr: MapArrays, z) -> Tuple[np.ndarray, np.ndarray]:
     """The old polytopes within ``TOUCH_CELLS`` of the box ``z`` (row0, col0, row1, col1):
     their indices and their polygons (cell units). One pass over the bounds, then an exact
     test of the candidates."""
     zx0, zy0, zx1, zy1 = float(z[1]), float(z[0]), float(z[3]), float(z[2])
     e = TOUCH_CELLS
-    cand = np.nonzero(
-        (arr.lo[:, 0] <= zx1 + e)
-        & (arr.hi[:, 0] >= zx0 - e)
-        & (arr.lo[:, 1] <= zy1 + e)
-        & (arr.hi[:, 1] >= zy0 - e)
-    )[0]
+    cand = _bounds_near(arr, zx0, zy0, zx1, zy1, e)
     if len(cand) == 0:
         return cand, np.zeros(0, dtype=object)
     geoms = arr.polygons(cand)
@@ -509,11 +516,8 @@ def _polytope_union(polygons: np.ndarray):
     cost of an overlay union) when it is a valid geometry of their total area, else (a
     T-junction between them, which a coverage union does not dissolve) their overlay
     union."""
-    try:
-        cover = shapely.coverage_union_all(polygons)
-    except shapely.errors.GEOSException:
-        cover = None
-    if cover is not None and shapely.is_valid(cover):
+    cover = coverage_union(polygons)  # an overlay union already where GEOS rejects it
+    if shapely.is_valid(cover):
         total = float(shapely.area(polygons).sum())
         if abs(float(shapely.area(cover)) - total) <= _COVERAGE_AREA_RTOL * max(total, 1.0):
             return cover
@@ -618,13 +622,7 @@ def _cut_area(arr: MapArrays, added: np.ndarray, corner, prm, timings):
     timings["free_space"] = _ms(t)
     t = time.perf_counter()
     e = TOUCH_CELLS
-    bx0, by0, bx1, by1 = shapely.bounds(cut).tolist()
-    cand = np.nonzero(
-        (arr.lo[:, 0] <= bx1 + e)
-        & (arr.hi[:, 0] >= bx0 - e)
-        & (arr.lo[:, 1] <= by1 + e)
-        & (arr.hi[:, 1] >= by0 - e)
-    )[0]
+    cand = _bounds_near(arr, *shapely.bounds(cut).tolist(), e)
     hit, tg = cand, np.zeros(0, dtype=object)
     if len(cand):
         geoms = arr.polygons(cand)
