@@ -736,6 +736,8 @@ class _Run:
         between them does (convexity), and ``int |z'|^2`` along the segment is at most the
         mix of the two."""
         problem = got.problem
+        if got.curvature >= self.kappa * (1.0 - RELAX_SKIP):
+            return got
         if base.P.shape != got.P.shape or not np.array_equal(base.problem.slots, problem.slots):
             return got
         d = problem.degree
@@ -744,8 +746,6 @@ class _Run:
         m = (Pb0.shape[0] - 1) // d
         win = np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]
         limit = self.kappa * (1.0 - RELAX_MARGIN)
-        if got.curvature >= self.kappa * (1.0 - RELAX_SKIP):
-            return got
         # the repair moved only the control points of its window: the other intervals of
         # every mix are got's own, which meet the bound (the certificate below checks all)
         win = win[np.any(Pb0[win] != Pb1[win], axis=(1, 2))]
