@@ -15,10 +15,17 @@ it still answers at the end.
 
     source build/ws/devel/setup.bash
     build/venv/bin/python benchmark/bench_costmap_load.py --map willow_2010 --seconds 60
+
+The node runs the package of ``--src`` (default: this checkout's ``src``; another checkout's
+``src`` times "before"), with the generated messages and services of the sourced workspace;
+its first log line names the package file it runs. The node logs each ``plan_path``
+request's time split (waiting for the asked version, planning, the response); the summary
+gives their medians and p95s (``breakdown``).
 """
 
 import argparse
 import os
+import re
 import subprocess
 import sys
 import threading
@@ -29,6 +36,27 @@ from peers import _RosSession, _stop
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(HERE), "test", "rostest"))
+SRC = os.path.join(os.path.dirname(HERE), "src")
+
+#: run the node of the package in sys.argv[1], the workspace's generated msg/srv added to it
+_BOOTSTRAP = """
+import os, sys
+src = os.path.abspath(sys.argv.pop(1))
+sys.path.insert(0, src)
+import polytope_planner
+for p in sys.path[1:]:
+    gen = os.path.join(p, "polytope_planner")
+    if os.path.isdir(os.path.join(gen, "srv")) and gen not in polytope_planner.__path__:
+        polytope_planner.__path__.append(gen)
+print("bench_costmap_load: node package", polytope_planner.__file__, flush=True)
+from polytope_planner.ros.bspline_path_planner import main
+sys.exit(main())
+"""
+
+#: the node's per-request debug line (see BSplinePathPlannerNode._on_plan_path)
+_TIMING = re.compile(r"plan_path timing: ([a-z_ =0-9.;]+)")
+#: the node's line per map version: the incremental update (map and index), ms
+_VERSION = re.compile(r"polytopes(?: \([^)]*\))? in ([0-9.]+) ms \(map of")
 
 LETHAL, NO_INFORMATION = 254, 255
 
@@ -44,6 +72,16 @@ def _rss_kb(pid):
     return None
 
 
+def _cpu_s(pid):
+    """User + system CPU seconds of process ``pid`` (all its threads) so far."""
+    try:
+        with open("/proc/%d/stat" % pid) as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return float("nan")
+
+
 def _free_points(grid, clearance, rng, n):
     free = np.argwhere(~grid.occupied)
     out = []
@@ -55,8 +93,56 @@ def _free_points(grid, clearance, rng, n):
     return out
 
 
+def _debug_log(node):
+    """Switch ``node``'s own log messages to debug (its ``set_logger_level`` service)."""
+    import rospy
+    from roscpp.srv import SetLoggerLevel
+
+    rospy.wait_for_service(node + "/set_logger_level", 30)
+    rospy.ServiceProxy(node + "/set_logger_level", SetLoggerLevel)(logger="rosout", level="debug")
+
+
+def _breakdown(path):
+    """(median, p95 in ms, count) of each part of the node's ``plan_path timing`` lines, of
+    its map versions' build times (``map_version``) and the count of full rebuilds swapped
+    in, and the package file the node ran (its first log line)."""
+    parts, package = {}, None
+    with open(path) as f:
+        for line in f:
+            if package is None and line.startswith("bench_costmap_load: node package"):
+                package = line.split()[-1]
+            m = _TIMING.search(line)
+            if m:
+                for item in m.group(1).split(";"):
+                    if "=" in item:
+                        k, v = item.split("=")
+                        parts.setdefault(k.strip(), []).append(float(v))
+            m = _VERSION.search(line)
+            if m:
+                parts.setdefault("map_version", []).append(float(m.group(1)))
+            if "full rebuild" in line and "swapped in" in line:
+                parts.setdefault("rebuild_swaps", []).append(1.0)
+    out = {
+        k: (round(float(np.median(v)), 1), round(float(np.percentile(v, 95)), 1), len(v))
+        for k, v in parts.items()
+    }
+    return out, package
+
+
+def _add_generated():
+    """Let ``polytope_planner.srv`` come from the sourced workspace when the package itself
+    comes from a source tree (which has no generated messages)."""
+    import polytope_planner
+
+    for p in sys.path:
+        gen = os.path.join(p, "polytope_planner")
+        if os.path.isdir(os.path.join(gen, "srv")) and gen not in polytope_planner.__path__:
+            polytope_planner.__path__.append(gen)
+
+
 def run(args):
     session = _RosSession.get()  # private master + this process's node
+    _add_generated()
     import rospy
     from costmap_stand_in import CostmapStandIn, costs_of_grid
     from geometry_msgs.msg import PoseStamped
@@ -74,9 +160,10 @@ def run(args):
     log = open(os.path.join(session.log_dir, "node.log"), "w")
     node = subprocess.Popen(
         [
-            "rosrun",
-            "polytope_planner",
-            "bspline_path_planner_node",
+            sys.executable,
+            "-c",
+            _BOOTSTRAP,
+            args.src,
             "__name:=bspline_path_planner_node",
             "_map_source:=costmap",
             "_costmap_topic:=" + topic,
@@ -90,6 +177,7 @@ def run(args):
     )
     try:
         rospy.wait_for_service("/bspline_path_planner_node/plan_path", 60)
+        _debug_log("/bspline_path_planner_node")  # the node's per-request timing lines
         plan_path = rospy.ServiceProxy(
             "/bspline_path_planner_node/plan_path", PlanPath, persistent=True
         )
@@ -148,6 +236,8 @@ def run(args):
 
         thread = threading.Thread(target=updater, daemon=True)
         rss = [_rss_kb(node.pid)]
+        rss_t = []  # (s since the start, RSS kB)
+        cpu0, load0 = _cpu_s(node.pid), os.getloadavg()[0]
         thread.start()
         results = []
         period = 1.0 / args.plan_hz
@@ -169,11 +259,14 @@ def run(args):
             if time.monotonic() - last_rss >= 1.0:
                 rss.append(_rss_kb(node.pid))
                 last_rss = time.monotonic()
+                rss_t.append((last_rss - t0, rss[-1]))
             next_t += period
             time.sleep(max(0.0, next_t - time.monotonic()))
         stop.set()
         thread.join(5.0)
         rss.append(_rss_kb(node.pid))
+        node_cpu = _cpu_s(node.pid) - cpu0
+        load = (load0, os.getloadavg()[0])  # the machine's 1-min load average, start / end
         # still alive and answering?
         alive = node.poll() is None
         try:
@@ -207,6 +300,8 @@ def run(args):
         worst = min(worst, c)
         if c < args.offset - 1e-3:
             violations += 1
+    log.close()
+    breakdown, package = _breakdown(os.path.join(session.log_dir, "node.log"))
     lat = np.array([r[1] for r in results])
     statuses = {}
     for r in results:
@@ -229,6 +324,16 @@ def run(args):
         "alive": alive,
         "answers": answers,
         "final_status": final_status,
+        "node_cpu_s": node_cpu,
+        "load_average": load,
+        # the node's largest RSS (MB) up to the end of each 30 s of the run
+        "rss_mb_every_30s": [
+            round(max(v for t, v in rss_t if t < k + 30 and v is not None) / 1024, 1)
+            for k in range(0, int(args.seconds), 30)
+            if any(k <= t < k + 30 and v is not None for t, v in rss_t)
+        ],
+        "breakdown": breakdown,
+        "node_package": package,
         "messages": sorted({r[5].split(":")[0] for r in results if r[2] != 0})[:5],
     }
 
@@ -243,6 +348,7 @@ def main(argv=None):
     ap.add_argument("--offset", type=float, default=0.2)
     ap.add_argument("--costmap-timeout", type=float, default=2.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--src", default=SRC, help="the package source tree the node runs")
     ap.add_argument("--out", default=None, help="append a markdown line here")
     args = ap.parse_args(argv)
     r = run(args)

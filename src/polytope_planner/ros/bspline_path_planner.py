@@ -27,7 +27,7 @@ from ..results import query_to_dict
 from ..srv import PlanPath
 from ..timing import Stopwatch
 from . import conversions as conv
-from .costmap import CostmapTracker, FullRebuilds, updated_planner
+from .costmap import CostmapTracker, FullRebuilds, RequestActivity, updated_planner
 from .frames import TF_ERRORS, Frames
 from .params import (
     BSPLINE_PATH_PLANNER,
@@ -56,7 +56,7 @@ STATUS_INTERNAL = 99
 
 #: a planned request: the path's header, the core's PlanResult, the planner (map) it was
 #: planned on, that map's stamp and the published nav_msgs/Path
-Planned = collections.namedtuple("Planned", "header result planner map_stamp path_msg")
+Planned = collections.namedtuple("Planned", "header result planner map_stamp path_msg lock_ms")
 #: what a request plans on, replaced as a whole when a new map is ready: the planner (None
 #: when the map could not be built, ``error`` says why), the stamp of the grid or costmap
 #: version, the grid (to rebuild it with another safety offset) and the offset it keeps
@@ -91,15 +91,20 @@ class BSplinePathPlannerNode:
         costs, 99 inscribed, 100 lethal, -1 no information): cells of cost >=
         ``~obstacle_cost`` are obstacles, -1 unknown. Frames are its ``header.frame_id``.
         ``costmap_updates`` (map_msgs/OccupancyGridUpdate; ``~costmap_topic`` + ``_updates``)
-        - windows of changed cells, applied to the last full grid; all the windows that
-        arrive during a build are applied together and the map is rebuilt once. A bad grid
+        - windows of changed cells, applied to the last full grid; the polytope map follows
+        them lazily: while a request plans, updates wait (they would compete with it for the
+        interpreter) unless a request waits for them, and all the windows that arrived
+        meanwhile are applied together as one new version
+        (:class:`~polytope_planner.ros.costmap.RequestActivity`); when no request is in
+        flight, as they come. A bad grid
         or update (outside the grid, wrong data length, bad resolution, more than
         ``~max_cells`` cells, an update before any full grid) is logged and ignored: the last
         good map stays. The map follows the changed windows incrementally; after
         ``~full_rebuild_updates`` such versions or ``~full_rebuild_period`` seconds it is
-        built in full in a background thread and swapped in if no newer version came
-        meanwhile (:class:`~polytope_planner.ros.costmap.FullRebuilds`: resets the slight
-        drift of chained updates; requests go on with the current map meanwhile).
+        built in full in a background thread (started when no request is in flight), caught
+        up with the versions that came meanwhile and swapped in
+        (:class:`~polytope_planner.ros.costmap.FullRebuilds`: resets the slight drift of
+        chained updates; requests go on with the current map meanwhile).
         ``poly_map_construct/polytope_map`` (polytope_planner/PolytopeMap; parameter
         ``~polytope_map_topic``) - used instead of building, with ``~use_polytope_map_topic``.
         ``~goal_topic`` (default ``/move_base_simple/goal``; geometry_msgs/PoseStamped, rviz
@@ -114,6 +119,7 @@ class BSplinePathPlannerNode:
         ``~control_points`` (visualization_msgs/Marker) - B-spline control points.
         ``~polytope_sequence`` (jsk_recognition_msgs/PolygonArray) - S_1..S_q.
         ``~sequence_markers`` (visualization_msgs/MarkerArray) - S_1..S_q for stock rviz.
+        (These three follow ``~plan`` from a background thread, off the request's time.)
 
     Services
         ``~make_plan`` (nav_msgs/GetPlan) - move_base's contract: start, goal, tolerance
@@ -155,6 +161,9 @@ class BSplinePathPlannerNode:
             "~sequence_markers", MarkerArray, queue_size=1, latch=True
         )
         self.worker = LatestWorker(self._refresh, name="planner_map_build")
+        self.marker_worker = LatestWorker(self._publish_markers, name="plan_markers")
+        # costmap updates wait while a request plans (unless one waits for them)
+        self.activity = RequestActivity(on_change=lambda: self.worker.submit(None))
         self.costmap = None
         if self.params.map_source == "costmap":
             self.costmap = CostmapTracker(self.params.max_cells)
@@ -317,6 +326,8 @@ class BSplinePathPlannerNode:
         every costmap change since the last build; a request's new safety offset)."""
         state, offset = self._state, self._offset
         if self.costmap is not None:
+            if self.activity.defer_updates():
+                return  # a request plans: woken again when it is done or one waits
             state = self._swap_rebuilt(state)
             snap = self.costmap.take()
             if snap is not None:
@@ -332,7 +343,9 @@ class BSplinePathPlannerNode:
                 self._build(
                     grid, snap.stamp, offset, state.planner if same else None, window, windows
                 )
-                self._swap_rebuilt(self._state)  # counts the new version, may start a rebuild
+                # counts the new version (its windows: a rebuild under way catches up with
+                # them), may start a rebuild
+                self._swap_rebuilt(self._state, None if window is None else windows or (window,))
                 return
         else:
             with self._pending_lock:
@@ -343,12 +356,13 @@ class BSplinePathPlannerNode:
         if state is not None and state.grid is not None and state.offset != offset:
             self._build(state.grid, state.stamp, offset)
 
-    def _swap_rebuilt(self, state):
+    def _swap_rebuilt(self, state, windows=None):
         """Worker: the state with the background full build of its grid when one is ready
-        (made current), else ``state``; starts a rebuild when one is due."""
+        (made current), else ``state``; starts a rebuild when one is due and no request is in
+        flight. ``windows``: the changed cells of a new version (None: unknown)."""
         if state is None or state.planner is None:
             return state
-        rebuilt = self.rebuilds.step(state.planner)
+        rebuilt = self.rebuilds.step(state.planner, windows, may_start=self.activity.idle())
         if self.rebuilds.last_error is not None:
             rospy.logwarn(
                 "%s: background full rebuild failed (the updated map stays): %s",
@@ -359,13 +373,16 @@ class BSplinePathPlannerNode:
         if rebuilt is None:
             return state
         rospy.loginfo(
-            "%s: full rebuild of the map of %s swapped in (%d polytopes, %.1f ms in the "
-            "background, after %d incremental versions)",
+            "%s: full rebuild swapped in for the map of %s (%d polytopes, after %d incremental "
+            "versions; rebuilds started %d, caught up %d, swapped %d, dropped %d)",
             rospy.get_name(),
             state.stamp,
             len(rebuilt.pmap),
-            rebuilt.map_ms,
             self.rebuilds.versions_since_full,
+            self.rebuilds.started,
+            self.rebuilds.caught_up,
+            self.rebuilds.swapped,
+            self.rebuilds.dropped,
         )
         state = state._replace(planner=rebuilt)
         self._set_state(state)
@@ -446,13 +463,16 @@ class BSplinePathPlannerNode:
 
         timeout = self.params.costmap_timeout
         deadline = time.monotonic() + timeout
-        with self._state_cv:
-            while not ready(self._state):
-                remaining = deadline - time.monotonic()
-                if remaining <= 0.0 or rospy.is_shutdown():
-                    break
-                self._state_cv.wait(min(remaining, 0.1))
-            state = self._state
+        state = self._state
+        if not ready(state):
+            with self.activity.waiting():  # the worker applies the updates it waits for
+                with self._state_cv:
+                    while not ready(self._state):
+                        remaining = deadline - time.monotonic()
+                        if remaining <= 0.0 or rospy.is_shutdown():
+                            break
+                        self._state_cv.wait(min(remaining, 0.1))
+                    state = self._state
         if ready(state):
             return state
         if state is None:
@@ -549,17 +569,26 @@ class BSplinePathPlannerNode:
         seq_options = None
         if max_move > 0:
             seq_options = dataclasses.replace(planner.config.sequence, max_move=float(max_move))
+        t_lock = time.perf_counter()
         with self._plan_lock:
+            lock_ms = (time.perf_counter() - t_lock) * 1e3
             result = planner.plan(start, goal, sequence_options=seq_options, **overrides)
         header = Header(stamp=rospy.Time.now(), frame_id=frame)
         poses = np.column_stack([result.path.points, result.path.headings])
         poses[-1, 2] = goal_yaw  # the tangent along the path, the goal's orientation at its end
-        return Planned(header, result, planner, state.stamp, conv.poses_to_path_msg(poses, header))
+        path_msg = conv.poses_to_path_msg(poses, header)
+        return Planned(header, result, planner, state.stamp, path_msg, lock_ms)
 
     def publish(self, planned):
-        """Publish a plan on ``~plan`` and its control points and sequence for rviz."""
-        header, result = planned.header, planned.result
+        """Publish a plan on ``~plan`` now, and its control points and sequence for rviz from
+        a background thread (off the request's time; the newest plan's when they come faster
+        than they are published)."""
         self.pub_plan.publish(planned.path_msg)
+        self.marker_worker.submit(planned)
+
+    def _publish_markers(self, planned):
+        """Marker worker: the control points and the polytope sequence of ``planned``."""
+        header, result = planned.header, planned.result
         self.pub_cp.publish(conv.points_to_marker(result.path.control_points, header))
         pmap, indices = planned.planner.pmap, result.sequence.indices
         self.pub_seq.publish(conv.polytope_map_to_polygon_array(pmap, header, indices))
@@ -580,7 +609,8 @@ class BSplinePathPlannerNode:
         watch = Stopwatch()
         self._current_goal = msg
         try:
-            planned = self.plan(None, msg)
+            with self.activity.planning():
+                planned = self.plan(None, msg)
         except PolytopePlannerError as exc:
             rospy.logerr("%s: no plan to the goal: %s", rospy.get_name(), exc)
             self.pub_plan.publish(self._empty_path())
@@ -607,7 +637,8 @@ class BSplinePathPlannerNode:
         tolerance = max(float(req.tolerance), 0.0)
         try:
             max_move = max(self.config.sequence.max_move, tolerance)
-            planned = self.plan(req.start, req.goal, max_move=max_move)
+            with self.activity.planning():
+                planned = self.plan(req.start, req.goal, max_move=max_move)
             goal_move = planned.result.sequence.goal_move
             if goal_move is not None and goal_move.distance > tolerance:
                 raise PointTooFarError(
@@ -624,10 +655,32 @@ class BSplinePathPlannerNode:
         return GetPlanResponse(plan=planned.path_msg)
 
     def _on_plan_path(self, req):
+        watch, cpu = Stopwatch(), time.thread_time()
+        with self.activity.planning():
+            response, planned = self._plan_path(req, watch)
+        # where the request's time went (bench_costmap_load.py collects these lines); cpu:
+        # this thread's CPU time (the rest of total: waiting, for the map, the CPU, the GIL)
+        times = watch.timings()
+        times["cpu"] = (time.thread_time() - cpu) * 1e3
+        if planned is not None:
+            times["lock"] = planned.lock_ms
+            times["plan"] -= planned.lock_ms
+        rospy.logdebug(
+            "%s: plan_path timing: %s",
+            rospy.get_name(),
+            "; ".join("%s=%.1f" % kv for kv in sorted(times.items())),
+        )
+        return response
+
+    def _plan_path(self, req, watch):
+        """plan_path's response and Planned (None on failure); laps ``wait`` (for the map
+        version), ``plan`` (from the poses to the path, the lock included), ``publish`` and
+        ``response`` on ``watch``."""
         try:
             state = self._wait_state(
                 req.costmap_stamp, req.safety_offset if req.safety_offset > 0 else None
             )
+            watch.lap("wait")
             planned = self.plan(
                 req.start,
                 req.goal,
@@ -637,23 +690,27 @@ class BSplinePathPlannerNode:
                 use_goal_heading=req.use_goal_heading,
                 state=state,
             )
+            watch.lap("plan")
         except PolytopePlannerError as exc:
             message = "%s: %s" % (type(exc).__name__, exc)
             rospy.logerr("%s: plan_path failed: %s", rospy.get_name(), message)
             empty = self._empty_path()
             fields = query_to_dict(status=int(exc.code) or 1, message=message)
-            return conv.dict_to_plan_path_response(fields, empty)
+            return conv.dict_to_plan_path_response(fields, empty), None
         except Exception as exc:  # noqa: BLE001
             rospy.logerr("%s: unexpected error in plan_path", rospy.get_name(), exc_info=True)
             fields = query_to_dict(status=STATUS_INTERNAL, message="internal error: %r" % (exc,))
-            return conv.dict_to_plan_path_response(fields)
+            return conv.dict_to_plan_path_response(fields), None
         result = planned.result
         notes = [result.path.fallback_reason, result.path.curvature_reason]
         fields = query_to_dict(
             result, planned.planner.map_ms, message="; ".join(n for n in notes if n) or "ok"
         )
         self.publish(planned)
-        return conv.dict_to_plan_path_response(fields, planned.path_msg, planned.map_stamp)
+        watch.lap("publish")
+        response = conv.dict_to_plan_path_response(fields, planned.path_msg, planned.map_stamp)
+        watch.lap("response")
+        return response, planned
 
 
 def main(argv=None):

@@ -15,8 +15,10 @@ keep the last good costmap on bad input (:class:`~polytope_planner.errors.Invali
 the core's grid. :func:`updated_planner` is the one place a new grid becomes a new planner.
 Chained incremental updates drift slightly from a full build of the same grid (the maps'
 coverage, within ``COVERAGE_SLACK``); :class:`FullRebuilds` schedules a full build of the
-current grid in a background thread now and then and says when it may replace the current
-planner.
+current grid in a background thread now and then, catches it up with the versions that came
+meanwhile, and says when it may replace the current planner. :class:`RequestActivity` counts
+the requests in flight, so that the map worker applies costmap updates lazily: while a request
+plans, only when a request waits for them.
 
 >>> COST_TRANSLATION[[0, 1, 252, 253, 254, 255]].tolist()
 [0, 1, 98, 99, 100, -1]
@@ -24,6 +26,7 @@ planner.
 (100, 99)
 """
 
+import contextlib
 import math
 import threading
 import time
@@ -43,6 +46,7 @@ __all__ = [
     "CostmapSnapshot",
     "CostmapTracker",
     "FullRebuilds",
+    "RequestActivity",
     "check_cells",
     "merge_windows",
     "obstacle_value",
@@ -378,6 +382,101 @@ def _background(fn: Callable[[], None]) -> None:
     threading.Thread(target=fn, name="planner_full_rebuild", daemon=True).start()
 
 
+#: the separate windows a catch-up of a rebuilt map updates at most (more: merged, see
+#: :func:`add_window`)
+CATCH_UP_WINDOWS = 64
+
+
+class RequestActivity:
+    """The requests in flight, for the schedule of the map worker (thread-safe).
+
+    A request is *waiting* while it waits for a map version (its costmap stamp, its safety
+    offset) and *planning* while it plans and answers. The worker leaves pending costmap
+    updates for later while :meth:`defer_updates` says so: a request plans on a version it
+    already has and none waits. They are then applied together (one snapshot,
+    :meth:`CostmapTracker.take`) when the plan is done or the next request asks for them, so
+    they do not compete with the plan for the interpreter; when no request is in flight,
+    as they come. Updates are never put off longer than ``max_defer`` seconds (longer than
+    most plans take; overlapping requests of several clients cannot starve the map, and on an
+    overloaded machine, where a plan takes seconds, the backlog a request waits for stays
+    small). ``on_change`` is called (outside
+    the lock) when a request starts waiting and when one ends planning, so that the worker
+    looks again.
+
+    >>> activity = RequestActivity()
+    >>> with activity.planning():
+    ...     print(activity.defer_updates(), activity.idle())
+    ...     with activity.waiting():
+    ...         print(activity.defer_updates())
+    True False
+    False
+    >>> activity.defer_updates(), activity.idle()
+    (False, True)
+    """
+
+    def __init__(
+        self,
+        on_change: Optional[Callable[[], None]] = None,
+        max_defer: float = 0.25,
+        clock: Callable[[], float] = time.monotonic,
+    ):
+        self._lock = threading.Lock()
+        self._planning = 0
+        self._waiting = 0
+        self._deferred_at = None  # when the worker first left the pending updates
+        self._on_change = on_change
+        self.max_defer = float(max_defer)
+        self._clock = clock
+
+    def defer_updates(self) -> bool:
+        """Whether the worker should leave the pending costmap updates for later now (a
+        request plans, none waits, and they have not waited ``max_defer`` seconds yet)."""
+        with self._lock:
+            if self._waiting > 0 or self._planning == 0:
+                self._deferred_at = None
+                return False
+            now = self._clock()
+            if self._deferred_at is None:
+                self._deferred_at = now
+            if now - self._deferred_at >= self.max_defer:
+                self._deferred_at = None
+                return False
+            return True
+
+    def idle(self) -> bool:
+        """Whether no request is in flight (a background full rebuild may start)."""
+        with self._lock:
+            return self._waiting == 0 and self._planning == 0
+
+    @contextlib.contextmanager
+    def waiting(self):
+        """A request waits for a map version in this block."""
+        with self._lock:
+            self._waiting += 1
+        self._changed()
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._waiting -= 1
+
+    @contextlib.contextmanager
+    def planning(self):
+        """A request plans (and answers) in this block."""
+        with self._lock:
+            self._planning += 1
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._planning -= 1
+            self._changed()
+
+    def _changed(self) -> None:
+        if self._on_change is not None:
+            self._on_change()
+
+
 class FullRebuilds:
     """The periodic full rebuild of a planner made by chained incremental updates.
 
@@ -389,12 +488,15 @@ class FullRebuilds:
     ``period`` seconds have passed since then with at least one incremental version, it
     starts ``PolytopePlanner(planner.grid, planner.config)`` in the background (``spawn``;
     a daemon thread by default), which calls ``on_done`` when it is ready (the node wakes its
-    worker). A later :meth:`step` hands the rebuilt planner over only if the current planner
-    is still the one whose grid was rebuilt (no newer version overtook it: then the two maps
-    are of the same grid); otherwise the rebuild is dropped and another one, of the then
-    current grid, starts once as many versions or seconds have passed again (a costmap that
-    changes faster than a full build is made keeps its incremental map, whose drift stays
-    within ``COVERAGE_SLACK``). One rebuild runs at a time; queries never wait for it (they
+    worker). A later :meth:`step` hands the rebuilt planner over if the current planner is
+    still the one whose grid was rebuilt (then the two maps are of the same grid). If newer
+    versions overtook it and :meth:`step` was told the windows of each (``windows``), the
+    rebuilt map is caught up with them in the background (:func:`updated_planner` from the
+    rebuilt planner to the current grid, the windows merged), and handed over once it is of
+    the current grid (a costmap changing at 10 Hz never stands still for a full build);
+    otherwise (a version of unknown changes, a full grid, other options) the rebuild is
+    dropped and another one, of the then current grid, starts once as many versions or
+    seconds have passed again. One rebuild runs at a time; queries never wait for it (they
     go on with the current planner, which nothing modifies).
 
     Parameters
@@ -433,13 +535,16 @@ class FullRebuilds:
         self._clock, self._spawn, self._on_done = clock, spawn, on_done
         self._lock = threading.Lock()
         self._current = None  # the last planner step() saw
+        self._handed = None  # the last planner step() handed over (a full build, caught up)
         self._since = 0  # incremental versions since the last full build (the drift)
         self._count = 0  # versions since the schedule last started over (full build, drop)
         self._start_at = clock()  # when it last started over
-        self._running = None  # the planner being rebuilt, while its rebuild runs
+        self._running = None  # the planner being rebuilt (or caught up to), while it runs
         self._result = None  # (planner rebuilt, its full build or None, error or None)
+        self._behind = []  # windows of the versions after the one being rebuilt (None: unknown)
         self.started = 0  #: rebuilds started
         self.swapped = 0  #: rebuilt planners handed over
+        self.caught_up = 0  #: catch-ups of a rebuilt planner with newer versions started
         self.dropped = 0  #: rebuilds overtaken by a newer version (or failed)
         self.last_error = None  #: the error of the last failed rebuild (None: none)
 
@@ -471,45 +576,63 @@ class FullRebuilds:
             self._since = 0
         self._count, self._start_at = 0, self._clock()
 
-    def step(self, planner: Optional[PolytopePlanner]) -> Optional[PolytopePlanner]:
+    def step(
+        self, planner: Optional[PolytopePlanner], windows=None, may_start: bool = True
+    ) -> Optional[PolytopePlanner]:
         """``planner`` is the current one: returns the full build to replace it with when one
-        is ready for its grid, else None; starts a rebuild when one is due.
+        is ready for its grid, else None; starts a rebuild when one is due and ``may_start``
+        (the node: no request in flight).
 
-        The caller makes the returned planner current and calls :meth:`step` with it (which
-        counts it as a full build)."""
+        ``windows``: the cells that changed from the previous version to ``planner`` (``(x0,
+        y0, x1, y1)`` windows, as :func:`updated_planner` takes them; None: unknown), read
+        when ``planner`` is a new version; with them an overtaken rebuild is caught up
+        instead of dropped. The caller makes the returned planner current and calls
+        :meth:`step` with it (which counts it as a full build)."""
         if planner is None:
             return None
         if planner is not self._current:  # a new version
             self._current = planner
-            if _is_full_build(planner):
+            handed, self._handed = self._handed is planner, None
+            if handed or _is_full_build(planner):
                 self._start_over(drift_reset=True)
             else:
                 self._since += 1
                 self._count += 1
+            with self._lock:
+                busy = self._running is not None or self._result is not None
+            if busy and self._behind is not None and not handed:
+                if windows is None or _is_full_build(planner):
+                    self._behind = None  # cannot be caught up: dropped when it comes
+                else:
+                    self._behind.extend(tuple(int(v) for v in w) for w in windows)
         with self._lock:
             result, self._result = self._result, None
         if result is not None:
             source, rebuilt, error = result
             if error is None and source is planner:
                 self.swapped += 1
+                self._handed = rebuilt
                 return rebuilt
+            if error is None and self._behind and _compatible(rebuilt, planner):
+                self._catch_up(rebuilt, planner)
+                return None
             self.dropped += 1  # overtaken or failed: again after as many versions or seconds
             if error is not None:
                 self.last_error = error
             self._start_over(drift_reset=False)
-        if self.due() and not self.running:
+        if may_start and self.due() and not self.running:
             self._start(planner)
         return None
 
-    def _start(self, planner: PolytopePlanner) -> None:
+    def _run(self, planner: PolytopePlanner, build: Callable[[], PolytopePlanner]) -> None:
         with self._lock:
             self._running = planner
-        self.started += 1
+        self._behind = []
 
-        def rebuild():
+        def job():
             rebuilt, error = None, None
             try:
-                rebuilt = PolytopePlanner(planner.grid, planner.config)
+                rebuilt = build()
             except Exception as exc:  # noqa: BLE001 - reported by step(), never raised here
                 error = exc
             with self._lock:
@@ -517,4 +640,33 @@ class FullRebuilds:
             if self._on_done is not None:
                 self._on_done()
 
-        self._spawn(rebuild)
+        self._spawn(job)
+
+    def _start(self, planner: PolytopePlanner) -> None:
+        self.started += 1
+        self._run(planner, lambda: PolytopePlanner(planner.grid, planner.config))
+
+    def _catch_up(self, rebuilt: PolytopePlanner, planner: PolytopePlanner) -> None:
+        """Update ``rebuilt`` (a full build of an older version) to ``planner``'s grid in the
+        background, through the windows of the versions since."""
+        merged = ()
+        for w in self._behind:
+            merged = add_window(merged, w, limit=CATCH_UP_WINDOWS)
+        total = None
+        for w in merged:
+            total = merge_windows(total, w)
+        self.caught_up += 1
+        self._run(
+            planner, lambda: updated_planner(rebuilt, planner.grid, planner.config, total, merged)
+        )
+
+
+def _compatible(rebuilt: PolytopePlanner, planner: PolytopePlanner) -> bool:
+    """Whether ``rebuilt`` can be updated to ``planner``'s grid (same options and geometry)."""
+    a, b = rebuilt.grid, planner.grid
+    return (
+        rebuilt.config == planner.config
+        and a.shape == b.shape
+        and a.resolution == b.resolution
+        and tuple(a.origin) == tuple(b.origin)
+    )
