@@ -29,7 +29,16 @@ import cv2
 import numpy as np
 import shapely
 
-__all__ = ["CrackRings", "crack_rings", "free_polygons", "obstacle_polygons", "simplify_rings"]
+__all__ = [
+    "CrackRings",
+    "EnvelopeIndex",
+    "crack_rings",
+    "envelope_pairs",
+    "free_polygons",
+    "obstacle_polygons",
+    "segments_meet",
+    "simplify_rings",
+]
 
 # directions: 0 = +x, 1 = +y, 2 = -x, 3 = -y (y up); a left turn is d + 1 mod 4
 _DX = np.array([1, 0, -1, 0])
@@ -381,7 +390,7 @@ def simplify_rings(
     # the rings' own edges: a chord must not touch its ring outside its span
     nxt_v = np.arange(len(xy)) + 1
     nxt_v[offs[1:] - 1] = offs[:-1]
-    etree = shapely.STRtree(shapely.linestrings(np.stack([xy, xy[nxt_v]], axis=1)))
+    edges = _edge_index(xy, nxt_v)
     edge_pos = np.arange(len(xy)) - first[ring_of]
     while len(a):
         n = b - a - 1  # skipped vertices per span
@@ -424,7 +433,7 @@ def simplify_rings(
         worst = np.maximum.reduceat(viol, starts)
         bad = worst > 0
         cross = _crossing_spans(
-            (~bad).nonzero()[0], a, b, n, rlen, rbase, xy, etree, ring_of, edge_pos
+            (~bad).nonzero()[0], a, b, n, rlen, rbase, xy, edges, ring_of, edge_pos
         )
         if len(cross):  # split those at their vertex farthest from the chord
             bad[cross] = True
@@ -525,22 +534,156 @@ def _after(x: np.ndarray) -> np.ndarray:
     return out
 
 
-def _crossing_spans(cand, a, b, n, rlen, rbase, xy, etree, ring_of, edge_pos) -> np.ndarray:
+def _crossing_spans(cand, a, b, n, rlen, rbase, xy, edges, ring_of, edge_pos) -> np.ndarray:
     """The spans among ``cand`` whose chord touches an edge of its own ring outside the span
-    (the edges it skips and the two at its ends may touch it)."""
+    (the edges it skips and the two at its ends may touch it). ``edges``: the rings' edges
+    as :func:`_edge_index` gives them."""
     if len(cand) == 0:
         return cand
     ca = rbase[cand] + (a[cand] - rbase[cand]) % rlen[cand]
     cb = rbase[cand] + (b[cand] - rbase[cand]) % rlen[cand]
-    chords = shapely.linestrings(np.concatenate([xy[ca], xy[cb]], axis=1).reshape(-1, 2, 2))
-    ci, ei = etree.query(chords, predicate="intersects")
-    same = ring_of[ei] == ring_of[ca[ci]]
-    ci, ei = ci[same], ei[same]
+    if isinstance(edges, shapely.STRtree):
+        chords = shapely.linestrings(np.concatenate([xy[ca], xy[cb]], axis=1).reshape(-1, 2, 2))
+        ci, ei = edges.query(chords, predicate="intersects")
+        same = ring_of[ei] == ring_of[ca[ci]]
+        ci, ei = ci[same], ei[same]
+    else:  # lattice rings: the exact test on the pairs of overlapping bounds
+        index, nxt_v = edges
+        p, q = xy[ca], xy[cb]
+        ci, ei = index.query(np.minimum(p, q), np.maximum(p, q))
+        same = ring_of[ei] == ring_of[ca[ci]]
+        ci, ei = ci[same], ei[same]
+        meet = segments_meet(p[ci], q[ci], xy[ei], xy[nxt_v[ei]])
+        ci, ei = ci[meet], ei[meet]
     ln = rlen[cand][ci]
     p = (edge_pos[ei] - (a[cand][ci] - rbase[cand][ci]) % ln) % ln
     nn = n[cand][ci]
     inside = (p <= nn) | (p == ln - 1) | (p == nn + 1)
     return cand[np.unique(ci[~inside])]
+
+
+#: the bucket side (cells) of the :class:`EnvelopeIndex` of :func:`simplify_rings`' chords
+_BUCKET_CELLS = 4.0
+#: coordinates (integers) below this in magnitude make exact orientation tests in float64
+_EXACT_COORD = 2.0**24
+
+
+def _edge_index(xy: np.ndarray, nxt_v: np.ndarray):
+    """The edges ``xy[i] -> xy[nxt_v[i]]`` for :func:`_crossing_spans`: on an integer
+    lattice (crack rings) their bounds (the tests are exact there, :func:`segments_meet`),
+    else an STRtree of them (GEOS's predicate)."""
+    w = xy[nxt_v]
+    if len(xy) and np.array_equal(xy, np.rint(xy)) and np.abs(xy).max() < _EXACT_COORD:
+        return EnvelopeIndex(np.minimum(xy, w), np.maximum(xy, w), _BUCKET_CELLS), nxt_v
+    return shapely.STRtree(shapely.linestrings(np.stack([xy, w], axis=1)))
+
+
+def segments_meet(p1, p2, q1, q2) -> np.ndarray:
+    """Per row, whether the closed segments ``p1 p2`` and ``q1 q2`` ((n, 2) each) share a
+    point (touching and collinear overlap included; a segment may be a point), as GEOS's
+    ``intersects`` of the two line strings: the sign tests of the four orientations, and
+    the bounds where all four are zero. Exact for integer coordinates below ``2**24`` in
+    magnitude (the products stay below ``2**53``). (GEOS's answer for a zero-length line
+    string depends on its version: 3.11 finds it at the other's end points only, 3.14
+    nowhere; here a point meets the segments through it, so that a chord between the two
+    passes of a ring through a pinch counts as touching the ring there.)
+
+    >>> P = np.array([[0.0, 0.0]]); Q = np.array([[2.0, 2.0]])
+    >>> segments_meet(P, Q, np.array([[0.0, 2.0]]), np.array([[2.0, 0.0]])).tolist()
+    [True]
+    >>> segments_meet(P, Q, np.array([[3.0, 3.0]]), np.array([[4.0, 4.0]])).tolist()
+    [False]
+    """
+
+    def orient(a, b, c):
+        return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+    o1 = np.sign(orient(p1, p2, q1))
+    o2 = np.sign(orient(p1, p2, q2))
+    o3 = np.sign(orient(q1, q2, p1))
+    o4 = np.sign(orient(q1, q2, p2))
+    cross = (o1 * o2 <= 0) & (o3 * o4 <= 0)
+    flat = (o1 == 0) & (o2 == 0) & (o3 == 0) & (o4 == 0)
+    lo_p, hi_p = np.minimum(p1, p2), np.maximum(p1, p2)
+    lo_q, hi_q = np.minimum(q1, q2), np.maximum(q1, q2)
+    overlap = (lo_p[:, 0] <= hi_q[:, 0]) & (lo_q[:, 0] <= hi_p[:, 0])
+    overlap &= (lo_p[:, 1] <= hi_q[:, 1]) & (lo_q[:, 1] <= hi_p[:, 1])
+    return cross & (~flat | overlap)
+
+
+class EnvelopeIndex:
+    """Boxes ``[elo[j], ehi[j]]`` ((n, 2) corners) in square buckets of side ``cell``, for
+    the pairs of :meth:`query`: an STRtree's envelope query, vectorised, for boxes of about
+    ``cell`` (a box is registered in every bucket that its bounds meet; cheap while they are
+    few buckets long: the segments of crack rings)."""
+
+    def __init__(self, elo: np.ndarray, ehi: np.ndarray, cell: float):
+        self.elo, self.ehi, self.cell = elo, ehi, float(cell)
+        self.n = len(elo)
+        if self.n == 0:
+            return
+        self.origin = elo.min(axis=0)
+        self.e0, e1 = self._cells(elo), self._cells(ehi)
+        self.top = e1.max(axis=0)  # the largest bucket coordinates
+        self.width = int(self.top[0]) + 1
+        item, key = self._register(self.e0, e1)
+        order = key.argsort(kind="stable")
+        self.item, self.key = item[order], key[order]
+        # (1-d columns: gathers from them are several times faster than from (n, 2) arrays)
+        (self.x0, self.y0), (self.x1, self.y1) = (
+            np.ascontiguousarray(elo.T),
+            np.ascontiguousarray(ehi.T),
+        )
+
+    def _cells(self, a):
+        return np.floor((a - self.origin) / self.cell).astype(np.int64)
+
+    def _register(self, c0, c1):
+        """(item, bucket key) of every bucket from ``c0`` to ``c1`` (inclusive) per row."""
+        nx = c1[:, 0] - c0[:, 0] + 1
+        cnt = nx * (c1[:, 1] - c0[:, 1] + 1)
+        item = np.arange(len(c0)).repeat(cnt)
+        k = np.arange(len(item)) - (cnt.cumsum() - cnt).repeat(cnt)
+        nxi = nx[item]
+        return item, (c0[item, 1] + k // nxi) * self.width + c0[item, 0] + k % nxi
+
+    def query(self, lo: np.ndarray, hi: np.ndarray):
+        """All pairs ``(i, j)`` of a box ``[lo[i], hi[i]]`` and an indexed box ``j`` that
+        meet, their boundaries included (what an STRtree of the indexed boxes queried with
+        the boxes returns, grouped by ``i``). A pair is reported in the bucket of the lower
+        left corner of the two boxes' intersection only (no pair twice)."""
+        empty = np.zeros(0, dtype=np.int64)
+        if len(lo) == 0 or self.n == 0:
+            return empty, empty
+        # the buckets of the boxes, clipped to those of the index (none is outside them)
+        b0 = np.maximum(self._cells(lo), 0)
+        b1 = np.minimum(self._cells(hi), self.top)
+        ok = (b0[:, 0] <= b1[:, 0]) & (b0[:, 1] <= b1[:, 1])
+        rows = np.nonzero(ok)[0]
+        b_item, b_key = self._register(b0[rows], b1[rows])
+        b_item = rows[b_item]
+        first = self.key.searchsorted(b_key)
+        n = self.key.searchsorted(b_key, side="right") - first
+        pi = b_item.repeat(n)
+        ej = self.item[np.arange(len(pi)) - (n.cumsum() - n - first).repeat(n)]
+        (lx, ly), (hx, hy) = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)
+        # the boxes meet ...
+        hit = (lx[pi] <= self.x1[ej]) & (self.x0[ej] <= hx[pi])
+        hit &= (ly[pi] <= self.y1[ej]) & (self.y0[ej] <= hy[pi])
+        pi, ej, key = pi[hit], ej[hit], b_key.repeat(n)[hit]
+        # ... and this bucket holds the lower left corner of their intersection (floor is
+        # monotone: its bucket is the larger of the two lower left buckets)
+        cx = np.maximum(b0[pi, 0], self.e0[ej, 0])
+        cy = np.maximum(b0[pi, 1], self.e0[ej, 1])
+        own = cy * self.width + cx == key
+        return pi[own], ej[own]
+
+
+def envelope_pairs(lo, hi, elo, ehi, cell: float):
+    """All pairs ``(i, j)`` of a box ``[lo[i], hi[i]]`` and a box ``[elo[j], ehi[j]]`` ((n,
+    2) corners) that meet, their boundaries included: :meth:`EnvelopeIndex.query` of the
+    second boxes in buckets of side ``cell``."""
+    return EnvelopeIndex(elo, ehi, cell).query(lo, hi)
 
 
 def _pushed(xy: np.ndarray, keep: np.ndarray, offs: np.ndarray) -> List[np.ndarray]:

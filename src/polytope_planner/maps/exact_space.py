@@ -44,7 +44,8 @@ import shapely
 
 from ..options import MapBuildOptions
 from ..timing import Stopwatch
-from .cracks import crack_rings, simplify_rings
+from . import geos_threads
+from .cracks import crack_rings, envelope_pairs, simplify_rings
 from .free_space import CellFreeSpace, _clean, _threshold, no_region_error, subtract_owned
 from .gridmap import GridMap
 
@@ -202,12 +203,11 @@ def necks(
         cand = cand[_obstacle_ahead(obst, v[cand], bis[cand], reach)]
     if len(cand) == 0:
         return none
-    edges = shapely.linestrings(np.stack([v, v[nxt]], axis=1))
-    tree = shapely.STRtree(edges)
     # the edges whose bounds meet the bounds of the corner's cone within reach: the nearest
     # point of a neck's edge is in the cone, and the distances follow (an envelope query,
     # for the right angles of crack rings the quadrant in front of the corner; willow_2010:
-    # 79 000 pairs, the same necks in 45 ms instead of 130 with GEOS's dwithin)
+    # 79 000 pairs, the same necks in 45 ms instead of 130 with GEOS's dwithin, and the
+    # same pairs from buckets, envelope_pairs: no line strings and no tree to build)
     pc = v[cand]
     ext = [pc, pc + reach * n_in[cand], pc + reach * n_out[cand]]
     for axis in np.eye(2).tolist() + (-np.eye(2)).tolist():
@@ -215,7 +215,8 @@ def necks(
         ext.append(np.where(inside[:, None], pc + reach * np.array(axis), pc))
     lo = np.min(ext, axis=0) - CONE_MARGIN
     hi = np.max(ext, axis=0) + CONE_MARGIN
-    pi, ei = tree.query(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
+    w = v[nxt]
+    pi, ei = envelope_pairs(lo, hi, np.minimum(v, w), np.maximum(v, w), reach)
     pi = cand[pi]
     own = (ei == pi) | (ei == prv[pi])
     pi, ei = pi[~own], ei[~own]
@@ -656,14 +657,7 @@ def exact_regions(
         cr.rings, SIMPLIFY_CELLS, push=PUSH_CELLS, protect=nk.protect, radius=r, loss=loss
     )
     watch.lap("rdp")
-    big = np.array(
-        [
-            (not c) and len(x) >= 3 and float((x.max(axis=0) - x.min(axis=0)).min()) > 2 * r
-            for x, c in zip(rings, cr.ccw.tolist())
-        ],
-        dtype=bool,
-    )
-    shell_ring = np.nonzero(big)[0]
+    shell_ring = _wide_free_rings(rings, cr.ccw, 2 * r)
     regions = np.zeros(0, dtype=object)
     if len(shell_ring):
         owner = _shell_of(cr, shell_ring)
@@ -704,8 +698,8 @@ def exact_regions(
             shape,
             segments,
         )
-        shell_p = np.array([shapely.Polygon(fan[k][::-1]) for k in shell_ring], dtype=object)
-        obst_p = np.array([shapely.Polygon(fan[k]) for k in obst[~direct]], dtype=object)
+        shell_p = _polygons([fan[k][::-1] for k in shell_ring.tolist()])
+        obst_p = _polygons([fan[k] for k in obst[~direct].tolist()])
         cuts = np.empty(len(obst), dtype=object)
         cuts[direct] = grown_convex(
             [x if c else x[:0] for x, c in zip(live, convex)],
@@ -717,14 +711,23 @@ def exact_regions(
         )
         watch.lap("polygons")
         kw = dict(join_style="mitre", mitre_limit=MITRE_LIMIT)
-        cuts[~direct] = shapely.buffer(obst_p, r, **kw)
         cut_shell = owner[obst]
         n_fan = shapely.get_num_coordinates(shell_p)
         tiled = n_fan > TILE_VERTICES
+        tiles = [_tiles(shell_p[k], r, int(n_fan[k])) for k in np.nonzero(tiled)[0].tolist()]
+        # every offset in one call (in threads): the grown obstacles, the small shells and
+        # the large shells' tiles (eroded_tiles)
+        todo = [obst_p, shell_p[~tiled]] + [pieces for _, pieces in tiles]
+        n_o, n_s = len(obst_p), int(np.count_nonzero(~tiled))
+        sign = np.where(np.arange(sum(len(x) for x in todo)) < n_o, r, -r)
+        done = geos_threads.buffer(np.concatenate(todo), sign, **kw)
+        cuts[~direct] = done[:n_o]
         shrunk = np.empty(len(shell_p), dtype=object)
-        shrunk[~tiled] = shapely.buffer(shell_p[~tiled], -r, **kw)
-        for k in np.nonzero(tiled)[0].tolist():
-            shrunk[k] = eroded_tiles(shell_p[k], r, int(n_fan[k]), kw)
+        shrunk[~tiled] = done[n_o : n_o + n_s]
+        at = n_o + n_s
+        for k, (rect, pieces) in zip(np.nonzero(tiled)[0].tolist(), tiles):
+            shrunk[k] = _joined_tiles(done[at : at + len(pieces)], rect)
+            at += len(pieces)
         watch.lap("offset")
         out = subtract_owned(shrunk, np.arange(len(shrunk)), cuts, cut_shell)
         parts = shapely.get_parts(out[~shapely.is_empty(out)])
@@ -735,6 +738,29 @@ def exact_regions(
     if len(regions) == 0:
         raise no_region_error(prm, grid, n_free)
     return CellFreeSpace(regions, n_free, int(tiny.sum()), sum(len(x) for x in rings))
+
+
+def _wide_free_rings(rings, ccw: np.ndarray, width: float) -> np.ndarray:
+    """The indices of the free rings (clockwise, ``~ccw``) of at least 3 vertices whose
+    bounds are wider than ``width`` both ways (the candidate shells: a narrower one has no
+    point ``width / 2`` inside it), in ring order."""
+    cand = [k for k in np.nonzero(~np.asarray(ccw, dtype=bool))[0].tolist() if len(rings[k]) >= 3]
+    if not cand:
+        return np.zeros(0, dtype=np.int64)
+    lens = np.array([len(rings[k]) for k in cand], dtype=np.int64)
+    xy = np.concatenate([rings[k] for k in cand])
+    at = lens.cumsum() - lens
+    ext = np.maximum.reduceat(xy, at) - np.minimum.reduceat(xy, at)
+    return np.array(cand, dtype=np.int64)[np.minimum(ext[:, 0], ext[:, 1]) > width]
+
+
+def _polygons(rings) -> np.ndarray:
+    """One polygon per ring ((k, 2) arrays of >= 3 vertices, not closed), as
+    ``shapely.Polygon(ring)`` makes them, in one call."""
+    if not rings:
+        return np.zeros(0, dtype=object)
+    idx = np.repeat(np.arange(len(rings)), [len(x) for x in rings])
+    return shapely.polygons(shapely.linearrings(np.concatenate(rings), indices=idx))
 
 
 def _convex_rings(rings) -> np.ndarray:
@@ -785,6 +811,13 @@ def eroded_tiles(shell, r: float, n_vertices: int, kw: dict):
     clipped to the tile grown by ``r + 1`` (a disc of radius ``r`` around a point of the tile
     lies in that, so the part is exact in the tile; clipping adds only convex corners, which
     a mitre offset shrinks exactly), clipped to the tile; the result is their union."""
+    rect, pieces = _tiles(shell, r, n_vertices)
+    return _joined_tiles(shapely.buffer(pieces, -r, **kw), rect)
+
+
+def _tiles(shell, r: float, n_vertices: int):
+    """The tiles of :func:`eroded_tiles`: ``(rect, pieces)``, per tile its bounds
+    ``(x0, y0, x1, y1)`` and the part of ``shell`` in it grown by ``r + 1``."""
     x0, y0, x1, y1 = shell.bounds
     k = max(1, int(math.ceil(math.sqrt(n_vertices / TILE_VERTICES))))
     xs = np.linspace(x0 - 1.0, x1 + 1.0, k + 1)
@@ -794,7 +827,11 @@ def eroded_tiles(shell, r: float, n_vertices: int, kw: dict):
     rect = np.column_stack([xs[ix], ys[iy], xs[ix + 1], ys[iy + 1]]).tolist()
     m = r + 1.0
     pieces = [shapely.clip_by_rect(shell, a - m, b - m, c + m, d + m) for a, b, c, d in rect]
-    eroded = shapely.buffer(np.array(pieces, dtype=object), -r, **kw)
+    return rect, np.array(pieces, dtype=object)
+
+
+def _joined_tiles(eroded, rect):
+    """The union of the shrunk tiles ``eroded`` each clipped to its ``rect``."""
     parts = [shapely.clip_by_rect(g, *b) for g, b in zip(eroded.tolist(), rect)]
     return shapely.union_all(np.array(parts, dtype=object))
 

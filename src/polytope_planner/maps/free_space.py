@@ -52,6 +52,7 @@ import shapely
 from ..errors import NoFreeSpaceError, OffsetTooLargeError
 from ..options import MapBuildOptions
 from ..timing import Stopwatch
+from . import geos_threads
 from .gridmap import GridMap
 from .parts import explode
 from .parts import rings as get_rings
@@ -116,6 +117,33 @@ def disjoint_subset_union(geoms: np.ndarray):
 
 #: union of the grown obstacles: shapely >= 2.1's own, else :func:`disjoint_subset_union`
 _union = getattr(shapely, "disjoint_subset_union_all", disjoint_subset_union)
+
+
+def threaded_union(geoms: np.ndarray, threads: Optional[int] = None):
+    """The union of polygons (grown obstacles) as :data:`_union` makes it, in ``threads``
+    threads: the groups of overlapping envelopes (mutually disjoint, as in
+    :func:`disjoint_subset_union`) in bins of about equal numbers of vertices, each bin
+    united by :data:`_union`, and the bins' polygons put together without an overlay. One
+    call below ``PARALLEL_MIN_VERTICES`` vertices or with one thread (default
+    :data:`~polytope_planner.maps.geos_threads.GEOS_THREADS`)."""
+    threads = geos_threads.GEOS_THREADS if threads is None else threads
+    n = len(geoms)
+    cost = shapely.get_num_coordinates(geoms)
+    if threads <= 1 or n < SUBSET_UNION_MIN or int(cost.sum()) < geos_threads.PARALLEL_MIN_VERTICES:
+        return _union(geoms)
+    a, b = shapely.STRtree(geoms).query(geoms)
+    label = _components(n, a, b)
+    roots, group = np.unique(label, return_inverse=True)
+    group = group.ravel()
+    bin_of = np.zeros(len(roots), dtype=np.int64)
+    for k, g in enumerate(geos_threads.balanced_bins(np.bincount(group, weights=cost), threads)):
+        bin_of[g] = k
+    member = bin_of[group]
+    bins = [np.nonzero(member == k)[0] for k in range(int(member.max()) + 1)]
+    united = geos_threads.map_threads(lambda g: _union(geoms[g]), bins, threads)
+    parts, _ = explode(np.array(united, dtype=object))
+    return shapely.multipolygons(parts[shapely.get_type_id(parts) == 3])
+
 
 #: padded pixel index -> cell-unit coordinates of the cell centre
 _CENTRE = np.array([-0.5, -0.5])
@@ -553,7 +581,7 @@ def subtract_owned(shells, shell_owner, cuts, cut_owner):
             si, ci = si[order], ci[order]
             brk = np.nonzero(np.concatenate(([True], si[1:] != si[:-1])))[0]
             hit = si[brk]
-            united = [_union(cuts[g]) for g in np.split(ci, brk[1:])]
+            united = [threaded_union(cuts[g]) for g in np.split(ci, brk[1:])]
             out[hit] = shapely.difference(shells[hit], np.array(united, dtype=object))
     return out
 
