@@ -362,30 +362,48 @@ def _positions(n: int, free: np.ndarray) -> np.ndarray:
 
 def _assemble(n, support, weights, point_of_row, rows_a, rows_b, held, free):
     """Linear rows ``a . point <= b`` -> sparse rows over x plus the constant part (the held
-    control points ``held`` (``(n, 2)``), all but ``free``)."""
+    control points ``held`` (``(n, 2)``), all but ``free``): ``(M, rhs, has_var)``, ``M``
+    with the rows that have a variable only (``has_var``), its CSR arrays built with numpy
+    (a row's x entries, then its y entries: sorted, no duplicates where the row's control
+    points are distinct, as they are for every constrained point; else scipy sums them)."""
     R = point_of_row.size
     k = free.size
     if R == 0:
         return sp.csr_matrix((0, 2 * k)), np.zeros(0), np.zeros(0, dtype=bool)
-    sup = support[point_of_row]  # (R, s)
-    w = weights[point_of_row]  # (R, s)
+    sup = np.take(support, point_of_row, axis=0)  # (R, s)
+    w = np.take(weights, point_of_row, axis=0)  # (R, s)
     s = sup.shape[1]
-    pos = _positions(n, free)[sup]
-    # constant part from the held points
-    wh = np.where(pos < 0, w, 0.0)  # (R, s)
-    const = np.einsum("rs,rsc,rc->r", wh, held[sup], rows_a)
+    pos = np.take(_positions(n, free), sup)
+    # constant part from the held points (only the rows that have one: P_1, P_n alone
+    # unless a repair holds more)
+    const = np.zeros(R)
+    fixed = np.flatnonzero((pos < 0).any(axis=1))
+    if fixed.size:
+        wh = np.where(pos[fixed] < 0, w[fixed], 0.0)
+        const[fixed] = np.einsum("rs,rsc,rc->r", wh, held[sup[fixed]], rows_a[fixed])
     var = (pos >= 0) & (w != 0.0)
-    rr = np.repeat(np.arange(R)[:, None], s, axis=1)
-    cx = pos
-    vals_x = w * rows_a[:, 0:1]
-    vals_y = w * rows_a[:, 1:2]
-    rows = np.concatenate([rr[var], rr[var]])
-    cols = np.concatenate([cx[var], cx[var] + k])
-    vals = np.concatenate([vals_x[var], vals_y[var]])
-    M = sp.csr_matrix((vals, (rows, cols)), shape=(R, 2 * k))
-    M.sum_duplicates()
-    M.eliminate_zeros()
-    has_var = np.diff(M.indptr) > 0
+    vals = (w[:, None, :] * rows_a[:, :, None]).reshape(R, 2 * s)  # x entries, then y
+    cols = (pos[:, None, :] + np.array([0, k])[None, :, None]).reshape(R, 2 * s)
+    keep = np.repeat(var, 2, axis=0).reshape(R, 2 * s) & (vals != 0.0)
+    counts = keep.sum(axis=1)
+    has_var = counts > 0
+    # distinct control points in each row: increasing supports, else sorted and compared
+    odd = np.flatnonzero(~(np.diff(sup, axis=1) > 0).all(axis=1))
+    c = np.sort(np.where(var[odd], sup[odd], -1), axis=1)  # -1: no variable
+    distinct = bool(np.all((np.diff(c, axis=1) != 0) | (c[:, :-1] < 0)))
+    if distinct:
+        indptr = np.zeros(int(has_var.sum()) + 1, dtype=np.int32)
+        np.cumsum(counts[has_var], out=indptr[1:])
+        M = sp.csr_matrix(
+            (vals[keep], cols[keep].astype(np.int32), indptr), shape=(indptr.size - 1, 2 * k)
+        )
+    else:  # repeated control points in a row: scipy sums them
+        rr = np.repeat(np.arange(R)[:, None], cols.shape[1], axis=1)[keep]
+        M = sp.csr_matrix((vals[keep], (rr, cols[keep])), shape=(R, 2 * k))
+        M.sum_duplicates()
+        M.eliminate_zeros()
+        has_var = np.diff(M.indptr) > 0
+        M = M[has_var]
     return M, rows_b - const, has_var
 
 
@@ -609,7 +627,7 @@ def _end_points(corridor: Corridor, start, goal) -> Tuple[np.ndarray, np.ndarray
     """``(P_s, P_f)`` as points, distinct and inside ``S_1`` / ``S_q`` (1e-8 m)."""
     P_s = point(start, "start")
     P_f = point(goal, "goal")
-    if np.allclose(P_s, P_f, rtol=0.0, atol=1e-9):
+    if float(np.abs(P_s - P_f).max()) <= 1e-9:
         raise InvalidPointError("start and goal coincide at %s: no path to plan" % (P_s,))
     for name, p, k in (("start", P_s, 0), ("goal", P_f, -1)):
         v = float(corridor.polytopes[k].violation(p)[0])
@@ -687,9 +705,98 @@ def route_weights(corridor, P_s, P_f, shape, spec, polyline) -> np.ndarray:
 @lru_cache(maxsize=64)
 def _cost_matrix(n: int, d: int) -> sp.csr_matrix:
     """The cost's ``n x n`` matrix (of :func:`~polytope_planner.path.bspline.cost_terms`),
-    cached: the repairs of a path rebuild it with the same ``n`` (callers copy it)."""
+    cached: the repairs of a path rebuild it with the same ``n``. Shared by the problems
+    of that ``(n, d)``, its arrays read-only (a scipy copy cost as much as the rest of the
+    objective)."""
     rows, cols, vals = cost_terms(n, d).coo()
-    return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+    H = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+    for a in (H.data, H.indices, H.indptr):
+        a.setflags(write=False)
+    return H
+
+
+def _objective_parts(n: int, terms: CostTerms, free: np.ndarray):
+    """The objective's terms split by whether their row / column is free (``B`` the held
+    points: ``sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c)``): ``((data,
+    indices, indptr) of the CSC block H_II times 2, its duplicates summed and zeros
+    dropped; (free row position, held column, value) of H_IB; (row, column, value) of
+    H_BB)``."""
+    rows, cols, vals = terms.coo()
+    pos = _positions(n, free)
+    ri, ci = pos[rows], pos[cols]
+    k = free.size
+    both = (ri >= 0) & (ci >= 0)
+    B = sp.csc_matrix((2.0 * vals[both], (ri[both], ci[both])), shape=(k, k))
+    B.eliminate_zeros()  # IPOPT would see explicit zeros as entries
+    mixed = (ri >= 0) & (ci < 0)
+    fixed = (ri < 0) & (ci < 0)
+    return (
+        (B.data, B.indices, B.indptr),
+        (ri[mixed], cols[mixed], vals[mixed]),
+        (rows[fixed], cols[fixed], vals[fixed]),
+    )
+
+
+@lru_cache(maxsize=64)
+def _interior_pattern(n: int, d: int, smooth: bool):
+    """What :func:`_objective_parts` computes for the cost's terms (of
+    :func:`~polytope_planner.path.bspline.cost_terms`, any interval weights, followed by
+    :func:`~polytope_planner.path.bspline.smoothness_terms` with any weight when
+    ``smooth``) with ``P_2 .. P_{n-1}`` free, but the values: ``(VV, entries, (indices,
+    indptr), mixed, fixed)``, ``VV`` the terms' value products (one weight per term
+    multiplies them), ``entries`` where each free-free entry lands in the block's CSC data,
+    ``mixed`` and ``fixed`` the H_IB / H_BB entries (index, free row position or row,
+    column). Cached by ``(n, d, smooth)``: most queries' objective is this with their
+    route's weights (read-only arrays)."""
+    plain = cost_terms(n, d)
+    if smooth:
+        extra = smoothness_terms(n, d)
+        plain = CostTerms(
+            np.concatenate([plain.first, extra.first]),
+            np.concatenate([plain.wt, extra.wt]),
+            np.vstack([plain.V, extra.V]),
+        )
+    rows, cols, _ = plain.coo()
+    free = np.arange(1, n - 1)
+    pos = _positions(n, free)
+    ri, ci = pos[rows], pos[cols]
+    k = free.size
+    both = np.flatnonzero((ri >= 0) & (ci >= 0))
+    # the block's CSC pattern (the duplicates' union), and each entry's place in it
+    key = ci[both] * k + ri[both]
+    uniq, entries = np.unique(key, return_inverse=True)
+    indices = (uniq % k).astype(np.int32)
+    indptr = np.zeros(k + 1, dtype=np.int32)
+    np.cumsum(np.bincount(uniq // k, minlength=k), out=indptr[1:])
+    L = plain.V.shape[1]
+    VV = (plain.V[:, :, None] * plain.V[:, None, :]).reshape(-1, L * L)
+    mixed = np.flatnonzero((ri >= 0) & (ci < 0))
+    fixed = np.flatnonzero((ri < 0) & (ci < 0))
+    out = (VV, (both, entries), (indices, indptr), (mixed, ri[mixed], cols[mixed]),
+           (fixed, rows[fixed], cols[fixed]))  # fmt: skip
+    for group in out:
+        for arr in group if isinstance(group, tuple) else (group,):
+            arr.setflags(write=False)
+    return out
+
+
+def _interior_parts(n: int, d: int, terms: CostTerms, smooth: bool):
+    """:func:`_objective_parts` of ``terms`` (the cost's, weighted per term, then the
+    smoothness terms when ``smooth``) with ``P_2 .. P_{n-1}`` free, from the cached
+    :func:`_interior_pattern`; None when a block entry sums to zero (it would be dropped:
+    the general route then)."""
+    VV, (both, entries), (indices, indptr), mixed, fixed = _interior_pattern(n, d, smooth)
+    if terms.wt.shape != (VV.shape[0],):
+        return None
+    vals = (terms.wt[:, None] * VV).ravel()
+    data = np.bincount(entries, weights=2.0 * vals[both], minlength=indices.size)
+    if not np.all(data != 0.0):
+        return None
+    return (
+        (data, indices, indptr),
+        (mixed[1], mixed[2], vals[mixed[0]]),
+        (fixed[1], fixed[2], vals[fixed[0]]),
+    )
 
 
 def _objective(
@@ -716,34 +823,26 @@ def _objective(
             np.concatenate([terms.wt, extra.wt]),
             np.vstack([terms.V, extra.V]),
         )
-    H = _cost_matrix(n, d).copy()  # the cost's, for PathProblem.cost
-    # sum_c (x_c^T H_II x_c + 2 x_c^T H_IB p_c + p_c^T H_BB p_c), B the held points: the
-    # entries of the objective's terms split by whether their row / column is free
-    rows, cols, vals = terms.coo()
-    pos = _positions(n, free)
-    ri, ci = pos[rows], pos[cols]
+    H = _cost_matrix(n, d)  # the cost's, for PathProblem.cost (shared, read-only)
+    parts = None
+    if free.size == n - 2:  # the usual: a cached pattern
+        parts = _interior_parts(n, d, terms, weight > 0.0)
+    if parts is None:
+        parts = _objective_parts(n, terms, free)
+    (Bdata, Bindices, Bindptr), (mi, mc, mv), (fr, fc, fv) = parts
     k = free.size
-    both = (ri >= 0) & (ci >= 0)
-    # one block, its duplicates summed, then Q = diag(block, block) from its arrays
-    B = sp.csc_matrix((2.0 * vals[both], (ri[both], ci[both])), shape=(k, k))
-    B.eliminate_zeros()  # IPOPT would see explicit zeros as entries
-    Q = sp.csc_matrix(
+    Q = sp.csc_matrix(  # diag(block, block)
         (
-            np.concatenate([B.data, B.data]),
-            np.concatenate([B.indices, B.indices + k]),
-            np.concatenate([B.indptr, B.indptr[1:] + B.indptr[-1]]),
+            np.concatenate([Bdata, Bdata]),
+            np.concatenate([Bindices, Bindices + k]),
+            np.concatenate([Bindptr, Bindptr[1:] + Bindptr[-1]]),
         ),
         shape=(2 * k, 2 * k),
     )
-    mixed = (ri >= 0) & (ci < 0)
     f = np.concatenate(
-        [
-            2.0 * np.bincount(ri[mixed], weights=vals[mixed] * held[cols[mixed], c], minlength=k)
-            for c in range(2)
-        ]
+        [2.0 * np.bincount(mi, weights=mv * held[mc, c], minlength=k) for c in range(2)]
     )
-    fixed = (ri < 0) & (ci < 0)
-    const = float(np.sum(vals[fixed] * np.einsum("rc,rc->r", held[rows[fixed]], held[cols[fixed]])))
+    const = float(np.sum(fv * np.einsum("rc,rc->r", held[fr], held[fc])))
     return dict(H=H, objective_terms=terms, smoothing_weight=weight, Q=Q, f=f, const=const)
 
 
@@ -800,9 +899,9 @@ def _constraints(
         eq_point=eq_point[var_eq],
         eq_a=eq_a[var_eq],
         eq_b=eq_b[var_eq],
-        A_in=A_in[var_in].tocsr(),
+        A_in=A_in,
         b_in=rhs_in[var_in] - spec.margin * tighten[var_in],
-        A_eq=A_eq[var_eq].tocsr(),
+        A_eq=A_eq,
         b_eq=rhs_eq[var_eq],
     )
 

@@ -170,8 +170,9 @@ SCREENED = ("ipopt", "ipm", "highs", "piqp")
 #: screened back-end -> the cheaper back-end whose relaxations find its working set first
 #: (:mod:`.screening`): IPOPT pays about 3 ms per iteration on a willow_2010 path QP (MUMPS on
 #: the full KKT system), the banded interior point 0.6 ms, so IPOPT solves one relaxation
-#: instead of two, started at the scout's optimum and multipliers (1-2 iterations instead of
-#: 7-15); its answer is still checked against every row
+#: instead of two, started at the scout's optimum and multipliers (0-2 iterations instead of
+#: 7-15: mostly IPOPT's optimality test passes there without a step); its answer is still
+#: checked against every row
 SCOUTED = {"ipopt": "ipm"}
 
 

@@ -53,7 +53,13 @@ and ``mu_init`` 1e-9: median 2.8 ms, 1 iteration (at most 5); pushes of 1e-6: 2 
 1e-10: as 1e-9; the monotone barrier without Mehrotra from there: 2 iterations, +25 %;
 ``accept_every_trial_step``: no change. The optimum equals the cold start's to 1.4e-8
 relative in cost. IPOPT's optimum from its own cold solve as the start (the best case):
-0-1 iterations.
+0-1 iterations. IPOPT's step at the scout's optimum was the scout's slack: its duality gap
+(``tol`` relative) and dual residual left IPOPT's first test (``tol`` absolute on the dual
+infeasibility and complementarity) failing by 1e-7 or so; with the scout solved to
+``screening.SCOUT_TOL_FACTOR`` times ``tol`` and pushes of 1e-12 the first test passes in
+16 of 17 / 20 of 20 / 11 of 19 warm starts (tb3_world / aws_bookstore / willow_2010, the
+same 20 queries): a call is then IPOPT's fixed cost, 1.1 ms against 2.6-2.8 ms with one
+step on tb3_world (with the same scout, pushes of 1e-9: 5 of 17 at 0, 1e-11: 16).
 
 Tried and not kept (same runs): MUMPS ``mumps_permuting_scaling 0``, ``mumps_pivot_order`` 5
 or 7 (+30-45 %), ``mumps_pivtol`` 0 (+10 %), ``mumps_pivtol`` 1e-8, ``mumps_scaling 0``,
@@ -79,6 +85,7 @@ import scipy.sparse as sp
 
 from ...timing import Stopwatch
 from . import SolveResult, initial_point
+from .ipm import _Product
 
 __all__ = [
     "CURVATURE_MAX_ITER",
@@ -127,38 +134,42 @@ IPOPT_OPTIONS = {
 
 #: options on top of :data:`IPOPT_OPTIONS` for a primal-dual warm start at an (almost)
 #: optimal point and its multipliers (:func:`solve_qp` ``duals``): IPOPT keeps the point and
-#: the multipliers but for pushes of 1e-9 off their bounds, and starts the barrier there;
-#: 1-2 iterations instead of 7-15 from the known feasible point (module docstring)
+#: the multipliers but for pushes of 1e-12 off their bounds, and starts the barrier there;
+#: at the scout's optimum to ``screening.SCOUT_TOL_FACTOR`` times the tolerance IPOPT's first
+#: optimality test usually passes (0 iterations), else 1-2 iterations instead of 7-15 from
+#: the known feasible point (module docstring)
 WARM_START_OPTIONS = {
     "warm_start_init_point": "yes",
-    "warm_start_bound_push": 1e-9,
-    "warm_start_slack_bound_push": 1e-9,
-    "warm_start_mult_bound_push": 1e-9,
-    "mu_init": 1e-9,
+    "warm_start_bound_push": 1e-12,
+    "warm_start_slack_bound_push": 1e-12,
+    "warm_start_mult_bound_push": 1e-12,
+    "mu_init": 1e-12,
 }
 
 
 class _IpoptQP:
     """cyipopt callbacks of ``min 1/2 x^T Q x + f^T x`` s.t. ``A x`` in ``[cl, cu]``, with every
-    array built once (the Jacobian and Hessian values are constant)."""
+    array built once (the Jacobian and Hessian values are constant) and the products
+    scipy's compiled CSR loops on the raw arrays (:class:`.ipm._Product`: no scipy.sparse
+    dispatch per callback)."""
 
     def __init__(self, Q, f, A):
-        self.Q = Q
         self.f = f
-        self.A = A
+        self._Q = _Product(Q.indptr, Q.indices, Q.data, Q.shape)
+        self._A = _Product(A.indptr, A.indices, A.data, A.shape)
         self._jstruct = _coo_pattern(A)
         self._jval = A.data
         self._hstruct, self._hval = _lower_triangle(Q)
         self.iterations = 0
 
     def objective(self, x):
-        return float(x.dot(0.5 * self.Q.dot(x) + self.f))
+        return float(x.dot(0.5 * self._Q(x) + self.f))
 
     def gradient(self, x):
-        return self.Q.dot(x) + self.f
+        return self._Q(x) + self.f
 
     def constraints(self, x):
-        return self.A.dot(x)
+        return self._A(x)
 
     def jacobianstructure(self):
         return self._jstruct
@@ -175,6 +186,28 @@ class _IpoptQP:
     def intermediate(self, alg_mod, iter_count, *args):
         self.iterations = iter_count
         return True
+
+
+def _as_csr(M, symmetric: bool = False) -> sp.csr_matrix:
+    """``M`` as a CSR matrix; a ``symmetric`` CSC matrix by its own arrays (they are those
+    of the CSR form of ``M^T = M``: no conversion)."""
+    if sp.isspmatrix_csr(M):
+        return M
+    if symmetric and sp.isspmatrix_csc(M):
+        return sp.csr_matrix((M.data, M.indices, M.indptr), shape=M.shape)
+    return sp.csr_matrix(M)
+
+
+def _stack_rows(A: sp.csr_matrix, B: sp.csr_matrix) -> sp.csr_matrix:
+    """``[A; B]`` from the CSR arrays (``scipy.sparse.vstack`` goes through COO)."""
+    return sp.csr_matrix(
+        (
+            np.concatenate([A.data, B.data]),
+            np.concatenate([A.indices, B.indices]),
+            np.concatenate([A.indptr, B.indptr[1:] + A.indptr[-1]]),
+        ),
+        shape=(A.shape[0] + B.shape[0], A.shape[1]),
+    )
 
 
 def _coo_pattern(M: sp.csr_matrix):
@@ -262,8 +295,8 @@ def solve_qp(
 
     watch = Stopwatch()
     N = Q.shape[0]
-    Q = sp.csr_matrix(Q)
-    A = sp.csr_matrix(A_in) if A_eq.shape[0] == 0 else sp.vstack([A_in, A_eq], format="csr")
+    Q = _as_csr(Q, symmetric=True)
+    A = _stack_rows(_as_csr(A_in), _as_csr(A_eq)) if A_eq.shape[0] else _as_csr(A_in)
     if A.shape[0] == 0:  # unconstrained: IPOPT needs m >= 0 but be explicit
         x = np.asarray(sp.linalg.spsolve(sp.csc_matrix(Q), -f)).reshape(-1)
         return SolveResult(x, True, "unconstrained", False, 0, watch.elapsed(), label)

@@ -31,8 +31,9 @@ scouted whole. The first relaxation lacks a binding row on most long corridors (
 path QPs of willow_2010, 2 rounds each), and a round of IPOPT from the feasible point costs
 about 5 times one of the scout there (698 variables, 739 rows: 36 ms against 6 ms, IPOPT's
 MUMPS factorisation of the whole KKT system against a banded Cholesky of the normal matrix);
-from the scout's optimum IPOPT needs 1-2 iterations instead of 7-15 (:mod:`.ipopt`), which
-saves more than the scout costs on small problems too. Over the 20 seeded queries of
+from the scout's optimum IPOPT needs 1-2 iterations instead of 7-15 (:mod:`.ipopt`), none
+at all in most calls when the scout solves to :data:`SCOUT_TOL_FACTOR` times the tolerance,
+which saves more than the scout costs on small problems too. Over the 20 seeded queries of
 ``benchmark/bench_query.py`` (CPU time of the calls; tb3_world / aws_bookstore /
 willow_2010): IPOPT solves 20 / 20 / 20 instead of 29 / 30 / 22 times, median 2.6 / 4.0 /
 8.9 ms per solve instead of 8.3 / 10.4 / 23.6 ms, 56 / 97 / 287 ms in all instead of
@@ -55,6 +56,7 @@ import dataclasses
 from typing import Callable, Optional
 
 import numpy as np
+import scipy.sparse as sp
 
 from ...timing import Stopwatch
 from . import SolveResult, initial_point
@@ -64,6 +66,7 @@ __all__ = [
     "MIN_ROWS",
     "SCOUT_MIN_VARIABLES",
     "SCOUT_SHARE",
+    "SCOUT_TOL_FACTOR",
     "SCREEN_SLACK",
     "VIOLATION_TOL",
     "solve_screened",
@@ -79,6 +82,14 @@ MAX_ROUNDS = 4
 MIN_ROWS = 200
 #: share of the time limit the scout's relaxations may take
 SCOUT_SHARE = 0.25
+#: the scout solves to ``tol`` times this (the duality gap relative to the objective): its
+#: optimum and multipliers then meet IPOPT's own optimality test at IPOPT's first check
+#: (dual infeasibility, complementarity after the warm start's pushes of 1e-12 and the rows
+#: to 1e-9, absolute), so IPOPT confirms the optimum without a Newton step in most calls
+#: instead of taking 1-2; the 20 seeded queries of ``benchmark/bench_query.py`` (tb3_world /
+#: aws_bookstore / willow_2010): IPOPT at iteration 0 in 16 of 17 / 20 of 20 / 11 of 19 warm
+#: starts instead of 0 / 0 / 0, for 13 / 14 / 13 % more scout iterations
+SCOUT_TOL_FACTOR = 1e-4
 #: problems with fewer variables are not scouted (none: the scout's optimum is the back-end's
 #: warm start, which saves more than the scout costs also on small problems; module docstring)
 SCOUT_MIN_VARIABLES = 0
@@ -88,9 +99,22 @@ def _relaxation(problem, rows: np.ndarray):
     """``problem`` with the inequality rows ``rows`` only (a shallow copy: the other arrays
     are shared, never written)."""
     relaxed = copy.copy(problem)
-    relaxed.A_in = problem.A_in[rows]
+    relaxed.A_in = _take_rows(problem.A_in, rows)
     relaxed.b_in = problem.b_in[rows]
     return relaxed
+
+
+def _take_rows(A, rows: np.ndarray) -> sp.csr_matrix:
+    """The rows ``rows`` (increasing) of the CSR matrix ``A``, sliced from its arrays
+    (scipy's fancy row indexing costs several times more on these sizes)."""
+    if not sp.isspmatrix_csr(A):
+        return sp.csr_matrix(A)[rows]
+    starts = A.indptr[:-1][rows]
+    counts = A.indptr[1:][rows] - starts
+    indptr = np.zeros(rows.size + 1, dtype=A.indptr.dtype)
+    np.cumsum(counts, out=indptr[1:])
+    at = np.repeat(starts - indptr[:-1], counts) + np.arange(indptr[-1])
+    return sp.csr_matrix((A.data[at], A.indices[at], indptr), shape=(rows.size, A.shape[1]))
 
 
 def _scout(problem, scout: Callable, keep: np.ndarray, rounds: int, time_limit: float, tol: float):
@@ -107,7 +131,7 @@ def _scout(problem, scout: Callable, keep: np.ndarray, rounds: int, time_limit: 
         if left <= 0.0:
             break
         rows = np.flatnonzero(keep)
-        sol = scout(_relaxation(problem, rows), left, tol)
+        sol = scout(_relaxation(problem, rows), left, SCOUT_TOL_FACTOR * tol)
         ran += 1
         if not sol.ok:
             break
@@ -161,7 +185,7 @@ def solve_screened(
         if not scouting:
             return backend(problem, time_limit, tol)
         watch = Stopwatch()
-        first = scout(problem, SCOUT_SHARE * time_limit, tol)
+        first = scout(problem, SCOUT_SHARE * time_limit, SCOUT_TOL_FACTOR * tol)
         warm = first if first.ok and first.duals is not None else None
         left = max(time_limit - 1e-3 * watch.elapsed(), 0.0)
         if warm is None:
