@@ -441,7 +441,8 @@ def test_convex_sets_follow_chained_updates_with_moved_polytopes():
     grid, pm, _ = shared("tb3_world")
     options = MapBuildOptions(safety_offset=0.2)
     index, g, arrays = MapIndex(pm), grid, None
-    rng = np.random.default_rng(23)
+    # a seed whose boxes make fewer polytopes than they remove at some step (moves)
+    rng = np.random.default_rng(3)
     free = np.argwhere(~(grid.occupied | grid.unknown))
     moved = 0
     for step in range(6):

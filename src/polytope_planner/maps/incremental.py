@@ -12,17 +12,22 @@ box) and ``r = o_p`` in cells:
    they are (the same :class:`~polytope_planner.maps.polytope_map.Polytope` objects, unless
    their region label changes);
 3. *free space*: the new free space in the touched area is ``N = (D \\ Z) u (L n Z)``: ``D``
-   the union of the touched polytopes, ``L`` the exact eroded free space of ``S`` alone
+   the union of the touched polytopes, ``L n Z`` the exact eroded free space inside ``Z``
+   (:func:`_exact_window`: the box minus every obstacle cell within ``r`` of it grown by
+   ``r`` from outside, the arcs within ``arc_tolerance``, and minus the band of width ``r``
+   along the grid's edge; no simplification), snapped to the ``SNAP_CELLS`` lattice of the
+   full build. With ``min_obstacle_area > 0`` (small obstacles ignored, which only the full
+   construction does) ``L`` is instead the full construction of ``S`` alone
    (:func:`~polytope_planner.maps.exact_space.exact_regions`, everything outside ``S`` an
-   obstacle), snapped to the ``SNAP_CELLS`` lattice of the full build. When cells only
+   obstacle). When cells only
    became obstacles (none was freed) and no other obstacle cell (nor the grid's edge) is
    within the reach of a neck of them (:func:`_near_obstacles`), the new exact eroded free
    space is the old one minus the added cells grown by ``r``, so instead ``N = D \\ G``:
    ``G`` the added cells' rectangles grown by ``r`` from outside (the arcs within
-   ``arc_tolerance``), the touched polytopes those within ``TOUCH_CELLS`` of ``G`` (no
-   sub-grid construction: a few ms less, and fewer polytopes touched). Nearer to other
+   ``arc_tolerance``), the touched polytopes those within ``TOUCH_CELLS`` of ``G`` (fewer
+   polytopes touched, and the old boundary kept where it was). Nearer to other
    obstacles the new passage is a neck, which a full build keeps exact while the old
-   polytopes' boundary there may be simplified: the sub-grid is rebuilt;
+   polytopes' boundary there may be simplified: ``Z`` is rebuilt;
 4. *partition* and *adjacency*: ``N`` is partitioned as in a full build
    (:func:`~polytope_planner.maps.decomposition.convex_partition`, slivers dropped,
    :func:`~polytope_planner.maps.adjacency.find_portals`); the boundary between rebuilt and
@@ -31,17 +36,26 @@ box) and ``r = o_p`` in cells:
    vertex pairs and the partition stays edge-to-edge;
 5. *regions*: the connected components of the new portal graph, labelled by decreasing
    area as in a full build (a change may split or join regions); new components smaller than
-   ``min_region_area`` are dropped; the primary region as in a full build.
+   ``min_region_area`` are dropped; the primary region as in a full build. When the old map
+   was made by an update (its regions are then its components), they are patched from the
+   old ones and the rebuilt area (:func:`_patched_components`) unless a region may have
+   split there; otherwise the whole graph is searched. The labels are the update's
+   ``components`` (:mod:`polytope_planner.maps.reuse`), which the indexes take.
 
 Why the margin suffices. Clearance: the kept polytopes and ``D \\ Z`` lie outside ``Z``, at
 least ``m > r`` (Chebyshev, so Euclidean too) from every changed cell, so their distance to
-the obstacle squares is what it was, ``>= r``; ``L`` keeps ``r`` from every obstacle square of
-``S`` and from everything outside ``S``, a superset of the grid's obstacles. Coverage: the
+the obstacle squares is what it was, ``>= r``; ``L n Z`` keeps ``r`` (plus ``FAN_CELLS`` on
+the straight sides) from every obstacle cell within ``r`` of ``Z`` and from the grid's
+outside (the sub-grid's ``L``: from every obstacle square of ``S`` and from everything
+outside ``S``, a superset of the grid's obstacles). Coverage: the
 exact eroded free space changes only within ``r`` of ``C``; the full build's conservative
 boundary is moved into the free space by at most the simplification (``SIMPLIFY_CELLS`` +
 ``PUSH_CELLS``) and the coarse arcs (``COARSE_ARC r``) beyond that, so outside ``Z`` the old
 boundary is one of the new free space too (one cell more for the cell squares' round-off);
-inside ``Z``, ``L`` is the full construction of a grid whose artificial frame is ``m`` away
+inside ``Z``, :func:`_exact_window` holds all of the exact eroded free space but the arcs'
+slivers (more than a full build's conservative boundary), and a neck through ``Z`` stays
+open as wide as it is. The sub-grid's ``L`` is the full construction of a grid whose
+artificial frame is ``m`` away
 from ``Z``, farther than anything the frame moves (its erosion ``r``, its simplification, its
 arcs, the necks it forms with obstacles: a neck only keeps more detail). The budgets that a
 full build shares over the map (the loss bound of the simplification, the arcs' area
@@ -77,10 +91,12 @@ area's change, ``region_areas`` the polytopes' areas per region, and the counts 
 construction (``n_boundary_vertices``, ``n_dropped_obstacles``, ``n_vertices``) those of the
 last full build; ``n_updates`` counts the updates since it.
 
-Cost. The local steps cost what the sub-grid costs (a 1 m change at 0.1 m: 34 x 34 cells);
-what is left is linear in the map but vectorised: the bounding boxes, the region
-components (scipy), copies of the map's lists (only the new items and the few moved ones
-are Python objects made). The flat arrays of the map
+Cost. The local steps cost what the rebuilt area costs (a 1 m change at 0.1 m: ``Z`` 22 x
+22 cells, a few tens of polytopes; the exact window a few unions of small polygons, a
+fraction of the full construction of a sub-grid, whose cost is mostly fixed whatever its
+size); what is left is linear in the map but vectorised: the bounding boxes, the region
+components (scipy, where they are not patched), copies of the map's lists (only the new
+items and the few moved ones are Python objects made). The flat arrays of the map
 (:class:`MapArrays`: vertices, bounds, regions, areas, portal pairs) come with each update
 for the next one, so a chain of updates makes no pass over the whole map in Python; the
 first update of a map builds them (a few ms on willow_2010).
@@ -103,11 +119,19 @@ from ..options import MapBuildOptions
 from .adjacency import find_portals
 from .builder import PORTAL_TOL_CELLS, _without_slivers, build_polytope_map, polytopes_of
 from .decomposition import convex_partition
-from .exact_space import COARSE_ARC, PUSH_CELLS, SIMPLIFY_CELLS, exact_regions, grown_convex
+from .exact_space import (
+    COARSE_ARC,
+    FAN_CELLS,
+    PUSH_CELLS,
+    SIMPLIFY_CELLS,
+    exact_regions,
+    grown_convex,
+)
 from .free_space import SNAP_CELLS
 from .gridmap import GridMap
 from .map_arrays import MapArrays, vertex_rows, world_to_cells
 from .polytope_map import Polytope, PolytopeMap, Portal
+from .reuse import RowGather
 from .ring_repair import coverage_union
 
 __all__ = [
@@ -165,6 +189,11 @@ class MapUpdate:
         The new indices whose polytope (portal) may be another object than the old map's at
         the same index: the new lists are copies of the old ones written at these indices
         only (see :mod:`polytope_planner.maps.reuse`); None after a full build.
+    components : int array or None
+        Per new polytope, the label of its portal component (see
+        :mod:`polytope_planner.maps.reuse`): after a local update its region label (the
+        regions are the components of the new portal graph, which the update computed);
+        None after a full build or when no cell changed.
     """
 
     polytope_map: PolytopeMap
@@ -178,6 +207,7 @@ class MapUpdate:
     arrays: Optional["MapArrays"] = field(default=None, repr=False)
     fresh_polytopes: Optional[np.ndarray] = field(default=None, repr=False)
     fresh_portals: Optional[np.ndarray] = field(default=None, repr=False)
+    components: Optional[np.ndarray] = field(default=None, repr=False)
 
     @property
     def n_rebuilt(self) -> int:
@@ -497,17 +527,110 @@ def _components(n: int, i: np.ndarray, j: np.ndarray):
     return connected_components(graph, directed=True, connection="weak")
 
 
+def _small_components(n: int, i: np.ndarray, j: np.ndarray) -> Tuple[int, np.ndarray]:
+    """``(count, labels)``: the connected components of a small graph (``n`` nodes, edges
+    ``i[r] - j[r]``) by union-find in Python: for the few tens of nodes of a rebuilt area a
+    fraction of the fixed cost of a sparse-graph search (:func:`_components`). Labels in order
+    of each component's first node."""
+    parent = list(range(n))
+    for a, b in zip(i.tolist(), j.tolist()):
+        while parent[a] != a:
+            parent[a] = a = parent[parent[a]]
+        while parent[b] != b:
+            parent[b] = b = parent[parent[b]]
+        if a != b:
+            parent[max(a, b)] = min(a, b)
+    labels = [0] * n
+    count = 0
+    for k in range(n):  # a root is its set's lowest node: it comes first
+        root = k
+        while parent[root] != root:
+            root = parent[root]
+        if root == k:
+            labels[k] = count
+            count += 1
+        else:
+            labels[k] = labels[root]
+    return count, np.array(labels, dtype=np.int64)
+
+
+def _patched_components(
+    kept_label, seam_kept, seam_piece, new_i, new_j, n_new: int, touched_label
+) -> Optional[Tuple[int, np.ndarray]]:
+    """``(count, labels)`` of the new portal graph (nodes: the kept polytopes, then the
+    ``n_new`` rebuilt pieces), from the old map's components and the rebuilt area only, or
+    None when a component may have split (then the whole graph is searched,
+    :func:`_components`).
+
+    ``kept_label``: per kept polytope its old component (a local update's region labels are
+    the components of its portal graph); ``seam_kept``, ``seam_piece``: the seam portals'
+    kept polytope and piece; ``new_i``, ``new_j``: the portals between pieces;
+    ``touched_label``: the old components of the touched polytopes. An old component that
+    lost no polytope is a component still. One that lost some stays connected when its kept
+    polytopes next to the rebuilt area (its seam) are joined through the pieces: an old path
+    between two of its kept polytopes leaves and re-enters the kept ones at seam polytopes,
+    which the pieces join. Components joined through pieces are one, and pieces that reach no
+    seam make new components. So the graph searched is that of the pieces and the seam
+    polytopes (some tens of nodes), then that of the old labels and those local sets
+    (:func:`_small_components`)."""
+    n_lab = int(max(kept_label.max(initial=-1), touched_label.max(initial=-1))) + 1
+    seam_nodes, seam_of = np.unique(seam_kept, return_inverse=True)
+    seam_of = seam_of.reshape(-1)
+    n_loc = n_new + len(seam_nodes)
+    if n_loc:
+        n_lc, lc = _small_components(
+            n_loc,
+            np.concatenate([new_i, seam_piece]).astype(np.int64),
+            np.concatenate([new_j, n_new + seam_of]).astype(np.int64),
+        )
+    else:
+        n_lc, lc = 0, np.zeros(0, dtype=np.int64)
+    lab_s, comp_s = kept_label[seam_nodes], lc[n_new:]
+    lost = np.zeros(n_lab, dtype=bool)
+    lost[touched_label] = True
+    if len(lab_s) and not lost[lab_s].all():
+        return None  # a seam polytope outside the touched components: labels not components
+    # every component that lost polytopes has its seam in one local set, or no kept one left
+    order = np.lexsort((comp_s, lab_s))
+    ls, cs = lab_s[order], comp_s[order]
+    if np.any((ls[1:] == ls[:-1]) & (cs[1:] != cs[:-1])):
+        return None
+    has_seam = np.zeros(n_lab, dtype=bool)
+    has_seam[lab_s] = True
+    n_kept = np.bincount(kept_label, minlength=n_lab)
+    if np.any(lost & ~has_seam & (n_kept > 0)):
+        return None
+    # the seam's old labels and the local sets, joined by the seam (an old label without a
+    # seam keeps its own number); then numbered over the used ones
+    labs, lab_of = np.unique(lab_s, return_inverse=True)
+    n_u = len(labs)
+    n_j, cj = _small_components(n_u + n_lc, lab_of.reshape(-1), n_u + comp_s)
+    lab_map = np.arange(n_lab, dtype=np.int64)
+    lab_map[labs] = n_lab + cj[:n_u]
+    comp = np.concatenate([lab_map[kept_label], n_lab + cj[n_u + lc[:n_new]]])
+    used = np.zeros(n_lab + n_j, dtype=bool)
+    used[comp] = True
+    rank = np.cumsum(used) - 1
+    return int(rank[-1]) + 1 if len(rank) else 0, rank[comp]
+
+
 def _first_nodes(labels: np.ndarray, count: int) -> np.ndarray:
     """(count,) the first node of each label of ``labels`` (labels ``0..count-1``, each
     used): where the running maximum grows when the labels come in order of first appearance
-    (as scipy numbers components), else by sorting."""
+    (as scipy numbers components), else by a stable sort."""
     top = np.maximum.accumulate(labels) if len(labels) else labels
     grows = np.ones(len(labels), dtype=bool)
     grows[1:] = top[1:] != top[:-1]
     first = np.flatnonzero(grows)
     if len(labels) and labels[0] == 0 and len(first) == count and top[-1] == count - 1:
         return first  # each step of the running maximum is +1: a new label's first node
-    return np.unique(labels, return_index=True)[1]
+    # a stable sort by label (16-bit keys, sorted by radix, when they fit): each label's
+    # first node heads its run
+    keys = labels.astype(np.uint16) if count <= 1 << 16 else labels
+    order = np.argsort(keys, kind="stable")
+    head = np.ones(len(order), dtype=bool)
+    head[1:] = keys[order][1:] != keys[order][:-1]
+    return order[head]
 
 
 def _polytope_union(polygons: np.ndarray):
@@ -531,8 +654,11 @@ def _polygon_parts(geom) -> np.ndarray:
 
 
 def _rebuilt_area(arr: MapArrays, grid: GridMap, options, z, s, timings):
-    """Cells were freed: the touched polytopes are those that meet the box ``z``, and the
-    new free space of the area ``N = (D \\ Z) u (L n Z)`` (see the module docstring).
+    """Cells were freed (or added near obstacles): the touched polytopes are those that meet
+    the box ``z``, and the new free space of the area ``N = (D \\ Z) u (L n Z)`` (see the
+    module docstring): ``L n Z`` by :func:`_exact_window`, or, when obstacles smaller than
+    ``min_obstacle_area`` are ignored (which only the full construction does), from the
+    full construction of the sub-grid ``s`` (:func:`_local_free_space`).
     Returns ``(touched, their polygons, the polygons of N)``."""
     t = time.perf_counter()
     box = shapely.box(float(z[1]), float(z[0]), float(z[3]), float(z[2]))
@@ -542,10 +668,13 @@ def _rebuilt_area(arr: MapArrays, grid: GridMap, options, z, s, timings):
         outside = np.array([shapely.difference(_polytope_union(tg), box)], dtype=object)
     timings["touched"] = _ms(t)
     t = time.perf_counter()
-    free = _local_free_space(grid, options, s)
+    if options.min_obstacle_area > 0:
+        free = _local_free_space(grid, options, s)
+        inside = shapely.intersection(free, box) if len(free) else free
+    else:
+        inside = _exact_window(grid, options, z)
     timings["free_space"] = _ms(t)
     t = time.perf_counter()
-    inside = shapely.intersection(free, box) if len(free) else free
     both = np.concatenate([outside, inside])
     both = both[~shapely.is_empty(both)] if len(both) else both
     parts = np.zeros(0, dtype=object)
@@ -553,6 +682,49 @@ def _rebuilt_area(arr: MapArrays, grid: GridMap, options, z, s, timings):
         parts = _polygon_parts(shapely.union_all(both, grid_size=SNAP_CELLS))
     timings["merge"] = _ms(t)
     return hit, tg, parts
+
+
+def _exact_window(grid: GridMap, options: MapBuildOptions, z) -> np.ndarray:
+    """The exact eroded free space of ``grid`` inside the box ``z`` (row0, col0, row1, col1),
+    cell units, as an array of at most one geometry: the box minus every obstacle cell
+    within ``r`` of it grown by ``r`` (the cells' rectangles, :func:`_cell_rectangles`,
+    grown from outside by :func:`~polytope_planner.maps.exact_space.grown_convex`: straight
+    sides ``r + FAN_CELLS`` away, the arcs within ``arc_tolerance``), and minus the band of
+    width ``r + FAN_CELLS`` along the grid's edge (the outside of the grid is an obstacle).
+
+    No simplification, so no budget shared with the rest of the map: ``L n Z`` holds
+    every point of the exact eroded free space in ``Z`` but the arcs' slivers (at most
+    ``arc_tolerance`` deep), more than the full construction's conservative boundary, and
+    a neck through ``Z`` stays open exactly as wide as it is. Costs a few unions of small
+    polygons, a fraction of the full construction of the sub-grid (whose cost is mostly
+    fixed, whatever its size)."""
+    prm = options.resolved(grid.resolution)
+    res = grid.resolution
+    r = prm["safety_offset"] / res
+    h, w = grid.shape
+    k = int(math.ceil(r)) + 1  # the obstacle cells within r of z
+    b = (max(z[0] - k, 0), max(z[1] - k, 0), min(z[2] + k, h), min(z[3] + k, w))
+    e = r + FAN_CELLS
+    area = shapely.box(float(z[1]), float(z[0]), float(z[3]), float(z[2]))
+    if z[0] < e or z[1] < e or z[2] > h - e or z[3] > w - e:  # near the grid's edge
+        area = shapely.intersection(area, shapely.box(e, e, w - e, h - e))
+    mask = _obstacles(grid, options.unknown_as_obstacle, b)
+    if mask.any() and not area.is_empty:
+        rect = _cell_rectangles(mask)
+        rect[:, [0, 2]] += b[1]
+        rect[:, [1, 3]] += b[0]
+        if r > 0:
+            rings = [
+                np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+                for x0, y0, x1, y1 in rect.tolist()
+            ]  # counter-clockwise: the obstacle on the left
+            grown = grown_convex(rings, r, prm["arc_tolerance"] / res)
+        else:
+            grown = shapely.box(rect[:, 0], rect[:, 1], rect[:, 2], rect[:, 3])
+        area = shapely.difference(area, shapely.union_all(grown))
+    if area.is_empty:
+        return np.zeros(0, dtype=object)
+    return np.array([area], dtype=object)
 
 
 def _cell_rectangles(mask: np.ndarray) -> np.ndarray:
@@ -657,10 +829,10 @@ def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> 
     added = after & ~before
     if np.any(before & ~after):  # cells freed: the exact free space of the sub-grid
         hit, tg, parts = _rebuilt_area(arr, grid, options, z, s, timings)
-        how = "cells freed: the sub-grid's free space"
+        how = "cells freed: the window's exact free space"
     elif _near_obstacles(old_grid, uao, added, (r0, c0), prm):
         hit, tg, parts = _rebuilt_area(arr, grid, options, z, s, timings)
-        how = "cells added near obstacles: the sub-grid's free space"
+        how = "cells added near obstacles: the window's exact free space"
     else:  # cells added away from the others: the grown cells cut out of the touched area
         hit, tg, parts = _cut_area(arr, added, (r0, c0), prm, timings)
         how = "cells added: the grown cells cut out"
@@ -706,18 +878,25 @@ def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> 
     n_tot = n_keep + n_new
     if n_tot == 0:
         raise _LocalFailure("no free space left")
-    gi = [prov[arr.pi[both_kept]], seam_i]
-    gj = [prov[arr.pj[both_kept]], seam_j]
     new_piece_area = np.zeros(0)
+    pi_new = pj_new = np.zeros(0, dtype=np.int64)
     if seg is not None:
-        gi.append(n_keep + seg.i)
-        gj.append(n_keep + seg.j)
+        pi_new, pj_new = seg.i, seg.j
         e = part.edges
         c = part.coords
         x0, y0, x1, y1 = c[e.u, 0], c[e.u, 1], c[e.v, 0], c[e.v, 1]
         new_piece_area = 0.5 * np.bincount(e.piece, weights=x0 * y1 - x1 * y0) * res * res
-    gi, gj = np.concatenate(gi), np.concatenate(gj)
-    n_comp, comp = _components(n_tot, gi, gj)
+    patched = None
+    if pmap.stats.get("n_updates", 0) > 0:  # a local update's regions: its components
+        patched = _patched_components(
+            arr.region[keep_idx], seam_i, seam[1], pi_new, pj_new, n_new, arr.region[hit]
+        )
+    if patched is None:
+        gi = np.concatenate([prov[arr.pi[both_kept]], seam_i, n_keep + pi_new])
+        gj = np.concatenate([prov[arr.pj[both_kept]], seam_j, n_keep + pj_new])
+        n_comp, comp = _components(n_tot, gi, gj)
+    else:
+        n_comp, comp = patched
     area = np.concatenate([arr.area[keep_idx], new_piece_area])
     comp_area = np.bincount(comp, weights=area, minlength=n_comp)
     has_new = np.zeros(n_comp, dtype=bool)
@@ -800,30 +979,32 @@ def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> 
     node = np.empty(n_out, dtype=np.int64)
     node[kept_at] = np.nonzero(alive_k)[0]
     node[new_at] = n_keep + np.nonzero(alive_new)[0]
-    counts_all, world_all, cells_all = arr.counts, arr.world, arr.cells
-    lo_all, hi_all = arr.lo, arr.hi
+    counts_all, lo_all, hi_all = arr.counts, arr.lo, arr.hi
+    w_new = c_new = np.zeros((0, 2))
+    new_starts = np.zeros(0, dtype=np.int64)
     if n_new:
         e = part.edges
         w_new = new_world[e.u]
         c_new = world_to_cells(grid, w_new)
+        new_starts = e.starts
         counts_all = np.concatenate([counts_all, e.counts])
-        world_all = np.concatenate([world_all, w_new])
-        cells_all = np.concatenate([cells_all, c_new])
         lo_all = np.concatenate([lo_all, np.minimum.reduceat(c_new, e.starts)])
         hi_all = np.concatenate([hi_all, np.maximum.reduceat(c_new, e.starts)])
-    starts_all = np.cumsum(counts_all) - counts_all
-    vrows = vertex_rows(starts_all, counts_all, comb)
+    # the vertex rows: the kept polytopes' copied in runs of slices (stable indices: nearly
+    # all at home), the new pieces' from their own arrays
+    counts = counts_all[comb]
+    rows = RowGather(np.where(comb < n_old, comb, n_old - 1 - comb), arr.starts, new_starts, counts)
     # np.take: a tenth of the cost of fancy indexing of (k, 2) rows
     new_arrays = MapArrays.from_parts(
         new_map,
         grid,
-        counts_all[comb],
-        np.take(world_all, vrows, axis=0),
+        counts,
+        rows.take(arr.world, w_new),
         node_label[node],
         area[node],
         pi,
         pj,
-        np.take(cells_all, vrows, axis=0),
+        rows.take(arr.cells, c_new),
         (np.take(lo_all, comb, axis=0), np.take(hi_all, comb, axis=0)),
     )
     timings["arrays"] += _ms(t)
@@ -842,6 +1023,7 @@ def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> 
         arrays=new_arrays,
         fresh_polytopes=fresh_polys,
         fresh_portals=fresh_ports,
+        components=new_arrays.region,
     )
 
 
@@ -913,6 +1095,16 @@ def _reindexed(q: Portal, i: int, j: int) -> Portal:
         return dataclasses.replace(q, i=i, j=j, edge_i=ei, edge_j=ej)
     out = object.__new__(Portal)
     out.__dict__.update(q.__dict__, i=i, j=j, edge_i=ei, edge_j=ej)
+    return out
+
+
+def _new_portal(i: int, j: int, a: np.ndarray, b: np.ndarray, ei: int, ej: int) -> Portal:
+    """``Portal(i, j, a, b, ei, ej)``, its fields written into its instance dict as
+    :func:`_reindexed` does (a third of the cost of the frozen dataclass's ``__init__``)."""
+    if not _PLAIN_PORTAL:
+        return Portal(i, j, a, b, ei, ej)
+    out = object.__new__(Portal)
+    out.__dict__.update(i=i, j=j, a=a, b=b, edge_i=ei, edge_j=ej)
     return out
 
 
@@ -1017,7 +1209,7 @@ def _new_portals(pmap, arr, part, seg, seam, both_kept, prov, final, n_keep, new
         nei[ok].tolist(),
         nej[ok].tolist(),
     ):
-        ports[d] = Portal(a, b, pa, pb, ea, eb)
+        ports[d] = _new_portal(a, b, pa, pb, ea, eb)
     kept_portals = np.full(len(old), -1, dtype=np.int64)
     kept_portals[src] = kept_at
     fresh = np.unique(np.concatenate([moved_to, kept_at[moved], new_at]).astype(np.int64))

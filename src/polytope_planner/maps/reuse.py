@@ -31,6 +31,12 @@ and, optionally,
     other entries being the old objects (as
     :func:`~polytope_planner.maps.incremental.update_polytope_map`, which writes only those
     entries into a copy of the old lists, does). Without them every entry is read.
+``components``
+    an int array over the *new* polytopes: a label of the set of polytopes joined to each
+    through portals (any labels; two polytopes share one exactly when a sequence of portals
+    joins them). The update vouches for it (a local update's region labels are these sets,
+    which it computed), and the indexes then take it instead of searching the new map's
+    portal graph again; without it they search.
 
 :func:`reuse_of` checks such an object against the old map and returns a :class:`Reuse`,
 which the per-map indexes (:meth:`polytope_planner.planner.MapIndex.updated` and the parts
@@ -53,7 +59,7 @@ import numpy as np
 from ..errors import InvalidParameterError
 from .polytope_map import PolytopeMap
 
-__all__ = ["Reuse", "object_ids", "patched_ids", "reuse_of"]
+__all__ = ["Reuse", "RowGather", "object_ids", "patched_ids", "reuse_of"]
 
 
 class Reuse(NamedTuple):
@@ -74,6 +80,8 @@ class Reuse(NamedTuple):
     relabelled: Optional[np.ndarray] = None
     #: the update's ``fresh_portals`` (see the module), checked; None: not given
     fresh_portals: Optional[np.ndarray] = None
+    #: the update's ``components`` (see the module), checked; None: not given
+    components: Optional[np.ndarray] = None
 
 
 def object_ids(items) -> np.ndarray:
@@ -218,6 +226,103 @@ def reuse_of(old: PolytopeMap, update, old_ids: Optional[np.ndarray] = None) -> 
     for a in (kept, changed, source, poly_ids, relabelled):
         a.flags.writeable = False
     fresh_portals = _fresh(update, "fresh_portals")
+    components = getattr(update, "components", None)
+    if components is not None:
+        components = _int_vector(components, "components")
+        if len(components) != n_new:
+            raise InvalidParameterError(
+                "update.components has %d entries, the new map %d polytopes"
+                % (len(components), n_new)
+            )
+        components.flags.writeable = False
     return Reuse(
-        old, pmap, kept, changed, source, kept_portals, poly_ids, relabelled, fresh_portals
+        old,
+        pmap,
+        kept,
+        changed,
+        source,
+        kept_portals,
+        poly_ids,
+        relabelled,
+        fresh_portals,
+        components,
     )
+
+
+class RowGather:
+    """Where the stacked rows of each polytope of a new map come from: new polytope ``k``
+    takes the rows ``old_off[s]:old_off[s + 1]`` of an old stacked array for
+    ``s = source[k] >= 0``, else those of polytope ``-1 - s`` of a fresh one (row offsets
+    ``fresh_off``); ``counts[k]`` is its number of rows. Built once, applied to every stacked
+    array of the same polytopes (:meth:`take`).
+
+    Polytopes that follow each other in both maps make one run of rows, copied as a slice;
+    when the rows come in many short runs they are gathered by index instead.
+    """
+
+    #: at most this many runs (and at most one per this many rows) are copied as slices
+    MAX_RUNS, ROWS_PER_RUN = 512, 16
+
+    def __init__(self, source, old_off, fresh_off, counts):
+        source = np.asarray(source, dtype=np.int64)
+        counts = np.asarray(counts, dtype=np.int64)
+        n = len(counts)
+        self.offsets = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(counts, out=self.offsets[1:])
+        self._parts = []  # per part: (runs or None, dest rows, source rows)
+        # the old rows: the destination rows of consecutive polytopes follow each other, so a
+        # run goes on while the polytopes come from the old array with contiguous rows (one
+        # pass over the polytopes; with stable indices the runs are the stretches between
+        # the changed polytopes)
+        is_old = source >= 0
+        old_off = np.asarray(old_off, dtype=np.int64)
+        s0 = old_off[np.maximum(source, 0)] if len(old_off) else np.zeros(n, dtype=np.int64)
+        go_on = np.zeros(n, dtype=bool)
+        go_on[1:] = is_old[1:] & is_old[:-1] & (s0[1:] == s0[:-1] + counts[:-1])
+        first = np.flatnonzero(is_old & ~go_on)
+        last = np.flatnonzero(is_old & ~np.append(go_on[1:], False))
+        n_old = int(np.count_nonzero(is_old))
+        if len(first) <= min(self.MAX_RUNS, n_old // self.ROWS_PER_RUN + 1):
+            runs = list(
+                zip(
+                    self.offsets[first].tolist(),
+                    self.offsets[last + 1].tolist(),
+                    s0[first].tolist(),
+                )
+            )
+            self._parts.append((runs, None, None))
+        else:
+            self._parts.append((None,) + self._rows(np.flatnonzero(is_old), s0, counts))
+        # the fresh rows (the few changed polytopes): in runs as well, or gathered by index
+        ks = np.flatnonzero(~is_old)
+        f0 = np.asarray(fresh_off, dtype=np.int64)[-1 - source[ks]]
+        c, d0 = counts[ks], self.offsets[ks]
+        cont = (d0[1:] == d0[:-1] + c[:-1]) & (f0[1:] == f0[:-1] + c[:-1])
+        starts = np.concatenate([[0], np.flatnonzero(~cont) + 1]).astype(np.int64)
+        if len(ks) and len(starts) <= min(self.MAX_RUNS, len(ks) // self.ROWS_PER_RUN + 1):
+            ends = np.concatenate([starts[1:], [len(ks)]]) - 1
+            d1 = d0[ends] + c[ends]
+            runs = list(zip(d0[starts].tolist(), d1.tolist(), f0[starts].tolist()))
+            self._parts.append((runs, None, None))
+        else:
+            src = np.zeros(len(source), dtype=np.int64)
+            src[ks] = f0
+            self._parts.append((None,) + self._rows(ks, src, counts))
+
+    def _rows(self, ks: np.ndarray, s0: np.ndarray, counts: np.ndarray):
+        """``(dest rows, source rows)`` of the polytopes ``ks`` (their first source rows
+        ``s0[ks]``), row by row."""
+        c = counts[ks]
+        pos = np.arange(int(c.sum()), dtype=np.int64) - np.repeat(np.cumsum(c) - c, c)
+        return np.repeat(self.offsets[ks], c) + pos, np.repeat(s0[ks], c) + pos
+
+    def take(self, old: np.ndarray, fresh: np.ndarray) -> np.ndarray:
+        """The new stacked array from the ``old`` and ``fresh`` ones."""
+        out = np.empty((int(self.offsets[-1]),) + old.shape[1:], dtype=old.dtype)
+        for (runs, dest, src), rows in zip(self._parts, (old, fresh)):
+            if runs is not None:
+                for d0, d1, s0 in runs:
+                    out[d0:d1] = rows[s0 : s0 + d1 - d0]
+            elif len(dest):
+                out[dest] = rows[src]
+        return out

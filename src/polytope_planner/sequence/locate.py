@@ -33,6 +33,7 @@ __all__ = [
     "PointLocator",
     "PolytopeArrays",
     "components_of",
+    "first_appearance_labels",
     "locate_endpoints",
     "portal_components",
 ]
@@ -74,6 +75,19 @@ def components_of(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     labels = np.asarray(labels, dtype=np.int64)
     # first-appearance order, whatever order the graph library numbers the sets in (scipy
     # numbers them in that order: then the check below is all it costs)
+    return first_appearance_labels(labels)
+
+
+def first_appearance_labels(labels: np.ndarray) -> np.ndarray:
+    """``labels`` (n,) renumbered 0, 1, ... in order of each label's first node (the order
+    :func:`components_of` numbers the sets in); unchanged when they already are.
+
+    >>> first_appearance_labels(np.array([5, 5, 2, 7, 2])).tolist()
+    [0, 0, 1, 2, 1]
+    """
+    labels = np.asarray(labels, dtype=np.int64)
+    if len(labels) == 0:
+        return labels
     top = np.maximum.accumulate(labels)
     if labels[0] == 0 and not (np.diff(top) > 1).any():
         return labels
@@ -180,7 +194,8 @@ class PointLocator:
         """The locator of ``reuse.pmap`` (a :class:`~polytope_planner.maps.reuse.Reuse` of
         this locator's map): the kept polytopes' rows and boxes are copied from this locator,
         only the changed polytopes are read; regions and components are those of the new
-        map (a kept polytope may be relabelled to another region). This locator is not
+        map (a kept polytope may be relabelled to another region; the components are
+        ``reuse.components`` renumbered, when the update gave them). This locator is not
         modified."""
         new_polys = reuse.pmap.polytopes
         fresh_polys = [new_polys[k] for k in reuse.changed.tolist()]
@@ -229,11 +244,20 @@ class PointLocator:
             region[read] = [new_polys[k].region for k in read]
         else:
             region = np.fromiter(map(_REGION, new_polys), np.int64, len(new_polys))
-        return self._assemble(reuse.pmap, stacked, per_poly, portals, region, edges)
+        given = getattr(reuse, "components", None)
+        components = None if given is None else first_appearance_labels(given)
+        return self._assemble(reuse.pmap, stacked, per_poly, portals, region, edges, components)
 
     @classmethod
     def _assemble(
-        cls, pmap, stacked: PolytopeArrays, per_poly, portals, region=None, edges=None
+        cls,
+        pmap,
+        stacked: PolytopeArrays,
+        per_poly,
+        portals,
+        region=None,
+        edges=None,
+        components=None,
     ) -> "PointLocator":
         n = len(stacked.offsets) - 1
         if portals is None:
@@ -259,7 +283,7 @@ class PointLocator:
             region=np.fromiter(map(_REGION, pmap.polytopes), np.int64, n)
             if region is None
             else region,
-            components=components_of(n, portals.i, portals.j),
+            components=components_of(n, portals.i, portals.j) if components is None else components,
         )
         for a in arrays.values():
             a.flags.writeable = False

@@ -30,7 +30,7 @@ from typing import NamedTuple, Tuple
 import numpy as np
 
 from ..maps.polytope_map import PolytopeMap
-from ..maps.reuse import object_ids, patched_ids
+from ..maps.reuse import RowGather, object_ids, patched_ids
 
 __all__ = [
     "MeshLinks",
@@ -294,9 +294,9 @@ class NavigationMesh:
 
         gather = RowGather(source, old.first, fresh.first, sub_counts)
         rows = gather.take
-        old_side = np.full(len(old.side), -1, dtype=np.int64)
-        has = old.side >= 0
-        old_side[has] = side_map[old.side[has]]
+        # side -1 (a wall) takes the appended -1: one gather, no mask (several times cheaper
+        # than a masked assignment over all sub-edges)
+        old_side = np.append(side_map, -1)[old.side]
         arrays = SubEdges(
             np.cumsum(np.concatenate([[0], sub_counts])).astype(np.int64),
             rows(old.x, fresh.x),
@@ -304,12 +304,9 @@ class NavigationMesh:
             rows(old_side, fresh.side),
             rows(old.angle, fresh.angle),
         )
-        # per new sub-edge, the old one it was copied from (-1: cut again)
-        cp = np.flatnonzero((source >= 0) & (sub_counts > 0))
-        c = sub_counts[cp]
-        pos = np.arange(int(c.sum()), dtype=np.int64) - np.repeat(np.cumsum(c) - c, c)
-        src_rows = np.full(len(arrays.x), -1, dtype=np.int64)
-        src_rows[np.repeat(arrays.first[cp], c) + pos] = np.repeat(old.first[source[cp]], c) + pos
+        # per new sub-edge, the old one it was copied from (-1: cut again): the old rows'
+        # numbers gathered as the rows are (runs of slices)
+        src_rows = rows(np.arange(len(old.x), dtype=np.int64), np.full(len(fresh.x), -1))
         suspect = None
         if portal_source is not None:
             suspect = _suspect(reuse, dirty, portals, portal_source)
@@ -441,57 +438,6 @@ class NavigationMesh:
 
 
 # ----------------------------------------------------------------------------- arrays
-class RowGather:
-    """Where the stacked rows of each polytope of a new map come from: new polytope ``k``
-    takes the rows ``old_off[s]:old_off[s + 1]`` of an old stacked array for
-    ``s = source[k] >= 0``, else those of polytope ``-1 - s`` of a fresh one (row offsets
-    ``fresh_off``); ``counts[k]`` is its number of rows. Built once, applied to every stacked
-    array of the same polytopes (:meth:`take`).
-
-    Polytopes that follow each other in both maps make one run of rows, copied as a slice;
-    when the rows come in many short runs they are gathered by index instead.
-    """
-
-    #: at most this many runs (and at most one per this many rows) are copied as slices
-    MAX_RUNS, ROWS_PER_RUN = 512, 16
-
-    def __init__(self, source, old_off, fresh_off, counts):
-        self.offsets = np.zeros(len(counts) + 1, dtype=np.int64)
-        np.cumsum(counts, out=self.offsets[1:])
-        self._parts = []  # per part: (runs or None, dest rows, source rows)
-        for mask, off, s in ((source >= 0, old_off, source), (source < 0, fresh_off, -1 - source)):
-            ks = np.flatnonzero(mask & (counts > 0))
-            c = counts[ks]
-            d0, s0 = self.offsets[ks], off[s[ks]]
-            # a run goes on while both the destination and the source rows are contiguous
-            cont = (d0[1:] == d0[:-1] + c[:-1]) & (s0[1:] == s0[:-1] + c[:-1])
-            starts = np.concatenate([[0], np.flatnonzero(~cont) + 1]).astype(np.int64)
-            if len(ks) and len(starts) <= min(self.MAX_RUNS, len(ks) // self.ROWS_PER_RUN + 1):
-                ends = np.concatenate([starts[1:], [len(ks)]]) - 1
-                runs = list(
-                    zip(
-                        d0[starts].tolist(),
-                        (d0[ends] + c[ends]).tolist(),
-                        s0[starts].tolist(),
-                    )
-                )
-                self._parts.append((runs, None, None))
-            else:
-                pos = np.arange(int(c.sum()), dtype=np.int64) - np.repeat(np.cumsum(c) - c, c)
-                self._parts.append((None, np.repeat(d0, c) + pos, np.repeat(s0, c) + pos))
-
-    def take(self, old: np.ndarray, fresh: np.ndarray) -> np.ndarray:
-        """The new stacked array from the ``old`` and ``fresh`` ones."""
-        out = np.empty((int(self.offsets[-1]),) + old.shape[1:], dtype=old.dtype)
-        for (runs, dest, src), rows in zip(self._parts, (old, fresh)):
-            if runs is not None:
-                for d0, d1, s0 in runs:
-                    out[d0:d1] = rows[s0 : s0 + d1 - d0]
-            elif len(dest):
-                out[dest] = rows[src]
-        return out
-
-
 def _sides(portals: PortalArrays):
     """``(polytope, edge, neighbour, portal)`` of each portal side, side ``2 p + 0`` being
     portal ``p`` seen from ``i`` and ``2 p + 1`` from ``j``."""
@@ -852,10 +798,9 @@ def _stable_vertex_ids(arr: SubEdges, links: MeshLinks, src_rows: np.ndarray):
     (after the old ones).
     Points share an id exactly when they share a grid cell, as in :func:`_vertex_ids`;
     renumbered by it (``renumbered`` True) when the unused ids grow too many."""
-    vertex_id = np.empty(len(arr.x), dtype=np.int64)
-    cp = src_rows >= 0
-    vertex_id[cp] = links.vertex_id[src_rows[cp]]
-    rest = np.flatnonzero(~cp)
+    # -1 (not copied) takes the appended -1: one gather, no mask
+    vertex_id = np.append(links.vertex_id, -1)[src_rows]
+    rest = np.flatnonzero(vertex_id < 0)
     keys, key_ids = links.keys, links.key_ids
     if len(rest):
         q = _grid_keys(arr.x[rest], arr.y[rest])
@@ -956,6 +901,8 @@ def _patched(old: tuple, old_values: np.ndarray, values: np.ndarray) -> tuple:
     references patched where the values differ (and cut or extended to ``len(values)``)."""
     n, m = len(values), min(len(values), len(old_values))
     diff = np.flatnonzero(old_values[:m] != values[:m])
+    if len(diff) == 0:  # the old entries hold: the old tuple itself, or it extended
+        return old[:m] + tuple(values[m:n].tolist()) if n != len(old) else old
     out = list(old[:m])
     for k, v in zip(diff.tolist(), values[diff].tolist()):
         out[k] = v
