@@ -33,7 +33,7 @@ intervals: length           # Bezier intervals: a fixed number per polytope, or 
 weighting: route            # int |z'|^2 per interval weighted by the inverse of its share of the route (closer to the shortest path), or uniform (the paper's objective) (route | uniform)
 smoothing: 0.1              # curvature regulariser length l (0: the paper's objective), m
 # max_curvature:            # curvature bound, 1 / turning radius (None: 1 / safety_offset; inf: no bound), 1/m
-curvature_solver: ipm       # QP back-end of the curvature attempts (repairs without a known feasible point, graded intervals) (ipopt | ipm | highs | piqp | pyomo_ipopt | pyomo_highs)
+curvature_solver: auto      # QP back-end of the curvature attempts (repairs without a known feasible point, graded intervals; auto: piqp where it is installed, else ipm) (auto | ipopt | ipm | highs | piqp | pyomo_ipopt | pyomo_highs)
 curvature_budget: 3.0       # curvature attempts after the first repair stop once the query has taken (1 + this) times as long as before them (inf: every attempt)
 # --- node
 global_frame: map           # frame of the published maps and plans when the grid has none

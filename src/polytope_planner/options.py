@@ -232,6 +232,12 @@ def _solver(value, name):
     return value
 
 
+def _curvature_solver(value, name):
+    if value == "auto":  # resolved where it is used (path.solvers.resolve_solver)
+        return value
+    return _solver(value, name)
+
+
 def _robot(value, name):
     if value is None:
         return None
@@ -474,11 +480,11 @@ class PathOptions:
         "1/m",
     )
     curvature_solver: str = option(
-        "ipm",
-        _solver,
+        "auto",
+        _curvature_solver,
         "QP back-end of the curvature attempts (repairs without a known feasible point, graded"
-        " intervals)",
-        choices=SOLVERS,
+        " intervals; auto: piqp where it is installed, else ipm)",
+        choices=("auto",) + SOLVERS,
         cli=False,
     )
     curvature_budget: float = option(

@@ -47,12 +47,20 @@ meets the bound (and, for a turning radius up to the safety offset, is at most
 against it; when none does, the certified path of least curvature among the first path and
 those not longer, with ``curvature_ok`` False and ``curvature_reason`` saying what was tried
 (a dropped bound never drops a heading or changes the method: those fall-backs come first).
+No cusps: a path with a near-reversal (more than :data:`REVERSAL`, 90 degrees, of heading
+change within 0.05 m: the robot must stop and turn in place) gives way to a certified
+attempt without one that is at most :data:`REVERSAL_DETOUR` longer than the corridor's
+shortest polyline, whatever their curvatures (:meth:`_Run._consider`), and gets the attempt
+with graded intervals even when the budget is spent; a near-reversal that stays is in
+``curvature_reason``, with where it is (at a heading's departure points when there).
 A path without rows that meets the bound is the optimum of the bounded problem (a bound only
 removes paths); a repair is a certified feasible path of it. The curvature attempts share the
 time left like the attempts above. They are solved by ``PathOptions.curvature_solver``
-(default ``ipm``, the own interior point: on 20 pairs of aws_bookstore it repaired 14 paths
-where IPOPT repaired 11, in a third of the time; IPOPT's per-iteration cost, mostly MUMPS,
-dominates these small problems).
+(default ``piqp``: on the repair problems of the flagged pairs of nav2_depot and
+aws_bookstore, 69 problems, PIQP and the own ``ipm`` solved the same ones, PIQP in a third of
+the time, 6 / 11 ms median per solved / failed problem against 17 / 35 ms: most failures are
+infeasible rows, which PIQP detects early, and the budget then leaves room for the later
+attempts; IPOPT's per-iteration cost, mostly MUMPS, dominates these small problems).
 
 Headings (``PathOptions.start_heading`` / ``goal_heading``) are linear constraints on extra
 departure control points (:mod:`polytope_planner.path.headings`): the curve leaves along the
@@ -110,8 +118,8 @@ from .fallback import (
 from .headings import HeadingLeg, active_legs, plan_heading_legs, set_departure_points
 from .layout import extra_points_by_length, extra_points_graded
 from .problem import PathProblem, ProblemSpec, algebraic_control_points, build_problem
-from .sampling import max_heading_change, sample_path
-from .solvers import solve_problem
+from .sampling import HEADING_CHANGE_WINDOW, max_heading_change, sample_path
+from .solvers import resolve_solver, solve_problem
 
 __all__ = [
     "INTERVALS",
@@ -151,6 +159,16 @@ RELAX_SKIP = 0.05
 CURVATURE_DETOUR = 0.04
 #: the intervals of an honoured heading's departure points P_2..P_4 (and the mirror)
 LEG_INTERVALS = 4
+#: (rad) a heading change above this within
+#: :data:`~polytope_planner.path.sampling.HEADING_CHANGE_WINDOW` (0.05 m) of arc is a
+#: near-reversal (a cusp: the robot must stop and turn in place there)
+REVERSAL = math.radians(90.0)
+#: a curvature attempt's path without a near-reversal replaces a path of least curvature
+#: with one when at most this much longer than the corridor's shortest polyline (instead of
+#: :data:`CURVATURE_DETOUR`): on aws_small_house a path through the apex of a fan of thin
+#: polytopes stopped there (175 degrees in 0.05 m, 1.014 times the optimum), where its
+#: attempt with graded intervals turned 40 degrees at 1.050 times the optimum
+REVERSAL_DETOUR = 0.05
 
 
 @dataclass(frozen=True)
@@ -456,6 +474,7 @@ class _Run:
         self.curvature_notes: List[str] = []
         self.best: Optional[_Found] = None  # the certified path of least curvature so far
         self.route_length: Optional[float] = None  # (m) the corridor's shortest polyline
+        self.turns: List[Tuple[_Found, float]] = []  # max_heading_change of the candidates
 
     def plan_legs(self, method: str, headings: Headings) -> Tuple[Optional[HeadingLeg], ...]:
         """The heading legs of ``method`` for ``headings``."""
@@ -525,7 +544,8 @@ class _Run:
         if left <= 0:
             return record(Attempt(method, headings, NO_TIME, curvature=kind))
         o = self.options
-        sol = solve_problem(problem, o.curvature_solver if kind else o.solver, left, o.tol)
+        solver = resolve_solver(o.curvature_solver) if kind else o.solver
+        sol = solve_problem(problem, solver, left, o.tol)
         self.watch.lap("solve")
         solved = dict(solver=sol.solver, status=sol.status, curvature=kind)
         if not sol.ok:
@@ -558,21 +578,10 @@ class _Run:
         obstacles, so a bound of radius ``o_p`` or less (the default) admits a path close to
         it: a longer one is a detour of the attempt. A larger radius may need the detour.
         """
-        if self.kappa * self.safety_offset < 1.0 - 1e-9:
-            return True
-        if self.route_length is None:  # the polyline bends at portal crossings only
-            q = self.query
-            inner = portal_crossings(self.corridor, q.polyline)
-            self.route_length = polyline_length(np.vstack([q.start, inner, q.goal]))
-        route = max(self.route_length, 1e-12)
-        # a Bézier curve is no longer than its control polygon: most paths pass on that
-        polygon = float(np.linalg.norm(np.diff(found.Pb, axis=0), axis=1).sum())
-        if polygon / route <= 1.0 + CURVATURE_DETOUR:
-            return True
-        ratio = bezier_arc_length(found.Pb, found.problem.degree) / route
-        if ratio <= 1.0 + CURVATURE_DETOUR:
+        if self._within(found, CURVATURE_DETOUR):
             return True
         if self._meets(found):
+            ratio = bezier_arc_length(found.Pb, found.problem.degree) / self._route()
             note = (
                 "a path within the bound %.0f %% longer than the corridor's shortest was not used"
                 % (100.0 * (ratio - 1.0))
@@ -580,6 +589,62 @@ class _Run:
             if note not in self.curvature_notes:
                 self.curvature_notes.append(note)
         return False
+
+    def _route(self) -> float:
+        """(m) the length of the corridor's shortest polyline (at least 1e-12)."""
+        if self.route_length is None:  # the polyline bends at portal crossings only
+            q = self.query
+            inner = portal_crossings(self.corridor, q.polyline)
+            self.route_length = polyline_length(np.vstack([q.start, inner, q.goal]))
+        return max(self.route_length, 1e-12)
+
+    def _within(self, found: _Found, detour: float) -> bool:
+        """``found`` is at most ``detour`` (a fraction) longer than the corridor's shortest
+        polyline, or the turning radius asked for is larger than the safety offset."""
+        if self.kappa * self.safety_offset < 1.0 - 1e-9:
+            return True
+        route = self._route()
+        # a Bézier curve is no longer than its control polygon: most paths pass on that
+        polygon = float(np.linalg.norm(np.diff(found.Pb, axis=0), axis=1).sum())
+        if polygon / route <= 1.0 + detour:
+            return True
+        return bezier_arc_length(found.Pb, found.problem.degree) / route <= 1.0 + detour
+
+    def _turn(self, found: _Found) -> float:
+        """(rad) the largest heading change of ``found`` within
+        :data:`~polytope_planner.path.sampling.HEADING_CHANGE_WINDOW` of arc; 0 when its
+        curvature cannot make a near-reversal (the change is at most the window times the
+        curvature)."""
+        if not found.curvature * HEADING_CHANGE_WINDOW > REVERSAL:
+            return 0.0
+        for other, turn in self.turns:
+            if other is found:
+                return turn
+        turn = max_heading_change(found.Pb, found.problem.degree)
+        self.turns.append((found, turn))
+        return turn
+
+    def _reverses(self, found: _Found) -> bool:
+        """``found`` has a near-reversal (:data:`REVERSAL`)."""
+        return self._turn(found) > REVERSAL
+
+    def _consider(self, got: _Found) -> bool:
+        """``got`` (a certified curvature attempt) becomes the path of least curvature
+        (``best``) if it bends less and is not a detour (:meth:`_short`), unless it has a
+        near-reversal that ``best`` has not; or if it removes a near-reversal of ``best``
+        and is at most :data:`REVERSAL_DETOUR` longer than the corridor's shortest polyline
+        (a stop to turn in place costs a robot more than that). Returns :meth:`_short`."""
+        short = self._short(got)
+        best = self.best
+        if best is None:
+            self.best = got
+        elif short and got.curvature < best.curvature:
+            if not self._reverses(got) or self._reverses(best):
+                self.best = got
+        elif self._reverses(best) and not self._reverses(got):
+            if short or self._within(got, REVERSAL_DETOUR):
+                self.best = got
+        return short
 
     def _good(self, found: _Found) -> bool:
         """A curvature attempt's ``found`` is the path: it meets the bound without a detour."""
@@ -619,8 +684,8 @@ class _Run:
         got = self._repair(found, last=False)
         if got is not None:
             return self._use(got)
-        if not self._curvature_time():
-            return self._least()
+        if not self._curvature_time() and not self._reverses(self.best):
+            return self._least()  # (a near-reversal gets the graded attempt all the same)
         method, legs = found.method, found.problem.heading_legs
         q = self.corridor.q
         extra = None
@@ -635,9 +700,7 @@ class _Run:
         got = self.attempt(method, legs, 0.5, extra=extra, kind=GRADED, weighting="uniform")
         if got is None:
             return self._least()
-        short = self._short(got)  # else its repair would detour as much
-        if got.curvature < self.best.curvature and short:
-            self.best = got
+        short = self._consider(got)  # not short: its repair would detour as much
         if short and self._meets(got):
             return self._use(got)
         if not short or not self._curvature_time():
@@ -671,9 +734,32 @@ class _Run:
         return bool(np.any(over & near))
 
     def _least(self) -> _Found:
-        """The certified path of least curvature so far (no bound met)."""
-        self._point_at(self.best)
-        return self.best
+        """The certified path of least curvature so far (no bound met); a near-reversal that
+        it keeps is noted, with where it is."""
+        best = self.best
+        self._point_at(best)
+        if self._reverses(best):
+            d = best.problem.degree
+            m = (best.Pb.shape[0] - 1) // d
+            segs = best.Pb[np.arange(m)[:, None] * d + np.arange(d + 1)[None, :]]
+            j = int(np.argmax(interval_curvature(segs, max_depth=0)[0]))
+            at = segs[j].mean(axis=0)
+            legs = active_legs(best.problem.heading_legs)
+            where = ""
+            if legs[0] and j < LEG_INTERVALS:
+                where = " at the start heading's departure points"
+            elif legs[1] and j >= m - LEG_INTERVALS:
+                where = " at the goal heading's arrival points"
+            self.curvature_notes.append(
+                "a near-reversal remains: the path turns %.0f degrees within %.2f m near "
+                "(%.3f, %.3f)%s (a robot stops and turns in place there); no certified path "
+                "without one, at most %.0f %% longer than the corridor's shortest, was found"
+                % (
+                    math.degrees(self._turn(best)), HEADING_CHANGE_WINDOW, at[0], at[1], where,
+                    100.0 * REVERSAL_DETOUR,
+                )
+            )  # fmt: skip
+        return best
 
     def _use(self, found: _Found) -> _Found:
         """``found``, which meets the bound, as the path: claimed, its attempt recorded."""
@@ -808,8 +894,8 @@ class _Run:
             curvature=ref, kind=CURVATURE_ROWS, hold=hold, x_guess=base.P,
             weighting=base.problem.weighting,
         )  # fmt: skip
-        if got is not None and got.curvature < self.best.curvature and self._short(got):
-            self.best = got
+        if got is not None:
+            self._consider(got)
         return got
 
     def _over(self, found: _Found, bound: float) -> np.ndarray:

@@ -42,6 +42,7 @@ __all__ = [
     "SolveResult",
     "initial_point",
     "require_solver",
+    "resolve_solver",
     "solve_problem",
     "solver_unavailable",
 ]
@@ -104,6 +105,21 @@ def _version_tuple(text: str):
             break
         parts.append(int(digits))
     return tuple(parts)
+
+
+def resolve_solver(solver: str) -> str:
+    """The back-end that ``solver`` names: ``"auto"`` is ``"piqp"`` where PIQP is installed,
+    else the own ``"ipm"`` (which needs nothing beyond numpy and scipy); any other name is
+    itself.
+
+    >>> resolve_solver("ipopt")
+    'ipopt'
+    >>> resolve_solver("auto") in ("piqp", "ipm")
+    True
+    """
+    if solver != "auto":
+        return solver
+    return "piqp" if solver_unavailable("piqp") is None else "ipm"
 
 
 @functools.lru_cache(maxsize=None)
