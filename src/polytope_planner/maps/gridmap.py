@@ -264,15 +264,22 @@ class GridMap:
             d = np.maximum(np.abs(points - centres) - 0.5, 0.0)
             return np.sqrt(np.sum(d * d, axis=-1))
 
-        k = min(16, len(pts))
-        dist_c, nn = tree.query(q, k=k)
-        dist_c = dist_c.reshape(len(q), k)
-        nn = nn.reshape(len(q), k)
-        dsq = sqdist(q[:, None, :], pts[nn])
-        best = dsq.min(axis=1)
-        # any square closer than `best` has its centre within best + sqrt(2)/2
+        def nearest(points, k):
+            # the least distance to the squares of the k nearest centres, and whether a
+            # square beyond them may be closer (its centre within that + sqrt(2)/2)
+            k = min(k, len(pts))
+            dist_c, nn = tree.query(points, k=k)
+            dist_c = dist_c.reshape(len(points), k)
+            got = sqdist(points[:, None, :], pts[nn.reshape(len(points), k)]).min(axis=1)
+            return got, dist_c[:, -1] < got + math.sqrt(0.5)
+
+        # the 4 nearest centres settle most points; the others get 16, then a ball query
+        best, unsure = nearest(q, 4)
+        unsure = np.nonzero(unsure)[0]
+        if len(unsure) and len(pts) > 4:
+            best[unsure], more = nearest(q[unsure], 16)
+            unsure = unsure[more]
         bound = best + math.sqrt(0.5)
-        unsure = np.nonzero(dist_c[:, -1] < bound)[0]
         for i in unsure:  # rare: dense obstacle boundaries; exact ball query
             cand = tree.query_ball_point(q[i], bound[i] + 1e-9)
             best[i] = sqdist(q[i][None, :], pts[cand]).min()
@@ -381,25 +388,58 @@ class GridMap:
         out[fin] = best[fin]
         return out
 
+    def cell_clearance_lower_bound_cells(self, xy_cells) -> np.ndarray:
+        """(k,) lower bounds, in cells, on :meth:`clearance_cells` of cell-unit points, at or
+        below :meth:`clearance_lower_bound_cells` (cheaper: one look-up per point).
+
+        A point of the closed cell of centre ``c`` is at most ``sqrt(1/2)`` from ``c``, so its
+        clearance is at least ``B(c) - sqrt(1/2)`` (``B`` the centre bound of
+        :meth:`_centre_bound_field`), the term of ``c`` in
+        :meth:`clearance_lower_bound_cells` at its smallest. Points outside the grid (or on
+        its far edges) and non-finite points get ``-inf``.
+        """
+        p = np.asarray(xy_cells, dtype=float).reshape(-1, 2)
+        h, w = self.shape
+        field_ = self._centre_bound_field()
+        with np.errstate(invalid="ignore"):
+            c = np.floor(p)
+            inside = (c[:, 0] >= 0) & (c[:, 0] < w) & (c[:, 1] >= 0) & (c[:, 1] < h)
+        ci = np.where(inside[:, None], c, -1.0).astype(np.int64)
+        out = field_[ci[:, 1] + 1, ci[:, 0] + 1] - math.sqrt(0.5)
+        out[~inside] = -np.inf
+        return out
+
     def min_clearance_cells(self, xy_cells) -> Tuple[float, int]:
         """``(min, i)``: the exact minimum of :meth:`clearance_cells` over the points (cells) and
         the first point that attains it, as ``clearance_cells(xy_cells)`` gives them.
 
         Only the points whose lower bound (:meth:`clearance_lower_bound_cells`) does not
         exceed the minimum get the exact computation; the others have a larger clearance.
+        The one-look-up bound (:meth:`cell_clearance_lower_bound_cells`, below the other)
+        sorts the points out first: a first minimum from the 16 points of its smallest
+        bounds, then the four-centre bound of only the points whose cell bound does not
+        exceed it, and the exact clearance of those whose four-centre bound does not either
+        (the 16 not twice). Every point of least clearance is among them (its bounds are at
+        most the minimum), so the minimum and its first point are the same.
         """
         p = np.asarray(xy_cells, dtype=float).reshape(-1, 2)
         if len(p) == 0:
             raise ValueError("min_clearance of no points")
-        lb = self.clearance_lower_bound_cells(p)
+        cell = self.cell_clearance_lower_bound_cells(p)
         # a first minimum from the points of the smallest bounds, then every point whose
-        # bound does not exceed it (ties included, so that the first minimiser is found)
-        first = np.argpartition(lb, min(16, len(p)) - 1)[:16]
-        m = float(self.clearance_cells(p[first]).min())
-        cand = np.nonzero(lb <= m)[0]
-        exact = self.clearance_cells(p[cand])
+        # bounds do not exceed it (ties included, so that the first minimiser is found)
+        first = np.argpartition(cell, min(16, len(p)) - 1)[:16]
+        got = self.clearance_cells(p[first])
+        m = float(got.min())
+        near = np.nonzero(cell <= m)[0]
+        near = near[self.clearance_lower_bound_cells(p[near]) <= m]
+        known = np.zeros(len(p), dtype=bool)
+        known[first] = True
+        rest = near[~known[near]]
+        cand = np.concatenate([first, rest])
+        exact = np.concatenate([got, self.clearance_cells(p[rest])])
         m = float(exact.min())
-        return m, int(cand[np.argmax(exact == m)])
+        return m, int(cand[exact == m].min())
 
     def min_clearance(self, xy) -> Tuple[float, int]:
         """``(min, i)``: the minimum of :meth:`clearance` over the world points (metres, the

@@ -81,6 +81,9 @@ CURVATURE_RTOL = 1e-3
 CURVATURE_ATOL = 1e-6
 #: the refinement stops (its bounds stand) beyond this many pieces per interval
 MAX_PIECES_PER_INTERVAL = 64
+#: the halving of a refinement computes pieces this many depths ahead as long as their
+#: number stays at most this (:meth:`_Refinement._expand`)
+LOOKAHEAD_PIECES = 256
 
 
 @dataclass(frozen=True)
@@ -299,18 +302,19 @@ def _piece_bounds(pieces: np.ndarray, samples: int) -> Tuple[np.ndarray, np.ndar
 
 def _halves(pieces: np.ndarray) -> np.ndarray:
     """The two halves (de Casteljau at 1/2) of each piece: ``(2 N, d + 1, 2)``, left, right
-    alternating."""
-    d = pieces.shape[1] - 1
-    left = [pieces[:, 0]]
-    right = [pieces[:, -1]]
+    alternating (written in place of one output array: the same averages in the same
+    order as a stack of the de Casteljau columns)."""
+    n, dp1, dim = pieces.shape
+    d = dp1 - 1
+    out = np.empty((n, 2, dp1, dim))
+    out[:, 0, 0] = pieces[:, 0]
+    out[:, 1, d] = pieces[:, d]
     cur = pieces
-    for _ in range(d):
+    for i in range(1, dp1):
         cur = 0.5 * (cur[:, 1:] + cur[:, :-1])
-        left.append(cur[:, 0])
-        right.append(cur[:, -1])
-    L = np.stack(left, axis=1)
-    R = np.stack(right[::-1], axis=1)
-    return np.stack([L, R], axis=1).reshape(-1, d + 1, pieces.shape[2])
+        out[:, 0, i] = cur[:, 0]
+        out[:, 1, d - i] = cur[:, -1]
+    return out.reshape(2 * n, dp1, dim)
 
 
 def interval_curvature(
@@ -342,13 +346,12 @@ def interval_curvature(
     if dp1 < 3:
         z = np.zeros(m)
         return z, z.copy()
-    tree = _refinement(segs, max_depth)
-    pieces, at, pub = tree.intervals()
-    lower = at.max(axis=1)
+    tree = _refinement(segs)
+    level = tree.levels[0]
+    pos, owner = np.arange(m), np.arange(m)
+    pub = level.bound
+    lower = level.attained.copy()
     upper = np.zeros(m)
-    owner, ids = np.arange(m), np.arange(m, dtype=np.int64)
-    size = np.abs(segs - segs[:, :1]).max(axis=(1, 2))  # an interval that is a point stops
-    scale = max(float(size.max()), 1e-300)
     for depth in range(max_depth):
         # a piece is settled when its bound cannot raise the maximum by more than rtol, or is
         # within rtol of its own interval's maximum (or negligible, or a point: a stop)
@@ -356,91 +359,136 @@ def interval_curvature(
         if limit is not None:
             top = min(top, float(limit))
         open_ = (pub > (1.0 + rtol) * top) & (pub > (1.0 + rtol) * lower[owner])
-        open_ &= pub > CURVATURE_ATOL
-        open_ &= np.abs(pieces - pieces[:, :1]).max(axis=(1, 2)) > 1e-12 * scale
+        open_ &= level.live[pos]
         np.maximum.at(upper, owner[~open_], pub[~open_])
-        if not open_.any() or open_.sum() > MAX_PIECES_PER_INTERVAL * m + 256:
+        count = int(np.count_nonzero(open_))
+        if count == 0 or count > MAX_PIECES_PER_INTERVAL * m + 256:
             np.maximum.at(upper, owner[open_], pub[open_])
-            pieces = pieces[:0]
+            pos = pos[:0]
             break
         owner = np.repeat(owner[open_], 2)
-        pieces, at, pub, ids = tree.children(depth, ids[open_], pieces[open_])
-        np.maximum.at(lower, owner, at.max(axis=1))
-    if pieces.shape[0]:  # the depth ran out (a stop: zero speed)
+        pos = tree.children(depth, pos[open_], max_depth)
+        level = tree.levels[depth + 1]
+        pub = level.bound[pos]
+        np.maximum.at(lower, owner, level.attained[pos])
+    if pos.size:  # the depth ran out (a stop: zero speed)
         np.maximum.at(upper, owner, pub)
     return lower, np.maximum(upper, lower)
 
 
+class _Level:
+    """The pieces of one depth of a :class:`_Refinement`, in the order they were made:
+    ``pieces`` ``(N, d + 1, 2)``, ``attained`` the largest curvature at their samples,
+    ``bound`` their upper bounds, ``live`` whether a bound may be refined (above
+    :data:`CURVATURE_ATOL`, and the piece not a point: a stop), ``child`` the position of
+    each piece's left half in the next depth (its right half follows; -1: not halved)."""
+
+    __slots__ = ("pieces", "attained", "bound", "live", "child")
+
+    def __init__(self, pieces, attained, bound, live):
+        self.pieces, self.attained, self.bound, self.live = pieces, attained, bound, live
+        self.child = np.full(pieces.shape[0], -1, dtype=np.int64)
+
+    def append(self, pieces, attained, bound, live) -> int:
+        """Add pieces at the end; the position of the first."""
+        first = self.pieces.shape[0]
+        self.pieces = np.concatenate([self.pieces, pieces])
+        self.attained = np.concatenate([self.attained, attained])
+        self.bound = np.concatenate([self.bound, bound])
+        self.live = np.concatenate([self.live, live])
+        self.child = np.concatenate([self.child, np.full(pieces.shape[0], -1, dtype=np.int64)])
+        return first
+
+
 class _Refinement:
     """The pieces of the intervals ``segs`` that :func:`interval_curvature` has halved so far
-    and their bounds, per depth: the repairs ask for the same path's intervals with several
-    limits (the certificate, then the intervals above a bound, then the reference of the
-    rows), and each call refines a few pieces more than the last. A piece is named by the
-    binary digits of its halvings under its interval (``id = 2 id_parent + half``), so that
-    the pieces of a depth kept sorted by id are in the order the refinement lists them; a
-    piece and its bounds are computed once, from its parent, as without the record."""
+    and their bounds, per depth (:class:`_Level`): the repairs ask for the same path's
+    intervals with several limits (the certificate, then the intervals above a bound, then
+    the reference of the rows), and each call refines a few pieces more than the last. A
+    piece and its bounds are computed once, from its parent, as without the record; a
+    refinement walks the record by the positions of the pieces (``child``), with no search.
+    """
 
     def __init__(self, segs: np.ndarray):
         self.key = (segs.shape, segs.tobytes())
-        self.levels = {}  # depth -> (sorted ids, pieces, sample curvatures, upper bounds)
+        segs = np.frombuffer(self.key[1], dtype=float).reshape(self.key[0])
+        # an interval that is a point stops: pieces of a size below 1e-12 of the largest
+        size = np.abs(segs - segs[:, :1]).max(axis=(1, 2))
+        self.tiny = 1e-12 * max(float(size.max()), 1e-300)
+        at, pub = _piece_bounds(segs, 9)
+        self.levels = {0: _Level(segs, at.max(axis=1), pub, self._live(segs, pub))}
 
-    def intervals(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Depth 0: ``(the intervals, their curvature at 9 samples, their bounds)``."""
-        got = self.levels.get(0)
-        if got is None:
-            segs = np.frombuffer(self.key[1], dtype=float).reshape(self.key[0])
-            at, pub = _piece_bounds(segs, 9)
-            got = (np.arange(segs.shape[0], dtype=np.int64), segs, at, pub)
-            self.levels[0] = got
-        return got[1], got[2], got[3]
+    def _live(self, pieces: np.ndarray, pub: np.ndarray) -> np.ndarray:
+        """Whether the bounds ``pub`` of ``pieces`` may be refined."""
+        size = np.abs(pieces - pieces[:, :1]).max(axis=(1, 2))
+        return (pub > CURVATURE_ATOL) & (size > self.tiny)
 
-    def children(self, depth: int, parent_ids: np.ndarray, parents: np.ndarray):
-        """``(pieces, sample curvatures, bounds, ids)`` of the halves of ``parents`` (depth
-        ``depth``, sorted ``parent_ids``), left and right alternating."""
-        ids = np.empty(2 * parent_ids.size, dtype=np.int64)
-        ids[0::2] = 2 * parent_ids
-        ids[1::2] = 2 * parent_ids + 1
-        known = self.levels.get(depth + 1)
-        if known is not None:
-            pos = np.minimum(np.searchsorted(known[0], ids[0::2]), known[0].size - 1)
-            new = known[0][pos] != ids[0::2]
-        else:
-            new = np.ones(parent_ids.size, dtype=bool)
+    def children(self, depth: int, parents: np.ndarray, max_depth: int) -> np.ndarray:
+        """The positions in depth ``depth + 1`` of the halves of the pieces at the positions
+        ``parents`` of depth ``depth``, left and right alternating.
+
+        The halves not yet recorded are computed with their descendants a few depths ahead
+        (:meth:`_expand`, at most to depth ``max_depth``): the refinement of a path halves a
+        handful of pieces per depth, a dozen depths deep, and one batch of several depths
+        costs about what one depth did (the same pieces, from the same averages, and the
+        same bounds as depth by depth; 0.6 instead of 1.0 ms per call on the certificates of
+        the benchmark's paths)."""
+        level = self.levels[depth]
+        first = level.child[parents]
+        new = first < 0
         if new.any():
-            halves = _halves(parents[new])
-            at, pub = _piece_bounds(halves, 3)
-            add = np.repeat(new, 2)
-            if known is None:
-                known = (ids, halves, at, pub)
+            self._expand(depth, parents[new], max_depth)
+            first = level.child[parents]
+        out = np.empty(2 * first.size, dtype=np.int64)
+        out[0::2] = first
+        out[1::2] = first + 1
+        return out
+
+    def _expand(self, depth: int, parents: np.ndarray, max_depth: int) -> None:
+        """Record the halves of the pieces ``parents`` of depth ``depth`` (none halved yet)
+        and their descendants down to :data:`LOOKAHEAD_PIECES` pieces or to depth
+        ``max_depth`` (at least one depth): the pieces by repeated halving, their bounds in
+        one :func:`_piece_bounds` call (a piece's numbers do not depend on the depths
+        batched with it, up to the last bit of a matrix product, which BLAS may round by the
+        rows around it: as for the batches of varying size the record always merged)."""
+        n = parents.size
+        levels = 1
+        while depth + levels < max_depth and n * 2 ** (levels + 2) - 2 * n <= LOOKAHEAD_PIECES:
+            levels += 1
+        chain = [_halves(self.levels[depth].pieces[parents])]
+        for _ in range(levels - 1):
+            chain.append(_halves(chain[-1]))
+        every = np.concatenate(chain) if levels > 1 else chain[0]
+        at, pub = _piece_bounds(every, 3)
+        at = at.max(axis=1)
+        live = self._live(every, pub)
+        above, rows, start = self.levels[depth], parents, 0
+        for k, pieces in enumerate(chain):
+            stop = start + pieces.shape[0]
+            part = (pieces, at[start:stop], pub[start:stop], live[start:stop])
+            level = self.levels.get(depth + 1 + k)
+            if level is None:
+                level = self.levels[depth + 1 + k] = _Level(*part)
+                first = 0
             else:
-                merged = np.concatenate([known[0], ids[add]])
-                order = np.argsort(merged, kind="stable")
-                known = (
-                    merged[order],
-                    np.concatenate([known[1], halves])[order],
-                    np.concatenate([known[2], at])[order],
-                    np.concatenate([known[3], pub])[order],
-                )
-            self.levels[depth + 1] = known
-        pos = np.searchsorted(known[0], ids)
-        return known[1][pos], known[2][pos], known[3][pos], ids
+                first = level.append(*part)
+            # the pieces of this depth are the halves of ``rows`` above, in their order
+            above.child[rows] = first + 2 * np.arange(rows.size)
+            above, rows, start = level, first + np.arange(pieces.shape[0]), stop
 
 
 #: the refinement of the last intervals :func:`interval_curvature` was given, per thread
 _LAST_REFINEMENT = threading.local()
 
 
-def _refinement(segs: np.ndarray, max_depth: int) -> _Refinement:
+def _refinement(segs: np.ndarray) -> _Refinement:
     """The :class:`_Refinement` of ``segs``: the last one of this thread when it was of the
-    same intervals (bit for bit), else a new one (which then becomes the last, unless the
-    ids of ``max_depth`` halvings would not fit in 62 bits: then it serves this call only,
-    which visits each depth once and never looks an id up)."""
+    same intervals (bit for bit), else a new one (which then becomes the last)."""
     last = getattr(_LAST_REFINEMENT, "tree", None)
     if last is not None and last.key[0] == segs.shape and last.key[1] == segs.tobytes():
         return last
     tree = _Refinement(np.ascontiguousarray(segs))
-    if segs.shape[0] * 2.0 ** max(int(max_depth), 0) < 2.0**62:
-        _LAST_REFINEMENT.tree = tree
+    _LAST_REFINEMENT.tree = tree
     return tree
 
 
@@ -511,17 +559,31 @@ def _check_containment(segs: np.ndarray, corridor: Corridor, slots: np.ndarray, 
 
 
 def _check_union(pts, interval, corridor: Corridor, slots: np.ndarray, union_tol) -> float:
-    """2. The largest distance (m, half-space measure) of a sample outside ``S_k ∪ S_{k+1}``."""
+    """2. The largest distance (m, half-space measure) of a sample outside ``S_k ∪ S_{k+1}``.
+
+    The distance of a sample is ``min(v1, v2)``, its violations of the two polytopes, at most
+    ``v1``: after ``v1`` of every sample, ``v2`` of the 16 samples of largest ``v1`` gives a
+    first maximum, and only the samples whose ``v1`` exceeds it can raise it (the same
+    maximum as over all samples)."""
     SA, Sb = corridor.polytope_halfspaces
     q = corridor.q
     k1 = slots[interval]
     # the neighbour each X_k reaches into (corridor module docstring)
     k2 = np.array([corridor.neighbour(k) for k in range(q)], dtype=np.int64)[k1]
     v1 = (np.einsum("kc,krc->kr", pts, SA[k1]) - Sb[k1]).max(axis=1)
-    v2 = (np.einsum("kc,krc->kr", pts, SA[k2]) - Sb[k2]).max(axis=1)
-    vu = np.minimum(v1, v2)
-    union = float(vu.max())
+    first = np.argpartition(-v1, min(16, v1.size) - 1)[:16]
+
+    def within(ids):
+        kk = k2[ids]
+        v2 = (np.einsum("kc,krc->kr", pts[ids], SA[kk]) - Sb[kk]).max(axis=1)
+        return np.minimum(v1[ids], v2)
+
+    union = float(within(first).max())
+    more = np.flatnonzero(v1 > union)
+    if more.size:
+        union = max(union, float(within(more).max()))
     if union > union_tol:
+        vu = within(np.arange(v1.size))
         i = int(np.argmax(vu))
         raise CertificateError(
             "curve sample %s (interval %d) is %.3g m outside polytopes %d and %d"

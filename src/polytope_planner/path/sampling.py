@@ -6,7 +6,7 @@ from typing import Tuple
 
 import numpy as np
 
-from .bspline import bernstein_matrix, bezier_derivative_points
+from .bspline import bernstein_matrix
 from .certificate import sample_intervals
 
 __all__ = ["HEADING_CHANGE_WINDOW", "max_heading_change", "sample_path"]
@@ -57,12 +57,15 @@ def sample_path(
     pts[0], pts[-1] = Pb[0], Pb[-1]
     j = np.clip(np.floor(t * m).astype(np.int64), 0, m - 1)
     uu = t * m - j
-    dq = bezier_derivative_points(Pb, d)  # (m, d, 2)
+    dq = d * m * np.diff(segs, axis=1)  # (m, d, 2): bezier_derivative_points
     vel = np.einsum("kr,krc->kc", bernstein_matrix(d - 1, uu), dq[j])
     speed = np.linalg.norm(vel, axis=1)
-    chord = np.gradient(pts, axis=0) if pts.shape[0] > 1 else vel
     scale = max(1e-12, float(np.median(speed)) if speed.size else 1.0)
-    use = np.where((speed > 1e-9 * scale)[:, None], vel, chord)
+    moving = speed > 1e-9 * scale
+    use = vel
+    if not moving.all():  # the chord where the curve stops
+        chord = np.gradient(pts, axis=0) if pts.shape[0] > 1 else vel
+        use = np.where(moving[:, None], vel, chord)
     yaw = np.arctan2(use[:, 1], use[:, 0])
     return pts, yaw, t
 
