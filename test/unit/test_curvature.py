@@ -518,32 +518,25 @@ def curvature_problems():
 
 
 @pytest.mark.parametrize("which", [0, 1])
-@pytest.mark.parametrize("solver", ["ipopt", "ipm", "highs", "piqp", "pyomo_highs"])
+# pyomo_highs is not among them: HiGHS's QP active set through Pyomo's interface stalls on the
+# repair problems' degenerate bend rows (right-hand sides of 2e-10), and how depends on 1e-16
+# round-off of the planned path: a degeneracy error ("cannot find non-active constraint to
+# leave basis"), an answer 3e-7 outside a row, or cycling until the time limit (60 s), each
+# seen after unrelated changes. highspy on the same direct matrices ("highs") stays here, and
+# pyomo_highs is checked against the reference on the path problems in test_solvers.py.
+@pytest.mark.parametrize("solver", ["ipopt", "ipm", "highs", "piqp"])
 def test_backends_match_the_pyomo_reference_with_curvature_rows(which, solver):
     reason = solvers.solver_unavailable(solver) or solvers.solver_unavailable("pyomo_ipopt")
     if reason:
         pytest.skip(reason)
-    if solver == "pyomo_highs" and which == 1:
-        # HiGHS's QP active set cycles on this one through Pyomo's interface (iteration
-        # limit after 1e5 QP iterations); highspy on the direct matrices ("highs") solves it
-        pytest.skip("pyomo_highs cycles on the all-free problem (HiGHS QP through Pyomo)")
     problem = curvature_problems()[which]
     ref = solve_problem(problem, "pyomo_ipopt", time_limit=SLOW)
     assert ref.ok, ref.status
     assert problem.max_violation(ref.x) <= 1e-8
     got = solve_problem(problem, solver, time_limit=SLOW)
-    if solver == "pyomo_highs" and got.status == "TerminationCondition.error":
-        # HiGHS's QP active set can stop on degeneracy ("cannot find non-active constraint
-        # to leave basis") on the repair problem, whose bend rows have right-hand sides of
-        # 2e-10: whether it does changes with round-off of the planned path (1e-16 in b_in)
-        pytest.skip("pyomo_highs: HiGHS QP degeneracy error on the repair problem")
     assert got.ok, (solver, got.status)
     assert problem.cost(got.x) == pytest.approx(problem.cost(ref.x), rel=1e-6), solver
-    # HiGHS's QP through Pyomo can end up to about 3e-7 outside a row of the repair problem
-    # (its primal feasibility tolerance is 1e-7 on scaled rows; its tolerance options through
-    # Pyomo change nothing), as the round-off of the planned path decides; every other
-    # back-end, the direct matrices' HiGHS ("highs") too, meets the rows to 1e-8
-    assert problem.max_violation(got.x) <= (1e-6 if solver == "pyomo_highs" else 1e-8)
+    assert problem.max_violation(got.x) <= 1e-8
     assert problem.curvature is not None and problem.curvature.rhs.size > 0
 
 

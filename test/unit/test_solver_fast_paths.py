@@ -1,8 +1,8 @@
 """The fast paths of the QP build and the interior point equal their general forms.
 
 ``problem._assemble`` (CSR arrays built with numpy), ``problem._interior_parts`` (the cached
-objective pattern), the interior point's Schur complement by ``tbtrs`` (against the
-``pbtrs`` route of older scipy) and the scout's tighter tolerance (IPOPT confirms its optimum
+objective pattern), the interior point's augmented banded KKT system (against numpy's
+dense solve and the KKT conditions) and the scout's tighter tolerance (IPOPT confirms its optimum
 without a Newton step) are checked against dense or scipy forms computed here.
 """
 
@@ -11,10 +11,11 @@ import pytest
 import scipy.sparse as sp
 from path_cases import rung_map, sequence, step_map
 
-from polytope_planner.options import METHODS
+from polytope_planner.options import METHODS, PathOptions
 from polytope_planner.path import problem as problem_module
 from polytope_planner.path.bspline import CostTerms, cost_terms, smoothness_terms
 from polytope_planner.path.corridor import build_corridor
+from polytope_planner.path.plan import plan_path
 from polytope_planner.path.problem import ProblemSpec, build_problem
 from polytope_planner.path.solvers import ipm, ipopt, screening, solve_problem
 
@@ -108,37 +109,74 @@ def _tjunction_problem(method):
     return build_problem(cor, seq.start, seq.goal, ProblemSpec(3, method))
 
 
+@pytest.mark.parametrize("rows_per_block", [1, 3])
+def test_augmented_band_solves_the_dense_kkt_system(rows_per_block):
+    """The banded LU of the augmented system (multipliers inserted after their rows' last
+    variable) solves ``[[M, E^T], [E, 0]]`` as numpy's dense solve does, also with several
+    rows on the same variables (a degenerate interval: its Bezier points on one line)."""
+    rng = np.random.default_rng(3 + rows_per_block)
+    N, u = 60, 7
+    B = rng.normal(size=(N, N)) * (np.abs(np.subtract.outer(np.arange(N), np.arange(N))) <= u)
+    M = B @ B.T  # banded with half-bandwidth 2 u, positive definite
+    M[np.abs(np.subtract.outer(np.arange(N), np.arange(N))) > u] = 0.0
+    M += 2.0 * np.abs(M).sum(axis=1).max() * np.eye(N)
+    band = np.zeros((u + 1, N))
+    for r in range(u + 1):
+        band[r, : N - r] = np.diag(M, -r)
+    starts = np.repeat(np.arange(4, N - 8, 13), rows_per_block)
+    me = starts.size
+    E = np.zeros((me, N))
+    for i, c in enumerate(starts):
+        E[i, c : c + 8] = rng.normal(size=8)
+    er, ec = np.nonzero(E)
+    kkt = ipm._AugmentedKKT(N, u, ec, er, E[er, ec], me).factor(band.ravel(order="F"))
+    assert kkt.k < 2 * u  # still a narrow band
+    rx, ry = rng.normal(size=N), rng.normal(size=me)
+    dx, dy = kkt.solve(rx, ry)
+    K = np.block([[M, E.T], [E, np.zeros((me, me))]])
+    want = np.linalg.solve(K, np.concatenate([rx, ry]))
+    np.testing.assert_allclose(np.concatenate([dx, dy]), want, rtol=1e-9, atol=1e-12)
+
+
 @pytest.mark.parametrize("method", METHODS)
-def test_schur_complement_routes_agree(method, monkeypatch):
-    """The interior point with equality rows: its optimum by ``tbtrs`` (``Y = L^-1 E^T``)
-    equals the ``pbtrs`` route that scipy without ``tbtrs`` takes, and the KKT conditions
-    hold (checked here with the problem's scipy matrices)."""
+def test_interior_point_with_equality_rows_meets_kkt(method):
+    """The interior point with equality rows (the augmented band): its optimum meets the
+    KKT conditions (checked here with the problem's scipy matrices) and has IPOPT's cost."""
     problem = _tjunction_problem(method)
     assert problem.A_eq.shape[0] > 0
     fast = ipm.solve(problem, 10.0, 1e-10)
-    lookup = ipm._lapack_or_none
-    monkeypatch.setattr(
-        ipm, "_lapack_or_none", lambda name: None if name == "tbtrs" else lookup(name)
-    )
-    slow = ipm.solve(problem, 10.0, 1e-10)
-    assert fast.ok and slow.ok
-    assert problem.cost(fast.x) == pytest.approx(problem.cost(slow.x), rel=1e-9)
+    ref = ipopt.solve(problem, 10.0, 1e-9)
+    assert fast.ok and ref.ok
+    assert problem.cost(fast.x) == pytest.approx(problem.cost(ref.x), rel=1e-8)
     y_in, y_eq = fast.duals
+    assert (y_in >= 0.0).all()
     grad = problem.Q @ fast.x + problem.f
     residual = grad + problem.A_in.T @ y_in + problem.A_eq.T @ y_eq
     assert np.abs(residual).max() <= 1e-7 * max(1.0, np.abs(grad).max())
     assert np.abs(problem.A_eq @ fast.x - problem.b_eq).max() <= 1e-9
+    assert problem.max_violation(fast.x) <= 1e-9
+    gap = float(np.abs(y_in * (problem.b_in - problem.A_in @ fast.x)).sum())
+    objective = 0.5 * fast.x @ (problem.Q @ fast.x) + problem.f @ fast.x
+    assert gap <= 1e-9 * max(1.0, abs(objective))  # the solve's tolerance 1e-10, the rows'
 
 
 def test_ipopt_confirms_the_tight_scout_optimum_without_a_step():
-    """At the scout's optimum to ``SCOUT_TOL_FACTOR`` times the tolerance IPOPT's first
-    optimality test passes (0 iterations), at the cold start's optimum; the screened solve
-    (scout, then IPOPT) reaches it too."""
+    """At the scout's optimum (``ipm.scout`` to ``SCOUT_TOL_FACTOR`` times the tolerance)
+    every complementarity product and the dual residual are within the scout's absolute
+    tolerance (computed here), IPOPT's first optimality test passes (0 iterations), at the
+    cold start's optimum; the screened solve (scout, then IPOPT) reaches it too."""
     pm, s, g = rung_map(6, 11)
     problem = build_problem(build_corridor(pm, range(6)), s, g, ProblemSpec(3))
     cold = ipopt.solve(problem, 10.0, 1e-9)
-    tight = ipm.solve(problem, 10.0, screening.SCOUT_TOL_FACTOR * 1e-9)
+    scout_tol = screening.SCOUT_TOL_FACTOR * 1e-9
+    tight = ipm.scout(problem, 10.0, scout_tol)
     assert cold.ok and tight.ok
+    y_in, y_eq = tight.duals
+    slack = problem.b_in - problem.A_in @ tight.x
+    assert np.abs(y_in * slack).max() <= ipm.SCOUT_ABS_FACTOR * scout_tol
+    grad = problem.Q @ tight.x + problem.f
+    residual = grad + problem.A_in.T @ y_in + problem.A_eq.T @ y_eq
+    assert np.abs(residual).max() <= 1e-9  # IPOPT's dual infeasibility test
     warm = ipopt.solve(problem, 10.0, 1e-9, warm=tight)
     assert warm.ok and warm.iterations == 0
     assert problem.cost(warm.x) == pytest.approx(problem.cost(cold.x), rel=1e-9)
@@ -157,3 +195,22 @@ def test_relaxation_rows_equal_scipys_row_indexing():
         got = screening._take_rows(A, rows)
         assert got.shape == (rows.size, 12)
         assert np.array_equal(got.toarray(), A.toarray()[rows])
+
+
+def test_augmented_band_refines_an_ill_conditioned_end():
+    """A heading case whose last interior point iterations weigh the band from 1e-12 to
+    1e14 (found by ``test_headings.py``): the refined direction keeps the equality rows, so
+    the interior point back-end solves the problem with the heading (without the refinement
+    it stalled and the heading was dropped), as IPOPT does."""
+    pm, s, g = rung_map(5, 147, turn=1.0)
+    seq = sequence(pm, range(5), s, g)
+    lengths = []
+    for solver in ("ipm", "ipopt"):
+        opts = PathOptions(
+            degree=2, method="bspline_guarantee", start_heading=2.125, heading_min_length=2.0,
+            solver=solver, time_limit=10.0,
+        )  # fmt: skip
+        path = plan_path(pm, seq, options=opts)
+        assert path.method == "bspline_guarantee" and path.fallback_reason is None
+        lengths.append(path.length)
+    assert lengths[0] == pytest.approx(lengths[1], rel=1e-6)

@@ -183,13 +183,14 @@ def initial_point(problem) -> np.ndarray:
 #: the back-ends that solve screened relaxations (:mod:`.screening`); the Pyomo routes always
 #: solve the full model, the reference the others are tested against
 SCREENED = ("ipopt", "ipm", "highs", "piqp")
-#: screened back-end -> the cheaper back-end whose relaxations find its working set first
-#: (:mod:`.screening`): IPOPT pays about 3 ms per iteration on a willow_2010 path QP (MUMPS on
+#: screened back-end -> (module, function) of the cheaper back-end whose relaxations find
+#: its working set first (:mod:`.screening`; :func:`.ipm.scout`, the interior point to
+#: IPOPT's optimality test): IPOPT pays about 3 ms per iteration on a willow_2010 path QP (MUMPS on
 #: the full KKT system), the banded interior point 0.6 ms, so IPOPT solves one relaxation
 #: instead of two, started at the scout's optimum and multipliers (0-2 iterations instead of
 #: 7-15: mostly IPOPT's optimality test passes there without a step); its answer is still
 #: checked against every row
-SCOUTED = {"ipopt": "ipm"}
+SCOUTED = {"ipopt": ("ipm", "scout")}
 
 
 def solve_problem(
@@ -223,7 +224,7 @@ def solve_problem(
 
         scout = None
         if solver in SCOUTED:
-            module, function = BACKENDS[SCOUTED[solver]]
+            module, function = SCOUTED[solver]
             scout = getattr(importlib.import_module("." + module, __name__), function)
         return solve_screened(problem, backend, time_limit, tol, scout)
     return backend(problem, time_limit, tol)

@@ -12,14 +12,19 @@ The loop builds no scipy.sparse object: the products ``G x``, ``G^T v``, ``Q x``
 band's ``G^T W G`` and the equality rows are scipy's compiled CSR loops on raw arrays
 sorted once per solve (:class:`_Product`; a scipy matrix costs 20-60 us to construct and
 check, a transpose more, and the loop used to build 10-30 per iteration), the band is
-assembled in Fortran order and factorised in place, the equality rows' Schur complement
-comes from ``tbtrs`` (:class:`_BandedKKT`) and never from a BLAS-3 product (OpenBLAS threads
+assembled in Fortran order and factorised in place. With equality rows the Newton system is
+one banded matrix (:class:`_AugmentedKKT`: each row's multiplier placed after its row's last
+variable, banded LU by ``gbtrf``), never a Schur complement ``E M^-1 E^T`` (its ``M^-1 E^T``
+costs the variables times the rows: on willow_2010's largest relaxations, 1948 variables,
+5254 rows and 63 equality rows, most of an iteration) nor a BLAS-3 product (OpenBLAS threads
 those, which costs several times their work on a loaded machine). On the scouts' path QPs
 of the 20 seeded queries of ``benchmark/bench_query.py`` (the same iterations, the same
 optimum; CPU time, the two trees alternated on a loaded 2-CPU machine): 0.43 -> 0.25 ms per
-iteration on tb3_world, 0.53 -> 0.34 ms on aws_bookstore, 1.4 -> 1.1 ms on willow_2010,
-whose largest relaxations (1948 variables, 5254 rows, 63 equality rows) spend most of an
-iteration on the Schur complement (``benchmark/bench_query.md``).
+iteration on tb3_world, 0.53 -> 0.34 ms on aws_bookstore, 1.4 -> 1.1 ms on willow_2010 with
+the Schur complement by ``tbtrs`` (session 8); then with the augmented band and the
+transposed products on the same arrays (:meth:`_Product.transposed`: no sort in the set-up)
+706 -> 302 ms for willow_2010's 47 scout solves (1.10 -> 0.44 ms per iteration), 150 -> 112
+ms for aws_bookstore's 52 (``benchmark/bench_query.md``).
 """
 
 import functools
@@ -31,22 +36,38 @@ import scipy.sparse as sp
 from ...timing import Stopwatch
 from . import SolveResult, initial_point
 
-__all__ = ["solve", "solve_qp"]
+__all__ = ["REFINE_TOL", "SCOUT_ABS_FACTOR", "scout", "solve", "solve_qp"]
 
-try:  # scipy's compiled CSR product on raw arrays, without building a scipy.sparse object
+#: the scout's absolute tolerance (:func:`scout`) in units of its (relative) ``tol``: with
+#: ``screening.SCOUT_TOL_FACTOR`` 1e-4 and IPOPT's ``tol`` 1e-9, complementarity products of
+#: at most 1e-10 and a dual residual of 1e-11 relative, a tenth of IPOPT's first optimality
+#: test (1e-9 absolute; the path QPs' gradients are at most 100 or so). The relative gap
+#: alone left single products of 4e-8 (willow_2010: the objective without its constant is
+#: -3e7 there, so the gap to 1e-13 relative is 3e-6 absolute) and dual residuals of 4e-9:
+#: IPOPT then took a step, 25-60 ms on willow_2010's large relaxations
+SCOUT_ABS_FACTOR = 1e3
+#: a Newton direction of the augmented band whose equality rows are off by more than this
+#: (m; a hundredth of the primal residual test) gets one step of iterative refinement: near
+#: the end the band's weights span 1e-12 .. 1e14 and the LU's equality residual grows with
+#: them (a heading case of ``test_headings.py`` stalled without it); on the 20 seeded
+#: queries' scouts of tb3_world, aws_bookstore and willow_2010: 8 of about 2600 directions
+REFINE_TOL = 1e-12
+
+try:  # scipy's compiled CSR / CSC products on raw arrays, without a scipy.sparse object
+    from scipy.sparse._sparsetools import csc_matvec as _csc_matvec
     from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
-    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
 except ImportError:  # pragma: no cover - every scipy since 0.14 has them
-    _csr_matvec = _csr_matvecs = None
+    _csr_matvec = _csc_matvec = None
 
 
 class _Product:
     """``x -> M x`` for the CSR arrays ``(indptr, indices, data)`` of an ``(R, C)`` matrix
     fixed during a solve (float64 vectors; the rows' entries in any order, duplicates
-    summed)."""
+    summed); :meth:`transposed` gives ``x -> M^T x`` on the same arrays."""
 
     def __init__(self, indptr, indices, data, shape):
         self.shape = (int(shape[0]), int(shape[1]))
+        self._csc = False  # the arrays are the CSC arrays of the (shape) operator
         self._args = (
             self.shape[0],
             self.shape[1],
@@ -65,21 +86,27 @@ class _Product:
         np.cumsum(np.bincount(rows, minlength=int(shape[0])), out=indptr[1:])
         return cls(indptr, np.asarray(cols)[by_row], np.asarray(vals)[by_row], shape)
 
-    def matrix(self, X: np.ndarray) -> np.ndarray:
-        """``M X`` for the C-contiguous ``(C, k)`` array ``X``."""
-        if _csr_matvecs is None:  # pragma: no cover
-            return np.column_stack([self(X[:, j]) for j in range(X.shape[1])])
-        Y = np.zeros((self.shape[0], X.shape[1]))
-        _csr_matvecs(*self._args[:2], X.shape[1], *self._args[2:], X.ravel(), Y.ravel())
-        return Y
+    def transposed(self) -> "_Product":
+        """``x -> M^T x``: the CSR arrays of ``M`` are the CSC arrays of ``M^T``, so scipy's
+        CSC loop runs on them as they are (no sort, unlike :meth:`of_entries` of the
+        transposed entries)."""
+        t = _Product.__new__(_Product)
+        t.shape = (self.shape[1], self.shape[0])
+        t._csc = not self._csc
+        t._args = t.shape + self._args[2:]
+        return t
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(x, dtype=np.float64)
         y = np.zeros(self.shape[0])
-        if _csr_matvec is None:  # pragma: no cover
-            indptr, indices, data = self._args[2:]
-            rows = np.repeat(np.arange(self.shape[0]), np.diff(indptr))
-            return np.bincount(rows, weights=data * x[indices], minlength=self.shape[0])
-        _csr_matvec(*self._args, np.ascontiguousarray(x, dtype=np.float64), y)
+        loop = _csc_matvec if self._csc else _csr_matvec
+        if loop is None:  # pragma: no cover
+            n_row, n_col, indptr, indices, data = self._args
+            major = np.repeat(np.arange(n_col if self._csc else n_row), np.diff(indptr))
+            if self._csc:
+                return np.bincount(indices, weights=data * x[major], minlength=n_row)
+            return np.bincount(major, weights=data * x[indices], minlength=n_row)
+        loop(*self._args, x, y)
         return y
 
 
@@ -89,6 +116,18 @@ def solve(problem, time_limit: float, tol: float) -> SolveResult:
     return solve_qp(
         problem.Q, problem.f, problem.A_in, problem.b_in, problem.A_eq, problem.b_eq,
         initial_point(problem), time_limit, tol, problem.degree,
+    )  # fmt: skip
+
+
+def scout(problem, time_limit: float, tol: float) -> SolveResult:
+    """:func:`solve` as IPOPT's scout (:mod:`.screening`): to the duality gap ``tol``
+    relative and, absolute, every complementarity product to ``SCOUT_ABS_FACTOR * tol`` and
+    the dual residual to a tenth of that relative (:data:`SCOUT_ABS_FACTOR`), so that IPOPT
+    warm started at the optimum confirms it without a step."""
+    return solve_qp(
+        problem.Q, problem.f, problem.A_in, problem.b_in, problem.A_eq, problem.b_eq,
+        initial_point(problem), time_limit, tol, problem.degree,
+        abs_tol=SCOUT_ABS_FACTOR * tol,
     )  # fmt: skip
 
 
@@ -147,7 +186,7 @@ class _BandedRows:
         self.w, self.start, self.seg = w, start, seg
         flat_cols = (start[:, None] + np.arange(w)[None, :]).ravel()
         self._G = _Product(np.arange(0, R * w + 1, w), flat_cols, seg.ravel(), (R, N))
-        self._GT = _Product.of_entries(flat_cols, np.repeat(np.arange(R), w), seg.ravel(), (N, R))
+        self._GT = self._G.transposed()
 
     def dot(self, x):  # G x
         return self._G(x)
@@ -207,64 +246,114 @@ def _max_step(v: np.ndarray, dv: np.ndarray) -> float:
 
 
 class _BandedKKT:
-    """Solves ``[[M, E^T], [E, 0]]`` with ``M = L L^T`` given by its banded Cholesky factor
-    ``L`` and the few equality rows ``E`` by their Schur complement ``E X``, ``X = M^-1 E^T``
-    (LAPACK ``tbtrs`` twice with the dense ``E^T``: on willow_2010's largest relaxations,
-    1948 variables and 63 equalities, 3.1 ms against 4.5 ms for one ``pbtrs`` with the 63
-    columns, which was half of each iteration; ``pbtrs`` where scipy lacks ``tbtrs``, before
-    1.7 or so). ``E X`` is the sparse rows' product: a dense ``Y^T Y`` (``Y = L^-1 E^T``)
-    would be a BLAS-3 call, which OpenBLAS runs on all cores and which then costs several
-    times its work on a loaded machine (willow_2010's curvature repairs: 2-3 times the CPU
-    time of the whole query)."""
+    """Solves ``M dx = rhs`` (no equality rows) with ``M = L L^T`` given by its banded
+    Cholesky factor ``L``."""
 
-    def __init__(self, L: np.ndarray, E: "_Product", ET: "_Product", ET_dense: np.ndarray):
+    def __init__(self, L: np.ndarray):
         self.L = L
-        self.E, self.ET = E, ET
-        self.me = ET_dense.shape[1]
-        if not self.me:
-            return
-        tbtrs = _lapack_or_none("tbtrs")
-        if tbtrs is not None:  # M^-1 = L^-T L^-1
-            Y, info = tbtrs(L, ET_dense, uplo="L")
-            if info == 0:
-                X, info = tbtrs(L, Y, uplo="L", trans="T", overwrite_b=1)
-            if info != 0:
-                raise np.linalg.LinAlgError("tbtrs failed (%d)" % info)
-        else:  # pragma: no cover - old scipy
-            X = _banded_solve(L, ET_dense)
-        self.X = np.ascontiguousarray(X)
-        Sc = E.matrix(self.X)
-        # (E X)^-1 = Lc^-T Lc^-1 by its Cholesky factor (LinAlgError when singular), the
-        # inverse factor formed once: two products per direction instead of two solves
-        Lc_inv = np.linalg.inv(np.linalg.cholesky(0.5 * (Sc + Sc.T)))
-        if not np.isfinite(Lc_inv).all():
-            raise np.linalg.LinAlgError("Schur complement not finite")
-        self.Lc_inv = Lc_inv
 
     def direction(self, G, r_d, r_g, r_p, s, z, W, r_c):
         """Newton direction ``(dx, dy, [ds, dz], G dx)`` for the complementarity target
         ``r_c`` (see :func:`solve_qp`; ``ds`` and ``dz`` in one array, as the loop keeps
-        ``s`` and ``z``)."""
+        ``s`` and ``z``; ``dy`` empty)."""
         t = (z * r_g - r_c) / s
-        v = _banded_solve(self.L, -r_d - G.tdot(t))
-        if self.me:
-            rhs = self.E(v) + r_p
-            dy = self.Lc_inv.T.dot(self.Lc_inv.dot(rhs))
-            dx = v - self.X.dot(dy)
-        else:
-            dy = _NO_ROWS
-            dx = v
+        dx = _banded_solve(self.L, -r_d - G.tdot(t))
+        Gdx = G.dot(dx)
+        return dx, _NO_ROWS, np.concatenate([-r_g - Gdx, t + W * Gdx]), Gdx
+
+
+class _AugmentedKKT:
+    """Solves ``[[M, E^T], [E, 0]]`` as one banded matrix: each equality row's multiplier
+    placed right after the last variable of its row (interleaved order), so the augmented
+    matrix keeps a narrow band (``M``'s plus the multipliers inserted within it), factorised
+    by banded LU with partial pivoting (LAPACK ``gbtrf``, BLAS-2 only; the matrix is
+    indefinite) instead of a Schur complement, whose ``M^-1 E^T`` grows with the rows' number
+    times the variables' (willow_2010's largest relaxations: 1948 variables, 63 equality
+    rows; the half-bandwidth grows by the multipliers inserted within it, 7 -> 10 or so).
+    The layout (the band's positions of ``M``'s lower band storage and of ``E``'s entries)
+    is built once per solve; an iteration scatters ``M``'s band into it, factorises in place
+    and solves twice (``gbtrs``)."""
+
+    def __init__(self, N: int, u: int, ec, er, ev, me: int, products=None):
+        """``N`` variables, ``M``'s lower band storage with ``u`` subdiagonals, ``E``'s
+        entries ``(er, ec, ev)`` (columns interleaved); ``products``: ``(Q, E, E^T)`` as
+        :class:`_Product` for the refinement of :meth:`direction`."""
+        self.products = products
+        last = np.full(me, -1, dtype=np.int64)  # each row's last column (-1: empty row)
+        if er.size:
+            by_row = np.argsort(er, kind="stable")
+            ers, ecs = er[by_row], ec[by_row]
+            first = np.flatnonzero(np.r_[True, ers[1:] != ers[:-1]])
+            last[ers[first]] = np.maximum.reduceat(ecs, first)
+        keys = np.concatenate([2 * np.arange(N), 2 * last + 1])  # multiplier after its row
+        seq = np.argsort(keys, kind="stable")
+        at = np.empty(N + me, dtype=np.int64)
+        at[seq] = np.arange(N + me)
+        self.var_at, self.mul_at = at[:N], at[N:]
+        self.n = N + me
+        # M's lower band storage: column j, offset r holds M[j + r, j]
+        jj, rr = np.divmod(np.arange((u + 1) * N), u + 1)
+        inside = jj + rr < N
+        self.src = np.flatnonzero(inside)
+        bi, bj = self.var_at[jj[inside] + rr[inside]], self.var_at[jj[inside]]
+        ei, ej = self.mul_at[er], self.var_at[ec]
+        k = int(max(np.abs(bi - bj).max(initial=0), np.abs(ei - ej).max(initial=0)))
+        self.k = k
+        self.ld = 3 * k + 1  # gbtrf's storage: A[i, j] at ab[2 k + i - j, j]
+
+        def flat(i, j):
+            return j * self.ld + 2 * k + i - j
+
+        self.lower, self.upper = flat(bi, bj), flat(bj, bi)
+        self.template = np.bincount(  # E and E^T (duplicates summed)
+            np.concatenate([flat(ei, ej), flat(ej, ei)]),
+            weights=np.concatenate([ev, ev]),
+            minlength=self.ld * self.n,
+        )
+        self.lu = self.piv = None
+
+    def factor(self, band: np.ndarray):
+        """Factorise with ``M``'s lower band storage ``band`` (flat, Fortran order); raises
+        LinAlgError when the matrix is singular or not finite."""
+        ab = self.template.copy()
+        vals = band[self.src]
+        ab[self.upper] = vals
+        ab[self.lower] = vals
+        ab = ab.reshape((self.ld, self.n), order="F")
+        lu, piv, info = _lapack("gbtrf")(ab, self.k, self.k, overwrite_ab=1)
+        if info != 0:
+            raise np.linalg.LinAlgError("augmented matrix singular (%d)" % info)
+        if not np.isfinite(lu).all():
+            raise np.linalg.LinAlgError("factor not finite")
+        self.lu, self.piv = lu, piv
+        return self
+
+    def solve(self, rhs_x: np.ndarray, rhs_y: np.ndarray):
+        """``(dx, dy)`` with ``M dx + E^T dy = rhs_x``, ``E dx = rhs_y``."""
+        b = np.empty(self.n)
+        b[self.var_at] = rhs_x
+        b[self.mul_at] = rhs_y
+        sol, info = _lapack("gbtrs")(self.lu, self.k, self.k, b, self.piv, overwrite_b=1)
+        if info != 0:
+            raise ValueError("illegal value in argument %d of gbtrs" % -info)
+        return sol[self.var_at], sol[self.mul_at]
+
+    def direction(self, G, r_d, r_g, r_p, s, z, W, r_c):
+        """Newton direction ``(dx, dy, [ds, dz], G dx)`` for the complementarity target
+        ``r_c`` (see :func:`solve_qp`), refined once when its equality rows are off by more
+        than :data:`REFINE_TOL`."""
+        Qdot, E, ET = self.products
+        t = (z * r_g - r_c) / s
+        rx, ry = -r_d - G.tdot(t), -r_p
+        dx, dy = self.solve(rx, ry)
+        ey = ry - E(dx)
+        if float(np.abs(ey).max()) > REFINE_TOL:  # one step of iterative refinement
+            ex = rx - (Qdot(dx) + G.tdot(W * G.dot(dx)) + ET(dy))
+            ddx, ddy = self.solve(ex, ey)
+            dx += ddx
+            dy += ddy
         Gdx = G.dot(dx)
         return dx, dy, np.concatenate([-r_g - Gdx, t + W * Gdx]), Gdx
-
-
-@functools.lru_cache(maxsize=None)
-def _lapack_or_none(name: str):
-    """The double-precision LAPACK routine ``d<name>`` of scipy, None where scipy has no
-    wrapper of it."""
-    from scipy.linalg import lapack
-
-    return getattr(lapack, "d" + name, None)
 
 
 _NO_ROWS = np.zeros(0)
@@ -281,21 +370,24 @@ def _band_layout(G: _BandedRows, u: int):
     return positions, G.seg[:, aa] * G.seg[:, bb]
 
 
-def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
+def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm", abs_tol=None):
     """Mehrotra predictor-corrector interior point for the path QP.
 
     ``min 1/2 x^T Q x + f^T x`` s.t. ``G x + s = h``, ``s >= 0``, ``E x = b_eq``. Eliminating
     ``ds`` and ``dz`` from the Newton system leaves ``(Q + G^T (Z/S) G) dx + E^T dy = rhs``,
     ``E dx = -r_p``; the matrix is banded (half-bandwidth ``2 d + 1``) when the variables are
     interleaved ``x_2, y_2, x_3, y_3, ...``, so each iteration is one banded Cholesky plus two
-    solves (predictor, corrector), the few equality rows by their Schur complement. Every
-    matrix of the loop is a numpy array (the band, the dense equality rows) or the raw CSR
+    solves (predictor, corrector); with equality rows one banded LU of the whole system
+    (:class:`_AugmentedKKT`). Every
+    matrix of the loop is a numpy array (the band) or the raw CSR
     arrays of a product built once (:class:`_Product`). Convergence: primal residual
     <= 1e-10 m, dual residual <= 1e-9 relative, duality gap ``s^T z <= tol * |objective|``.
     There is no infeasibility certificate: an infeasible problem ends as a failure (Cholesky
     breakdown or no convergence in 100 iterations), never as a wrong answer. An optimum comes
     with its multipliers ``(z, y)`` (:attr:`~polytope_planner.path.solvers.SolveResult.duals`),
-    IPOPT's warm start (:mod:`.screening`)."""
+    IPOPT's warm start (:mod:`.screening`); with ``abs_tol`` (:func:`scout`) also every
+    complementarity product ``s_i z_i <= abs_tol`` and the dual residual ``<= abs_tol / 10``
+    relative."""
     watch = Stopwatch()
     N = Q.shape[0]
     k = N // 2
@@ -310,9 +402,7 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
     er, ec, ev = _entries(A_eq)  # the equality rows, sparse and (E^T) dense
     ec = order[ec]
     E = _Product.of_entries(er, ec, ev, (me, N))
-    ET = _Product.of_entries(ec, er, ev, (N, me))
-    ET_dense = np.zeros((N, me), order="F")
-    np.add.at(ET_dense, (ec, er), ev)
+    ET = E.transposed()
     h = np.asarray(b_in, dtype=float)
     be = np.asarray(b_eq, dtype=float)
     R = G.R
@@ -322,18 +412,18 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
     qr, qc = order[qr], order[qc]
     Qdot = _Product.of_entries(qr, qc, qv, (N, N))  # Q in the interleaved order
     low = qr >= qc
-    Qband = np.zeros((u + 1) * N)  # lower band storage, Fortran order
-    np.add.at(Qband, qc[low] * (u + 1) + (qr[low] - qc[low]), qv[low])
+    Qband = np.bincount(  # lower band storage, Fortran order
+        qc[low] * (u + 1) + (qr[low] - qc[low]), weights=qv[low], minlength=(u + 1) * N
+    )
+    augmented = _AugmentedKKT(N, u, ec, er, ev, me, (Qdot, E, ET)) if me else None
     # G^T (Z/S) G = sum_r W_r g_r g_r^T: the products g_ra g_rb and their band positions are
     # the same at every iteration, only the weights W change; so the band is Qband + S W
     # with S[position, r] = the products of row r: one compiled product per iteration
     positions, products = _band_layout(G, u)
-    S = _Product.of_entries(
-        positions.ravel(),
-        np.repeat(np.arange(R), products.shape[1]),
-        products.ravel(),
-        ((u + 1) * N, R),
-    )
+    pairs = products.shape[1]  # row r's pairs are S^T's row r: its CSR arrays as they are
+    S = _Product(
+        np.arange(0, R * pairs + 1, pairs), positions.ravel(), products.ravel(), (R, (u + 1) * N)
+    ).transposed()
     x = np.asarray(x0, dtype=float)[perm].copy()
     y = np.zeros(me)
     Gx = G.dot(x)
@@ -357,15 +447,22 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm"):
             pres = max(pres, float(np.abs(r_p).max()))
         dres = float(np.abs(r_d).max()) / max(fnorm, float(np.abs(Qx).max()))
         if pres <= 1e-10 and dres <= 1e-9 and gap <= tol * max(1.0, abs(obj)):
-            status = "optimal"
-            break
+            if abs_tol is None or (
+                dres <= 0.1 * abs_tol and float((s * z).max(initial=0.0)) <= abs_tol
+            ):
+                status = "optimal"
+                break
         if watch.elapsed() > 1e3 * time_limit:
             status = "time limit"
             break
         W = z / s
-        M = (Qband + S(W)).reshape((u + 1, N), order="F")
+        band = Qband + S(W)
         try:
-            kkt = _BandedKKT(_banded_factor(M, overwrite=True), E, ET, ET_dense)
+            if augmented is not None:
+                kkt = augmented.factor(band)
+            else:
+                M = band.reshape((u + 1, N), order="F")
+                kkt = _BandedKKT(_banded_factor(M, overwrite=True))
             mu = gap / max(R, 1)
             # predictor (affine scaling), then Mehrotra's corrector with the same factor
             sz = s * z

@@ -59,7 +59,13 @@ infeasibility and complementarity) failing by 1e-7 or so; with the scout solved 
 ``screening.SCOUT_TOL_FACTOR`` times ``tol`` and pushes of 1e-12 the first test passes in
 16 of 17 / 20 of 20 / 11 of 19 warm starts (tb3_world / aws_bookstore / willow_2010, the
 same 20 queries): a call is then IPOPT's fixed cost, 1.1 ms against 2.6-2.8 ms with one
-step on tb3_world (with the same scout, pushes of 1e-9: 5 of 17 at 0, 1e-11: 16).
+step on tb3_world (with the same scout, pushes of 1e-9: 5 of 17 at 0, 1e-11: 16). The
+willow_2010 warm starts that still stepped (25-60 ms each on its large relaxations) had
+complementarity products of up to 4e-8 (the scout's gap is relative to an objective of -3e7
+there), dual residuals of up to 4e-9, and the pushes' own products (1e-12 times rows of
+50-80 m times multipliers of up to 140); with the scout's absolute test
+(:func:`.ipm.scout`) and pushes of 1e-14: 18 of 20 / 20 of 20 / 20 of 20 at iteration 0,
+IPOPT's 20 calls on willow_2010 165 -> 64 ms.
 
 Tried and not kept (same runs): MUMPS ``mumps_permuting_scaling 0``, ``mumps_pivot_order`` 5
 or 7 (+30-45 %), ``mumps_pivtol`` 0 (+10 %), ``mumps_pivtol`` 1e-8, ``mumps_scaling 0``,
@@ -134,16 +140,19 @@ IPOPT_OPTIONS = {
 
 #: options on top of :data:`IPOPT_OPTIONS` for a primal-dual warm start at an (almost)
 #: optimal point and its multipliers (:func:`solve_qp` ``duals``): IPOPT keeps the point and
-#: the multipliers but for pushes of 1e-12 off their bounds, and starts the barrier there;
+#: the multipliers but for pushes of 1e-14 off their bounds (relative to ``max(1, |b|)``:
+#: 1e-12 times a row's 50-80 m in willow_2010's local frame times its multiplier of up to
+#: 140 made complementarity products of 7e-9, above IPOPT's first test), and starts the
+#: barrier there;
 #: at the scout's optimum to ``screening.SCOUT_TOL_FACTOR`` times the tolerance IPOPT's first
 #: optimality test usually passes (0 iterations), else 1-2 iterations instead of 7-15 from
 #: the known feasible point (module docstring)
 WARM_START_OPTIONS = {
     "warm_start_init_point": "yes",
-    "warm_start_bound_push": 1e-12,
-    "warm_start_slack_bound_push": 1e-12,
-    "warm_start_mult_bound_push": 1e-12,
-    "mu_init": 1e-12,
+    "warm_start_bound_push": 1e-14,
+    "warm_start_slack_bound_push": 1e-14,
+    "warm_start_mult_bound_push": 1e-14,
+    "mu_init": 1e-14,
 }
 
 

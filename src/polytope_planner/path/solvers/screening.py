@@ -84,11 +84,13 @@ MIN_ROWS = 200
 SCOUT_SHARE = 0.25
 #: the scout solves to ``tol`` times this (the duality gap relative to the objective): its
 #: optimum and multipliers then meet IPOPT's own optimality test at IPOPT's first check
-#: (dual infeasibility, complementarity after the warm start's pushes of 1e-12 and the rows
-#: to 1e-9, absolute), so IPOPT confirms the optimum without a Newton step in most calls
+#: (dual infeasibility, complementarity after the warm start's pushes and the rows to
+#: 1e-9, absolute), so IPOPT confirms the optimum without a Newton step in most calls
 #: instead of taking 1-2; the 20 seeded queries of ``benchmark/bench_query.py`` (tb3_world /
 #: aws_bookstore / willow_2010): IPOPT at iteration 0 in 16 of 17 / 20 of 20 / 11 of 19 warm
-#: starts instead of 0 / 0 / 0, for 13 / 14 / 13 % more scout iterations
+#: starts instead of 0 / 0 / 0, for 13 / 14 / 13 % more scout iterations; with the scout's
+#: absolute test (``ipm.SCOUT_ABS_FACTOR``) and pushes of 1e-14 instead of 1e-12, 18 of 20
+#: / 20 of 20 / 20 of 20
 SCOUT_TOL_FACTOR = 1e-4
 #: problems with fewer variables are not scouted (none: the scout's optimum is the back-end's
 #: warm start, which saves more than the scout costs also on small problems; module docstring)
