@@ -52,6 +52,7 @@ it is made of) use to copy what they know of the kept polytopes.
 [0, -1]
 """
 
+import operator
 from typing import NamedTuple, Optional
 
 import numpy as np
@@ -166,14 +167,15 @@ def reuse_of(old: PolytopeMap, update, old_ids: Optional[np.ndarray] = None) -> 
         raise InvalidParameterError(
             "update.kept has %d entries, the old map %d polytopes" % (len(kept), n_old)
         )
-    bad = (kept < -1) | (kept >= n_new)
-    if bad.any():
+    # range checks by two reductions each (no temporary arrays unless one fails)
+    if len(kept) and (kept.min() < -1 or kept.max() >= n_new):
+        bad = (kept < -1) | (kept >= n_new)
         raise InvalidParameterError(
             "update.kept holds %d, not -1 or a polytope of the new map (0..%d)"
             % (kept[bad][0], n_new - 1)
         )
-    bad = (changed < 0) | (changed >= n_new)
-    if bad.any():
+    if len(changed) and (changed[0] < 0 or changed[-1] >= n_new):  # sorted
+        bad = (changed < 0) | (changed >= n_new)
         raise InvalidParameterError(
             "update.changed holds %d, not a polytope of the new map (0..%d)"
             % (changed[bad][0], n_new - 1)
@@ -195,16 +197,23 @@ def reuse_of(old: PolytopeMap, update, old_ids: Optional[np.ndarray] = None) -> 
         old_ids = object_ids(old_polys)
     poly_ids = patched_ids(new_polys, old_ids, _fresh(update, "fresh_polytopes"))
     same = poly_ids[kept[old_idx]] == old_ids[old_idx]
-    relabelled = np.sort(kept[old_idx[~same]])
-    for k in np.flatnonzero(~same).tolist():
-        a, b = new_polys[int(kept[old_idx[k]])], old_polys[int(old_idx[k])]
-        if a.vertices is not b.vertices:
-            i, j = int(old_idx[k]), int(kept[old_idx[k]])
-            raise InvalidParameterError(
-                "update.kept[%d] = %d, but new polytope %d is not old polytope %d (a kept "
-                "polytope keeps its Polytope object, or its vertex array when only its region "
-                "label changed)" % (i, j, j, i)
-            )
+    others = old_idx[~same]  # kept, but new objects: relabelled, made of the old vertices
+    relabelled = np.sort(kept[others])
+    olds, news = others.tolist(), kept[others].tolist()
+    shared = list(
+        map(
+            operator.is_,
+            [new_polys[j].vertices for j in news],
+            [old_polys[i].vertices for i in olds],
+        )
+    )
+    if not all(shared):  # the first kept polytope neither the old object nor made of it
+        i, j = olds[shared.index(False)], news[shared.index(False)]
+        raise InvalidParameterError(
+            "update.kept[%d] = %d, but new polytope %d is not old polytope %d (a kept "
+            "polytope keeps its Polytope object, or its vertex array when only its region "
+            "label changed)" % (i, j, j, i)
+        )
     kept_portals = getattr(update, "kept_portals", None)
     if kept_portals is not None:
         kept_portals = _int_vector(kept_portals, "kept_portals")
@@ -212,8 +221,8 @@ def reuse_of(old: PolytopeMap, update, old_ids: Optional[np.ndarray] = None) -> 
         live = kept_portals[kept_portals >= 0]
         if (
             len(kept_portals) != m_old
-            or (kept_portals < -1).any()
-            or (live >= m_new).any()
+            or (len(kept_portals) and kept_portals.min() < -1)
+            or (len(live) and live.max() >= m_new)
             or (np.bincount(live, minlength=m_new) > 1).any()
         ):
             raise InvalidParameterError(

@@ -91,10 +91,36 @@ def first_appearance_labels(labels: np.ndarray) -> np.ndarray:
     top = np.maximum.accumulate(labels)
     if labels[0] == 0 and not (np.diff(top) > 1).any():
         return labels
-    _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
-    rank = np.empty(len(first), dtype=np.int64)
-    rank[np.argsort(first, kind="stable")] = np.arange(len(first), dtype=np.int64)
-    return rank[inverse.reshape(-1)]
+    m = int(top[-1]) + 1
+    if m > 1 << 16 or labels.min() < 0:
+        _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
+        rank = np.empty(len(first), dtype=np.int64)
+        rank[np.argsort(first, kind="stable")] = np.arange(len(first), dtype=np.int64)
+        return rank[inverse.reshape(-1)]
+    # a stable sort by label (radix on 16-bit keys, linear time: np.unique's sort of 64-bit
+    # keys cost several times more on a map's polytopes): each label's first node heads its run
+    order = stable_order(labels, m)
+    ordered = labels[order]
+    head = np.ones(len(order), dtype=bool)
+    head[1:] = ordered[1:] != ordered[:-1]
+    first, present = order[head], ordered[head]
+    rank = np.zeros(m, dtype=np.int64)
+    rank[present[np.argsort(first, kind="stable")]] = np.arange(len(first), dtype=np.int64)
+    return rank[labels]
+
+
+def _owners(offsets: np.ndarray) -> np.ndarray:
+    """Per row, the polytope ``k`` with ``offsets[k] <= row < offsets[k + 1]``: the running
+    count of the polytopes' first rows when none is empty (a third cheaper than
+    ``np.repeat`` over a map's rows), else by ``np.repeat``."""
+    counts = np.diff(offsets)
+    n, rows = len(counts), int(offsets[-1]) if len(offsets) else 0
+    if n == 0 or counts.min() <= 0:
+        return np.repeat(np.arange(n, dtype=np.int64), counts)
+    owner = np.zeros(rows, dtype=np.int64)
+    owner[offsets[1:-1]] = 1
+    np.cumsum(owner, out=owner)
+    return owner
 
 
 class PolytopeArrays(NamedTuple):
@@ -262,8 +288,7 @@ class PointLocator:
         n = len(stacked.offsets) - 1
         if portals is None:
             portals = PortalArrays.of(pmap.portals)
-        counts = np.diff(stacked.offsets)
-        owner = np.repeat(np.arange(n, dtype=np.int64), counts)
+        owner = _owners(stacked.offsets)
         verts = stacked.vertices
         edge_d, edge_l2 = _edges(verts, stacked.offsets) if edges is None else edges
         xmin, ymin, xmax, ymax, centre = per_poly

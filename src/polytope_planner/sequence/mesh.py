@@ -23,7 +23,7 @@ import math
 import operator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, partial
 from itertools import chain
 from typing import NamedTuple, Tuple
 
@@ -109,16 +109,15 @@ class PortalArrays(NamedTuple):
         if old_ids is None or len(old_ids) != m_old:
             old_ids = object_ids(old_portals)
         new_ids = patched_ids(new_portals, old_ids, fresh)
-        cand = np.full(m, -1, dtype=np.int64)
+        # the candidates: old portal live[t] may be new portal at[t] (distinct new indices)
         if kept_portals is not None:
             live = np.flatnonzero(kept_portals >= 0)
-            cand[kept_portals[live]] = live
+            at = kept_portals[live]
         else:
-            cand[: min(m, m_old)] = np.arange(min(m, m_old), dtype=np.int64)
-        idx = np.flatnonzero(cand >= 0)
-        same = new_ids[idx] == old_ids[cand[idx]]
+            live = at = np.arange(min(m, m_old), dtype=np.int64)
+        same = new_ids[at] == old_ids[live]
         source = np.full(m, -1, dtype=np.int64)
-        source[idx[same]] = cand[idx[same]]
+        source[at[same]] = live[same]
         read = np.flatnonzero(source < 0)
         fresh = PortalArrays.of([new_portals[k] for k in read.tolist()])
         # stable indices: nearly every portal is the old one at its own index, copied as
@@ -304,13 +303,13 @@ class NavigationMesh:
             rows(old_side, fresh.side),
             rows(old.angle, fresh.angle),
         )
-        # per new sub-edge, the old one it was copied from (-1: cut again): the old rows'
-        # numbers gathered as the rows are (runs of slices)
-        src_rows = rows(np.arange(len(old.x), dtype=np.int64), np.full(len(fresh.x), -1))
+        # per new sub-edge, the vertex id of the old one it was copied from (-1: cut again),
+        # gathered as the rows are (runs of slices)
+        old_ids = rows(self.links.vertex_id, np.full(len(fresh.x), -1, dtype=np.int64))
         suspect = None
         if portal_source is not None:
             suspect = _suspect(reuse, dirty, portals, portal_source)
-        return self._assemble(arrays, portals, prev=(self, src_rows, suspect), sides=sides)
+        return self._assemble(arrays, portals, prev=(self, old_ids, suspect), sides=sides)
 
     @classmethod
     def _assemble(
@@ -319,8 +318,8 @@ class NavigationMesh:
         """The mesh from its per-polytope part: twins, walls, exits, shared vertices,
         corners and the midpoint rule's portal lists.
 
-        ``prev``, ``(old mesh, src_rows, suspect)`` with per sub-edge the old one it was
-        copied from (-1: none), keeps the old mesh's vertex ids
+        ``prev``, ``(old mesh, old_ids, suspect)`` with per sub-edge the vertex id of the
+        old one it was copied from (-1: none), keeps the old mesh's vertex ids
         (:func:`_stable_vertex_ids`: no renumbering of the whole map's vertices after a small
         change); ``suspect`` (:func:`_suspect`, or None), the polytopes whose linked values
         may have changed: the links are then computed for their sub-edges only
@@ -346,10 +345,10 @@ class NavigationMesh:
             neighbour, portal, twin, exits = _link(arr, portals, n, sides)
         angle_sum = np.bincount(vertex_id, weights=arr.angle, minlength=n_vertices)
         corner = angle_sum < 2.0 * math.pi - _FULL_TURN_EPS
-        columns = (arr.x, arr.y, vertex_id, neighbour, portal, twin)
         side_poly, _, side_nbr, side_pid = sides
         if suspect is None:
             everyone = np.arange(n, dtype=np.int64)
+            columns = (arr.x, arr.y, vertex_id, neighbour, portal, twin)
             with _gc_paused():
                 polys = tuple(_views(arr.first, columns, everyone))
                 lists = tuple(_portal_lists(side_poly, side_nbr, side_pid, everyone, n))
@@ -358,7 +357,8 @@ class NavigationMesh:
         else:
             old = prev[0]
             redo = np.flatnonzero(suspect)
-            polys = _patched_list(old.polys, n, redo, _views(arr.first, columns, redo))
+            views = _views(arr.first, (arr.x, arr.y, vertex_id), redo, (neighbour, portal, twin))
+            polys = _patched_list(old.polys, n, redo, views)
             exits_t = _patched(old.exits, old.links.exits, exits)
             corner_t = _patched(old.corner, old.links.corner, corner)
             fresh = _portal_lists(side_poly, side_nbr, side_pid, redo, n)
@@ -441,11 +441,20 @@ class NavigationMesh:
 def _sides(portals: PortalArrays):
     """``(polytope, edge, neighbour, portal)`` of each portal side, side ``2 p + 0`` being
     portal ``p`` seen from ``i`` and ``2 p + 1`` from ``j``."""
-    poly = np.stack([portals.i, portals.j], axis=1).reshape(-1)
-    edge = np.stack([portals.edge_i, portals.edge_j], axis=1).reshape(-1)
-    nbr = np.stack([portals.j, portals.i], axis=1).reshape(-1)
-    pid = np.repeat(np.arange(len(portals.i), dtype=np.int64), 2)
+    m = len(portals.i)
+    poly = _interleaved(portals.i, portals.j)
+    edge = _interleaved(portals.edge_i, portals.edge_j)
+    nbr = np.empty_like(poly)  # the other side's polytope: pairs swapped
+    nbr[0::2], nbr[1::2] = poly[1::2], poly[0::2]
+    pid = np.arange(2 * m, dtype=np.int64) >> 1
     return poly, edge, nbr, pid
+
+
+def _interleaved(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``u[0], v[0], u[1], v[1], ...`` (``np.stack([u, v], axis=1).reshape(-1)``)."""
+    out = np.empty(2 * len(u), dtype=np.result_type(u, v))
+    out[0::2], out[1::2] = u, v
+    return out
 
 
 def sub_edges(verts, offsets, side_poly, side_edge, side_id, pa, pb) -> SubEdges:
@@ -580,21 +589,19 @@ def _link(arr: SubEdges, portals: PortalArrays, n: int, sides=None):
 
 def _link_suspect(arr: SubEdges, sides, suspect: np.ndarray, old_exits: np.ndarray):
     """:func:`_link` where only the sub-edges of the ``suspect`` polytopes are needed: their
-    ``(neighbour, portal, twin)`` (the other entries are -1) and every polytope's exits,
-    those of the others being ``old_exits`` (an unsuspected polytope kept its index, its
-    sub-edges and its portals, :func:`_suspect`).
+    ``(neighbour, portal, twin)``, each an array over those sub-edges only (the suspect
+    polytopes' in order, as :func:`_views` reads them: no array over the whole map's
+    sub-edges), and every polytope's exits, those of the others being ``old_exits`` (an
+    unsuspected polytope kept its index, its sub-edges and its portals, :func:`_suspect`).
 
     A suspect polytope's twins are sub-edges of its neighbours: the sub-edges read are those
     of the suspect polytopes and of the polytopes across their portal sides."""
     side_poly, _, side_nbr, side_pid = sides
     n = len(arr.first) - 1
-    n_sub = len(arr.x)
-    neighbour = np.full(n_sub, -1, dtype=np.int64)
-    portal = np.full(n_sub, -1, dtype=np.int64)
-    twin = np.full(n_sub, -1, dtype=np.int64)
     exits = np.zeros(n, dtype=np.int64)
-    calm = np.flatnonzero(~suspect)
-    exits[calm] = old_exits[calm]
+    m = min(n, len(old_exits))
+    exits[:m] = old_exits[:m]  # a calm polytope kept its index (below the old count)
+    exits[suspect] = 0
     touch = np.flatnonzero(suspect[side_poly])  # sides of suspect polytopes
     read = suspect.copy()
     read[side_nbr[touch]] = True
@@ -604,21 +611,32 @@ def _link_suspect(arr: SubEdges, sides, suspect: np.ndarray, old_exits: np.ndarr
     c0 = np.cumsum(counts) - counts
     local = np.arange(int(counts.sum()), dtype=np.int64) - np.repeat(c0, counts)
     rows = np.repeat(first[polys], counts) + local
+    is_mine = suspect[np.repeat(polys, counts)]
+    at_mine = np.cumsum(is_mine) - 1  # a suspect polytope's sub-edge: its output entry
+    n_mine = int(at_mine[-1]) + 1 if len(at_mine) else 0
+    neighbour = np.full(n_mine, -1, dtype=np.int64)
+    portal = np.full(n_mine, -1, dtype=np.int64)
+    twin = np.full(n_mine, -1, dtype=np.int64)
     side = arr.side[rows]
     hs = np.flatnonzero(side >= 0)
-    last_sub = np.full(len(side_pid), -1, dtype=np.int64)
-    if len(hs):
-        by_side = side[hs]
-        order = np.lexsort((rows[hs], by_side))
-        grp_last = np.ones(len(order), dtype=bool)
-        grp_last[:-1] = by_side[order][1:] != by_side[order][:-1]
-        sel = hs[order[grp_last]]
-        last_sub[side[sel]] = local[sel]
-    mine = hs[suspect[np.repeat(polys, counts)[hs]]]  # suspect polytopes' portal sub-edges
-    tw = last_sub[side[mine] ^ 1]
-    ok = tw >= 0
-    at, s_ok = rows[mine[ok]], side[mine[ok]]
-    twin[at] = tw[ok]
+    if len(hs) == 0:
+        return neighbour, portal, twin, exits
+    # per side read, the last of its sub-edges (a side's sub-edges follow each other in
+    # its polytope): keys ascending, found by a binary search
+    by_side = side[hs]
+    order = np.lexsort((rows[hs], by_side))
+    grp_last = np.ones(len(order), dtype=bool)
+    grp_last[:-1] = by_side[order][1:] != by_side[order][:-1]
+    sel = hs[order[grp_last]]
+    keys, last_sub = side[sel], local[sel]
+    mine = hs[is_mine[hs]]  # suspect polytopes' portal sub-edges
+    q = side[mine] ^ 1  # the other side of the portal
+    pos = np.minimum(np.searchsorted(keys, q), len(keys) - 1)
+    ok = keys[pos] == q
+    tw = last_sub[pos[ok]]
+    s_ok = side[mine[ok]]
+    at = at_mine[mine[ok]]
+    twin[at] = tw
     neighbour[at] = side_nbr[s_ok]
     portal[at] = side_pid[s_ok]
     if len(at):
@@ -637,7 +655,8 @@ def _same_portals(reuse, old: PortalArrays, new: PortalArrays, source: np.ndarra
     side_map = np.full(2 * len(old.i), -1, dtype=np.int64)
     has = np.flatnonzero(source >= 0)
     k = source[has]
-    ok = (kept[old.i[k]] == old.i[k]) & (kept[old.j[k]] == old.j[k])
+    home = kept == np.arange(len(kept), dtype=np.int64)  # old polytopes kept at their index
+    ok = home[old.i[k]] & home[old.j[k]]
     m_ok, k_ok = has[ok], k[ok]
     side_map[2 * k_ok] = 2 * m_ok
     side_map[2 * k_ok + 1] = 2 * m_ok + 1
@@ -791,15 +810,15 @@ def _grid_keys(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 _MAX_ID_GROWTH, _ID_SLACK = 1.5, 1024
 
 
-def _stable_vertex_ids(arr: SubEdges, links: MeshLinks, src_rows: np.ndarray):
-    """``(vertex_id, keys, key_ids, renumbered)`` of an updated mesh's points: a point
-    copied from the old mesh (``src_rows >= 0``, the same coordinates) keeps its old id,
-    another takes the id of its grid cell's key if the old mesh had it, else a new id
-    (after the old ones).
+def _stable_vertex_ids(arr: SubEdges, links: MeshLinks, old_ids: np.ndarray):
+    """``(vertex_id, keys, key_ids, renumbered)`` of an updated mesh's points, given
+    ``old_ids`` (per sub-edge the vertex id of the old one it was copied from, -1 if cut
+    again; filled in place): a point copied from the old mesh (the same coordinates) keeps
+    its old id, another takes the id of its grid cell's key if the old mesh had it, else a
+    new id (after the old ones).
     Points share an id exactly when they share a grid cell, as in :func:`_vertex_ids`;
     renumbered by it (``renumbered`` True) when the unused ids grow too many."""
-    # -1 (not copied) takes the appended -1: one gather, no mask
-    vertex_id = np.append(links.vertex_id, -1)[src_rows]
+    vertex_id = old_ids
     rest = np.flatnonzero(vertex_id < 0)
     keys, key_ids = links.keys, links.key_ids
     if len(rest):
@@ -812,7 +831,7 @@ def _stable_vertex_ids(arr: SubEdges, links: MeshLinks, src_rows: np.ndarray):
             new_ids = len(keys) + np.arange(len(uq), dtype=np.int64)
             vertex_id[rest[~found]] = new_ids[inv.reshape(-1)]
             at = np.searchsorted(keys, uq)
-            keys, key_ids = np.insert(keys, at, uq), np.insert(key_ids, at, new_ids)
+            keys, key_ids = _inserted(keys, at, uq), _inserted(key_ids, at, new_ids)
     n_used = np.count_nonzero(np.bincount(vertex_id, minlength=len(keys)))
     if len(keys) <= _MAX_ID_GROWTH * n_used + _ID_SLACK:
         return vertex_id, keys, key_ids, False
@@ -820,6 +839,26 @@ def _stable_vertex_ids(arr: SubEdges, links: MeshLinks, src_rows: np.ndarray):
     keys = np.empty(n_vertices, dtype=np.complex128)
     keys[vertex_id] = _grid_keys(arr.x, arr.y)
     return vertex_id, keys, np.arange(n_vertices, dtype=np.int64), True
+
+
+def _inserted(arr: np.ndarray, at: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``np.insert(arr, at, values)`` for ascending ``at``: a few values into a long array
+    copied as the slices between them (``np.insert`` builds and applies a mask over the
+    whole output, slower for the tens of new vertices of an update)."""
+    k = len(at)
+    if k > _INSERT_RUNS:
+        return np.insert(arr, at, values)
+    out = np.empty(len(arr) + k, dtype=arr.dtype)
+    out[at + np.arange(k, dtype=np.int64)] = values
+    bounds = [0] + at.tolist() + [len(arr)]
+    for r in range(k + 1):
+        a, b = bounds[r], bounds[r + 1]
+        out[a + r : b + r] = arr[a:b]
+    return out
+
+
+#: :func:`_inserted` copies up to this many + 1 slices, else calls ``np.insert``
+_INSERT_RUNS = 256
 
 
 def _suspect(reuse, dirty, portals: PortalArrays, portal_source) -> np.ndarray:
@@ -857,18 +896,25 @@ def _gc_paused():
             gc.enable()
 
 
-def _views(first: np.ndarray, columns, polys: np.ndarray) -> list:
+_NEW_VIEW = partial(tuple.__new__, PolygonView)
+
+
+def _views(first: np.ndarray, columns, polys: np.ndarray, local=()) -> list:
     """The :class:`PolygonView` of each polytope of ``polys``, whose sub-edges are the rows
     ``first[k]:first[k + 1]`` of the stacked ``columns`` (x, y, vertex id, neighbour, portal,
-    twin)."""
+    twin); the last ones may be given in ``local`` instead, arrays over the sub-edges of
+    ``polys`` only (theirs in order)."""
     lo = first[polys]
     counts = first[polys + 1] - lo
     c0 = np.cumsum(counts) - counts
     rows = np.repeat(lo - c0, counts) + np.arange(int(counts.sum()), dtype=np.int64)
     bounds = np.append(c0, int(counts.sum())).tolist()
     cuts = list(map(slice, bounds[:-1], bounds[1:]))
-    per_column = [list(map(tuple, map(c[rows].tolist().__getitem__, cuts))) for c in columns]
-    return list(map(PolygonView._make, zip(*per_column)))
+    # slices of one tuple per column are tuples already (no list slice, then tuple, each)
+    per_column = [list(map(tuple(c[rows].tolist()).__getitem__, cuts)) for c in columns]
+    per_column += [list(map(tuple(c.tolist()).__getitem__, cuts)) for c in local]
+    # tuple.__new__ straight from C (PolygonView._make is a Python-level call per polytope)
+    return list(map(_NEW_VIEW, zip(*per_column)))
 
 
 def _portal_lists(side_poly, side_nbr, side_pid, polys: np.ndarray, n: int) -> list:
@@ -881,8 +927,8 @@ def _portal_lists(side_poly, side_nbr, side_pid, polys: np.ndarray, n: int) -> l
     owner = side_poly[sel]
     lo = np.searchsorted(owner, polys, side="left").tolist()
     hi = np.searchsorted(owner, polys, side="right").tolist()
-    pairs = list(zip(side_pid[sel].tolist(), side_nbr[sel].tolist()))
-    return [tuple(pairs[a:b]) for a, b in zip(lo, hi)]
+    pairs = tuple(zip(side_pid[sel].tolist(), side_nbr[sel].tolist()))
+    return list(map(pairs.__getitem__, map(slice, lo, hi)))  # slices of a tuple: tuples
 
 
 def _patched_list(old: tuple, n: int, at: np.ndarray, values: list) -> tuple:
