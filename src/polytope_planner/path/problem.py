@@ -327,20 +327,35 @@ def _constrained_points(
         weights[:, 0] = 1.0
         codes = np.where(kind[idx] == 1, q + index[idx], 2 * q - 1 + index[idx])
         return support, weights, codes.astype(np.int64)
-    m = n - d
-    nbar = m * d + 1
-    g = np.arange(nbar)
-    j = np.minimum(g // d, m - 1)
-    k = g - j * d
-    support = j[:, None] + np.arange(d + 1)[None, :]
-    weights = blocks[j, :, k]  # (nbar, d + 1)
+    support, weights, j, joins, before = _bezier_points(d, n)
+    if blocks is not conversion_blocks(d, n):  # other blocks than the cached points'
+        weights = blocks[j, :, np.arange(j.size) - j * d]
     first = slots[j]
-    prev = np.where((k == 0) & (j > 0), slots[np.maximum(j - 1, 0)], first)
+    prev = np.where(joins, slots[before], first)
     # a Bezier point joining an interval of X_k to one of X_{k+1} must be in
     # X_k ∩ X_{k+1} (8): the join set J_k (T_k's own, fewer half-spaces, or the overlap of the
     # two extended polytopes where both reach over the portal)
     codes = np.where(first == prev, first, 3 * q - 1 + np.minimum(first, prev))
     return support, weights, codes.astype(np.int64)
+
+
+@lru_cache(maxsize=32)
+def _bezier_points(d: int, n: int):
+    """The Bezier points of the ``n`` control points of degree ``d`` (cached, read-only):
+    ``(support, weights, j, joins, before)``, point ``g`` being ``sum_s weights[g, s]
+    P[support[g, s]]`` (the conversion blocks' rows), in interval ``j[g]``; ``joins[g]``
+    where it starts an interval after the first (it joins ``j - 1`` and ``j``),
+    ``before = max(j - 1, 0)``."""
+    m = n - d
+    g = np.arange(m * d + 1)
+    j = np.minimum(g // d, m - 1)
+    k = g - j * d
+    support = j[:, None] + np.arange(d + 1)[None, :]
+    weights = conversion_blocks(d, n)[j, :, k]  # (nbar, d + 1)
+    out = (support, weights, j, (k == 0) & (j > 0), np.maximum(j - 1, 0))
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 def _point_rows(corridor: Corridor, codes: np.ndarray):
@@ -365,38 +380,49 @@ def _assemble(n, support, weights, point_of_row, rows_a, rows_b, held, free):
     control points ``held`` (``(n, 2)``), all but ``free``): ``(M, rhs, has_var)``, ``M``
     with the rows that have a variable only (``has_var``), its CSR arrays built with numpy
     (a row's x entries, then its y entries: sorted, no duplicates where the row's control
-    points are distinct, as they are for every constrained point; else scipy sums them)."""
+    points are distinct, as they are for every constrained point; else scipy sums them).
+    What depends on the point alone (positions, variables, held parts, columns, the
+    distinct test) is computed per constrained point and gathered to its rows (a point
+    has several rows)."""
     R = point_of_row.size
     k = free.size
     if R == 0:
         return sp.csr_matrix((0, 2 * k)), np.zeros(0), np.zeros(0, dtype=bool)
-    sup = np.take(support, point_of_row, axis=0)  # (R, s)
-    w = np.take(weights, point_of_row, axis=0)  # (R, s)
-    s = sup.shape[1]
-    pos = np.take(_positions(n, free), sup)
+    s = support.shape[1]
+    pos_p = np.take(_positions(n, free), support)  # (P, s)
+    var_p = (pos_p >= 0) & (weights != 0.0)
+    # distinct control points in each point: increasing supports, else sorted and compared
+    repeated_p = np.zeros(support.shape[0], dtype=bool)
+    odd = (support[:, 1:] <= support[:, :-1]).any(axis=1).nonzero()[0]
+    if odd.size:
+        c = np.sort(np.where(var_p[odd], support[odd], -1), axis=1)  # -1: no variable
+        repeated_p[odd] = ~np.all((np.diff(c, axis=1) != 0) | (c[:, :-1] < 0), axis=1)
     # constant part from the held points (only the rows that have one: P_1, P_n alone
     # unless a repair holds more)
     const = np.zeros(R)
-    fixed = np.flatnonzero((pos < 0).any(axis=1))
+    fixed = np.flatnonzero(np.take((pos_p < 0).any(axis=1), point_of_row))
     if fixed.size:
-        wh = np.where(pos[fixed] < 0, w[fixed], 0.0)
-        const[fixed] = np.einsum("rs,rsc,rc->r", wh, held[sup[fixed]], rows_a[fixed])
-    var = (pos >= 0) & (w != 0.0)
-    vals = (w[:, None, :] * rows_a[:, :, None]).reshape(R, 2 * s)  # x entries, then y
-    cols = (pos[:, None, :] + np.array([0, k])[None, :, None]).reshape(R, 2 * s)
-    keep = np.repeat(var, 2, axis=0).reshape(R, 2 * s) & (vals != 0.0)
-    counts = keep.sum(axis=1)
+        pts = point_of_row[fixed]
+        wh = np.where(pos_p[pts] < 0, weights[pts], 0.0)
+        const[fixed] = np.einsum("rs,rsc,rc->r", wh, held[support[pts]], rows_a[fixed])
+    # x entries, then y entries: the point's weights times a_x, then a_y
+    vals = np.take(np.concatenate([weights, weights], axis=1), point_of_row, axis=0)
+    vals *= np.repeat(rows_a, s, axis=1)
+    cols = np.take(
+        np.concatenate([pos_p, pos_p + k], axis=1).astype(np.int32), point_of_row, axis=0
+    )
+    keep = np.take(np.concatenate([var_p, var_p], axis=1), point_of_row, axis=0)
+    keep &= vals != 0.0
+    if 2 * s < 128:  # the row counts as a small integer product (a boolean sum is slower)
+        counts = keep.view(np.int8) @ np.ones(2 * s, dtype=np.int8)
+    else:  # pragma: no cover - degree above 62
+        counts = keep.sum(axis=1)
     has_var = counts > 0
-    # distinct control points in each row: increasing supports, else sorted and compared
-    odd = np.flatnonzero(~(np.diff(sup, axis=1) > 0).all(axis=1))
-    c = np.sort(np.where(var[odd], sup[odd], -1), axis=1)  # -1: no variable
-    distinct = bool(np.all((np.diff(c, axis=1) != 0) | (c[:, :-1] < 0)))
-    if distinct:
-        indptr = np.zeros(int(has_var.sum()) + 1, dtype=np.int32)
+    if not np.take(repeated_p, point_of_row).any():
+        indptr = np.zeros(int(np.count_nonzero(has_var)) + 1, dtype=np.int32)
         np.cumsum(counts[has_var], out=indptr[1:])
-        M = sp.csr_matrix(
-            (vals[keep], cols[keep].astype(np.int32), indptr), shape=(indptr.size - 1, 2 * k)
-        )
+        at = np.flatnonzero(keep)  # one search for both arrays (a boolean mask searches each)
+        M = sp.csr_matrix((vals.take(at), cols.take(at), indptr), shape=(indptr.size - 1, 2 * k))
     else:  # repeated control points in a row: scipy sums them
         rr = np.repeat(np.arange(R)[:, None], cols.shape[1], axis=1)[keep]
         M = sp.csr_matrix((vals[keep], (rr, cols[keep])), shape=(R, 2 * k))
@@ -470,15 +496,14 @@ def algebraic_control_points(
     ``inside`` is False (the route of :func:`route_weights`, which need not be feasible).
     """
     q = corridor.q
-    e = np.zeros(q, dtype=np.int64) if extra is None else np.asarray(extra, dtype=np.int64)
+    e = (0,) * q if extra is None else tuple(int(v) for v in extra)
+    if len(e) != q:
+        raise InvalidParameterError("extra: %d numbers for %d polytopes" % (len(e), q))
+    total, at, (k, j, f) = _algebraic_slots(d, e)
     x = portal_crossings(corridor, polyline)
     start = np.asarray(start, dtype=float)
     goal = np.asarray(goal, dtype=float)
-    ends = np.vstack([start, x, goal])
-    # the rows of the result: P_1, then per polytope k its e[k] extra points and (k < q) the
-    # d points of T_k, then P_n
-    off = 1 + np.concatenate([[0], np.cumsum(e)[:-1]]) + d * np.arange(q)
-    out = np.empty((2 + int(e.sum()) + d * (q - 1), 2))
+    out = np.empty((total, 2))
     out[0], out[-1] = start, goal
     if q > 1:  # the points of the T_k, all at once
         c = corridor.transition_centres
@@ -487,12 +512,9 @@ def algebraic_control_points(
             TA, Tb = corridor.transition_halfspaces
             viol = (y[:, None, 0] * TA[:, :, 0] + y[:, None, 1] * TA[:, :, 1] - Tb).max(axis=1)
             y = np.where((viol > 0.0)[:, None], c, y)
-        at = off[:-1, None] + e[:-1, None] + np.arange(d)[None, :]
-        out[at.ravel()] = np.repeat(y, d, axis=0)
-    if e.any():  # the extra points of the S_k, all at once
-        k = np.repeat(np.arange(q), e)
-        j = np.arange(k.size) - np.repeat(np.cumsum(e) - e, e)  # 0 .. e[k] - 1
-        f = (j + 1) / (e[k] + 1)
+        out[at] = np.repeat(y, d, axis=0)
+    if k.size:  # the extra points of the S_k, all at once
+        ends = np.vstack([start, x, goal])
         p = ends[k] + f[:, None] * (ends[k + 1] - ends[k])
         c = corridor.polytope_centres[k]
         p = p + 0.5 * lam * (c - p)
@@ -500,7 +522,29 @@ def algebraic_control_points(
             SA, Sb = corridor.polytope_halfspaces
             viol = (p[:, None, 0] * SA[k, :, 0] + p[:, None, 1] * SA[k, :, 1] - Sb[k]).max(axis=1)
             p = np.where((viol <= 0.0)[:, None], p, c)
-        out[off[k] + j] = p
+        out[j] = p
+    return out
+
+
+@lru_cache(maxsize=256)
+def _algebraic_slots(d: int, e: Tuple[int, ...]):
+    """The rows of :func:`algebraic_control_points` for degree ``d`` and ``e[k]`` extra
+    points in each ``S_k`` (cached, read-only: a query's problems and its route's
+    weights share them): ``(total, at, (k, row, f))``, ``total`` the rows (``P_1``, then
+    per polytope ``k`` its ``e[k]`` extra points and (``k < q``) the ``d`` points of
+    ``T_k``, then ``P_n``), ``at`` the rows of the ``T_k`` points (``d`` each, in
+    order), and of each extra point its polytope ``k``, its row and its fraction ``f``
+    of the segment ``x_{k-1} -> x_k``."""
+    q = len(e)
+    ea = np.asarray(e, dtype=np.int64)
+    off = 1 + np.concatenate([[0], np.cumsum(ea)[:-1]]) + d * np.arange(q)
+    at = (off[:-1, None] + ea[:-1, None] + np.arange(d)[None, :]).ravel()
+    k = np.repeat(np.arange(q), ea)
+    j = np.arange(k.size) - np.repeat(np.cumsum(ea) - ea, ea)  # 0 .. e[k] - 1
+    f = (j + 1) / (ea[k] + 1)
+    out = (2 + int(ea.sum()) + d * (q - 1), at, (k, off[k] + j, f))
+    for a in (at, k, j, f) + (out[2][1],):
+        a.setflags(write=False)
     return out
 
 
@@ -508,7 +552,7 @@ def _polyline_guess(n: int, start, goal, polyline) -> np.ndarray:
     """``n`` points spread by arc length along ``polyline`` (start -> goal)."""
     L = np.asarray(polyline if polyline is not None else [start, goal], dtype=float)
     L = np.vstack([np.asarray(start, dtype=float), L[1:-1], np.asarray(goal, dtype=float)])
-    seg = np.linalg.norm(np.diff(L, axis=0), axis=1)
+    seg = _segment_lengths(L)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     if s[-1] <= 0:
         return np.repeat(L[:1], n, axis=0)
@@ -651,9 +695,8 @@ def _shape(q: int, spec: ProblemSpec) -> _Shape:
         if len(e) == q:
             e[0] += 3 * int(active[0])  # the departure points P_2..P_4: extras of S_1
             e[-1] += 3 * int(active[1])
-        layout = control_layout(d, q, e)
+        layout, slots = _guarantee_layout(d, q, tuple(int(v) for v in e))
         n = layout[0].size
-        slots = layout_slots(layout[0], layout[1], d)
     elif spec.extra is not None and any(spec.extra):
         if not (q == 1 and len(spec.extra) == 1 and any(active)):
             raise InvalidParameterError(
@@ -665,6 +708,17 @@ def _shape(q: int, spec: ProblemSpec) -> _Shape:
             n += int(spec.extra[0])
         slots = np.zeros(n - d, dtype=np.int64)
     return _Shape(n, slots, layout, drop_unplaceable_legs(spec.heading_legs, n))
+
+
+@lru_cache(maxsize=256)
+def _guarantee_layout(d: int, q: int, extra: Tuple[int, ...]):
+    """``(control_layout(d, q, extra), layout_slots(...))`` (cached, read-only: a query's
+    problems and repairs share them)."""
+    layout = control_layout(d, q, extra)
+    slots = layout_slots(layout[0], layout[1], d)
+    for a in layout + (slots,):
+        a.setflags(write=False)
+    return layout, slots
 
 
 def _held(n: int, hold, P_s, P_f, origin) -> Tuple[np.ndarray, np.ndarray]:
@@ -696,10 +750,32 @@ def route_weights(corridor, P_s, P_f, shape, spec, polyline) -> np.ndarray:
     set_departure_points(P0, P_s, P_f, shape.legs)
     Pb = to_bezier(P0 - P_s, d)  # local frame: maps far from their origin
     m = (Pb.shape[0] - 1) // d
-    seg = np.linalg.norm(np.diff(Pb, axis=0), axis=1).reshape(m, d).sum(axis=1)
+    seg = _segment_lengths(Pb).reshape(m, d).sum(axis=1)
     floor = ROUTE_WEIGHT_FLOOR * max(seg.mean(), 1e-12)
     tau = np.maximum(seg, floor)
     return tau.mean() / tau
+
+
+@lru_cache(maxsize=32)
+def _smoothed_layout(n: int, d: int) -> Tuple[np.ndarray, np.ndarray]:
+    """``(first, V)`` of the cost's terms followed by the smoothness terms (of
+    :func:`~polytope_planner.path.bspline.cost_terms` and
+    :func:`~polytope_planner.path.bspline.smoothness_terms`): only their weights change
+    between queries (cached, read-only)."""
+    plain, extra = cost_terms(n, d), smoothness_terms(n, d)
+    first = np.concatenate([plain.first, extra.first])
+    V = np.vstack([plain.V, extra.V])
+    first.setflags(write=False)
+    V.setflags(write=False)
+    return first, V
+
+
+def _segment_lengths(P: np.ndarray) -> np.ndarray:
+    """``(k - 1,)`` the lengths of the segments of the ``(k, 2)`` polyline ``P``: the
+    arithmetic of ``np.linalg.norm(np.diff(P, axis=0), axis=1)`` (the same round-off)
+    without its dispatch."""
+    dP = P[1:] - P[:-1]
+    return np.sqrt(np.add.reduce(dP * dP, axis=1))
 
 
 @lru_cache(maxsize=64)
@@ -799,6 +875,51 @@ def _interior_parts(n: int, d: int, terms: CostTerms, smooth: bool):
     )
 
 
+@lru_cache(maxsize=16)
+def _pattern_entries(n: int, d: int, smooth: bool) -> Tuple[np.ndarray, np.ndarray]:
+    """``(rows, cols)`` of the terms' entries of :func:`_interior_pattern` (control point
+    indices, duplicates not summed; cached, read-only)."""
+    plain = cost_terms(n, d)
+    first = _smoothed_layout(n, d)[0] if smooth else plain.first
+    L = plain.V.shape[1]
+    idx = first[:, None] + np.arange(L)[None, :]
+    rows = np.repeat(idx, L, axis=1).ravel()
+    cols = np.tile(idx, (1, L)).ravel()
+    rows.setflags(write=False)
+    cols.setflags(write=False)
+    return rows, cols
+
+
+def _held_parts(n: int, d: int, terms: CostTerms, smooth: bool, free: np.ndarray):
+    """:func:`_objective_parts` of ``terms`` (as for :func:`_interior_parts`) for any free
+    control points ``free`` (a repair holds some): the block's entries are those of the
+    cached interior pattern (:func:`_interior_pattern`, summed in the same order) whose
+    row and column are free, renumbered (the positions keep their order, so the CSC
+    arrays stay sorted), the zero sums dropped; H_IB and H_BB from the terms' entries in
+    their order. None when ``terms`` are not the pattern's (the general route then)."""
+    VV, (both, entries), (indices0, indptr0), _, _ = _interior_pattern(n, d, smooth)
+    if terms.wt.shape != (VV.shape[0],):
+        return None
+    rows, cols = _pattern_entries(n, d, smooth)
+    vals = (terms.wt[:, None] * VV).ravel()
+    data = np.bincount(entries, weights=2.0 * vals[both], minlength=indices0.size)
+    pos = _positions(n, free)
+    col0 = np.repeat(np.arange(n - 2), np.diff(indptr0))  # the interior block's columns
+    r_new, c_new = pos[indices0 + 1], pos[col0 + 1]
+    keep = (r_new >= 0) & (c_new >= 0) & (data != 0.0)
+    k = free.size
+    indptr = np.zeros(k + 1, dtype=np.int32)
+    np.cumsum(np.bincount(c_new[keep], minlength=k), out=indptr[1:])
+    ri, ci = pos[rows], pos[cols]
+    mixed = np.flatnonzero((ri >= 0) & (ci < 0))
+    fixed = np.flatnonzero((ri < 0) & (ci < 0))
+    return (
+        (data[keep], r_new[keep].astype(np.int32), indptr),
+        (ri[mixed], cols[mixed], vals[mixed]),
+        (rows[fixed], cols[fixed], vals[fixed]),
+    )
+
+
 def _objective(
     corridor, P_s, P_f, origin, n: int, spec: ProblemSpec, polyline, free, held, weights=None
 ) -> Dict:
@@ -815,18 +936,16 @@ def _objective(
         # weight (l / L0)^2 with L0 the corridor's shortest length: the rounding radius of a
         # corner is then about proportional to ``smoothing`` whatever the path's length
         ends = np.vstack([P_s, portal_crossings(corridor, polyline), P_f])
-        L0 = float(np.linalg.norm(np.diff(ends, axis=0), axis=1).sum())
+        L0 = float(_segment_lengths(ends).sum())
         weight = (float(spec.smoothing) / max(L0, 1e-9)) ** 2
-        extra = smoothness_terms(n, d).scaled(weight)
-        terms = CostTerms(  # both have d + 1 entries per term
-            np.concatenate([terms.first, extra.first]),
-            np.concatenate([terms.wt, extra.wt]),
-            np.vstack([terms.V, extra.V]),
-        )
+        first, V = _smoothed_layout(n, d)  # both have d + 1 entries per term
+        terms = CostTerms(first, np.concatenate([terms.wt, smoothness_terms(n, d).wt * weight]), V)
     H = _cost_matrix(n, d)  # the cost's, for PathProblem.cost (shared, read-only)
     parts = None
     if free.size == n - 2:  # the usual: a cached pattern
         parts = _interior_parts(n, d, terms, weight > 0.0)
+    elif free.size:  # a repair: the cached pattern's free entries
+        parts = _held_parts(n, d, terms, weight > 0.0, free)
     if parts is None:
         parts = _objective_parts(n, terms, free)
     (Bdata, Bindices, Bindptr), (mi, mc, mv), (fr, fc, fv) = parts

@@ -97,7 +97,8 @@ class _Product:
         return t
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        x = np.ascontiguousarray(x, dtype=np.float64)
+        if not (isinstance(x, np.ndarray) and x.dtype == np.float64 and x.flags.c_contiguous):
+            x = np.ascontiguousarray(x, dtype=np.float64)
         y = np.zeros(self.shape[0])
         loop = _csc_matvec if self._csc else _csr_matvec
         if loop is None:  # pragma: no cover
@@ -242,7 +243,7 @@ def _max_step(v: np.ndarray, dv: np.ndarray) -> float:
     neg = dv < 0
     if not neg.any():
         return 1.0
-    return float(min(1.0, np.min(v[neg] / -dv[neg])))
+    return min(1.0, float((v[neg] / -dv[neg]).min()))
 
 
 class _BandedKKT:
@@ -292,10 +293,8 @@ class _AugmentedKKT:
         self.var_at, self.mul_at = at[:N], at[N:]
         self.n = N + me
         # M's lower band storage: column j, offset r holds M[j + r, j]
-        jj, rr = np.divmod(np.arange((u + 1) * N), u + 1)
-        inside = jj + rr < N
-        self.src = np.flatnonzero(inside)
-        bi, bj = self.var_at[jj[inside] + rr[inside]], self.var_at[jj[inside]]
+        src, low_i, low_j = _band_entries(N, u)
+        bi, bj = self.var_at[low_i], self.var_at[low_j]
         ei, ej = self.mul_at[er], self.var_at[ec]
         k = int(max(np.abs(bi - bj).max(initial=0), np.abs(ei - ej).max(initial=0)))
         self.k = k
@@ -304,7 +303,9 @@ class _AugmentedKKT:
         def flat(i, j):
             return j * self.ld + 2 * k + i - j
 
-        self.lower, self.upper = flat(bi, bj), flat(bj, bi)
+        # both triangles in one scatter (a diagonal entry is written twice, the same value)
+        self.both = np.concatenate([flat(bj, bi), flat(bi, bj)])
+        self.src = np.concatenate([src, src])
         self.template = np.bincount(  # E and E^T (duplicates summed)
             np.concatenate([flat(ei, ej), flat(ej, ei)]),
             weights=np.concatenate([ev, ev]),
@@ -316,9 +317,7 @@ class _AugmentedKKT:
         """Factorise with ``M``'s lower band storage ``band`` (flat, Fortran order); raises
         LinAlgError when the matrix is singular or not finite."""
         ab = self.template.copy()
-        vals = band[self.src]
-        ab[self.upper] = vals
-        ab[self.lower] = vals
+        ab[self.both] = band[self.src]
         ab = ab.reshape((self.ld, self.n), order="F")
         lu, piv, info = _lapack("gbtrf")(ab, self.k, self.k, overwrite_ab=1)
         if info != 0:
@@ -359,13 +358,53 @@ class _AugmentedKKT:
 _NO_ROWS = np.zeros(0)
 
 
+@functools.lru_cache(maxsize=8)  # a problem's relaxations share N
+def _band_entries(N: int, u: int):
+    """``(flat, i, j)`` of the entries ``M[i, j]`` (``i >= j``) inside the lower band
+    storage of an ``N x N`` matrix with ``u`` subdiagonals: ``flat`` their positions in
+    it (Fortran order, ``u + 1`` rows), ``i`` and ``j`` their rows and columns (cached by
+    ``(N, u)``, read-only: the scout's relaxations of a problem share them)."""
+    jj, rr = np.divmod(np.arange((u + 1) * N), u + 1)
+    inside = jj + rr < N
+    out = (np.flatnonzero(inside), jj[inside] + rr[inside], jj[inside])
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=64)
+def _segment_pairs(w: int, u: int):
+    """``(a, b)``: the pairs ``a >= b`` of a row segment of ``w`` columns that the band of
+    ``u`` subdiagonals holds (``a - b <= u``), in ``np.tril_indices`` order (cached,
+    read-only)."""
+    aa, bb = np.tril_indices(w)
+    inside = (aa - bb) <= u
+    out = (aa[inside], bb[inside])
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=64)
+def _interleaving(N: int):
+    """``(perm, order)`` of :func:`solve_qp` for ``N`` variables: interleaved index ->
+    original index and its inverse (cached, read-only)."""
+    k = N // 2
+    perm = np.empty(N, dtype=np.int64)
+    perm[0::2] = np.arange(k)
+    perm[1::2] = np.arange(k) + k
+    order = np.empty(N, dtype=np.int64)
+    order[perm] = np.arange(N)
+    perm.setflags(write=False)
+    order.setflags(write=False)
+    return perm, order
+
+
 def _band_layout(G: _BandedRows, u: int):
     """``(positions, products)``: ``G^T diag(W) G`` adds ``W[r] * products[r, i]`` at the
     flat Fortran-order positions ``positions[r, i]`` of the lower band storage (``u + 1``
     rows) of the interleaved matrix, for the pairs ``a >= b`` of row ``r``'s segment."""
-    aa, bb = np.tril_indices(G.w)
-    inside = (aa - bb) <= u
-    aa, bb = aa[inside], bb[inside]
+    aa, bb = _segment_pairs(G.w, u)
     positions = (G.start[:, None] + bb[None, :]) * (u + 1) + (aa - bb)[None, :]
     return positions, G.seg[:, aa] * G.seg[:, bb]
 
@@ -390,12 +429,8 @@ def solve_qp(Q, f, A_in, b_in, A_eq, b_eq, x0, time_limit, tol, d, label="ipm", 
     relative."""
     watch = Stopwatch()
     N = Q.shape[0]
-    k = N // 2
-    perm = np.empty(N, dtype=np.int64)  # interleaved index -> original index
-    perm[0::2] = np.arange(k)
-    perm[1::2] = np.arange(k) + k
-    order = np.empty(N, dtype=np.int64)  # original index -> interleaved index
-    order[perm] = np.arange(N)
+    # interleaved index -> original index, and original index -> interleaved index
+    perm, order = _interleaving(N)
     fi = np.asarray(f, dtype=float)[perm]
     G = _BandedRows(A_in, N, order)  # the permuted matrices without scipy's fancy indexing
     me = A_eq.shape[0]
