@@ -25,6 +25,7 @@ from .options import MapBuildOptions, PathOptions, SequenceOptions, from_flat_di
 from .path.corridor import ConvexSetCache
 from .path.plan import BSplinePath, plan_path
 from .sequence import PolytopeSequence, SequenceIndex, find_sequence
+from .sequence.search import inherit_tables
 from .timing import Stopwatch
 
 __all__ = ["MapIndex", "PlannerConfig", "PlanResult", "PolytopePlanner"]
@@ -169,8 +170,10 @@ class PolytopePlanner:
         The polytope map is updated around the change only
         (:func:`~polytope_planner.maps.incremental.update_polytope_map`, which falls back to a
         full build when it must) and the index reuses what it knows of the kept polytopes
-        (:meth:`MapIndex.updated`). This planner, its map and its index are not modified: a
-        plan in flight on them goes on unaffected.
+        (:meth:`MapIndex.updated`), as does the corridor search's table of the polytopes its
+        searches have walked (:func:`~polytope_planner.sequence.search.inherit_tables`). This
+        planner, its map and its index are not modified: a plan in flight on them goes on
+        unaffected.
         """
         from .maps.incremental import update_polytope_map
 
@@ -186,6 +189,8 @@ class PolytopePlanner:
                 index = self.index.updated(update)
             except InvalidParameterError:  # an update the index cannot reuse: index it afresh
                 index = None
+        if index is not None:  # the search's per-polytope tables of the untouched polytopes
+            inherit_tables(self.index.sequence.mesh, index.sequence.mesh, update.kept)
         planner = PolytopePlanner(grid, self.config, pmap=update.polytope_map, index=index)
         planner.map_ms, planner.index_ms = map_ms, watch.lap("index") + planner.index_ms
         planner.update = update

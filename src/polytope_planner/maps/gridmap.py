@@ -22,8 +22,9 @@ never leaves the map). Points inside an occupied cell or outside the grid have c
 cost: a cached distance transform bounds every point's clearance from below, and only the
 points whose bound does not exceed the minimum get the exact computation.
 
-The grid is immutable; what it derives from its masks (the k-d tree of the obstacle boundary,
-the distance transform) is computed on first use and cached whole under one key, so that
+The exact clearance of a few points scans the grid around each of them; a large batch builds
+a k-d tree of the obstacle boundary. The grid is immutable; what it derives from its masks (that
+k-d tree, the distance transform) is computed on first use and cached whole under one key, so that
 threads that plan on the same grid at once at worst compute it twice.
 """
 
@@ -61,6 +62,14 @@ FIELD_ROUNDING_REL = 1e-6
 #: a grid's clearance bound field is inherited from its predecessor's at most this many times
 #: in a row (:meth:`GridMap.inherit_clearance_bound`), then computed afresh
 MAX_BOUND_GENERATIONS = 50
+#: :meth:`GridMap.clearance_cells` of at most this many points scans the grid around each
+#: point (:meth:`GridMap._window_clearance`); larger batches build and query a k-d tree
+WINDOW_POINTS = 2048
+#: cells gathered at once by the window scan (bounds its memory)
+WINDOW_CELLS = 1 << 20
+#: a window of radius R settles a point whose least distance found is below R less this
+#: (cells; far above the rounding of the distances, which are below the grid size)
+WINDOW_SLACK = 1e-9
 
 #: MovingAI terrain characters that are passable (the others are obstacles)
 MOVINGAI_PASSABLE = frozenset(".GS")
@@ -242,7 +251,14 @@ class GridMap:
         return cached
 
     def clearance_cells(self, xy_cells) -> np.ndarray:
-        """Exact distance, in cells, from cell-unit points to the nearest obstacle square."""
+        """Exact distance, in cells, from cell-unit points to the nearest obstacle square.
+
+        Up to :data:`WINDOW_POINTS` points are computed from the grid directly
+        (:meth:`_window_clearance`: no per-grid structure, so that the first plan on a new
+        costmap version does not build one); larger batches query the k-d tree of the
+        obstacle boundary (:meth:`_boundary_tree`, built on first use). Both give the same
+        values, bit for bit.
+        """
         p = np.asarray(xy_cells, dtype=float).reshape(-1, 2)
         out = np.zeros(len(p))
         if len(p) == 0:
@@ -256,9 +272,23 @@ class GridMap:
         q = p[idx]
         c = np.clip(np.floor(q).astype(np.int64), 0, [w - 1, h - 1])
         inside_occ = self.occupied[c[:, 1], c[:, 0]]
+        if len(q) <= WINDOW_POINTS and "tree" not in self._cache:
+            best = np.zeros(len(q))
+            free = np.nonzero(~inside_occ)[0]
+            best[free] = self._window_clearance(q[free], c[free])
+        else:
+            best = self._tree_clearance(q)
+        best[inside_occ] = 0.0
+        out[idx] = best
+        return out
+
+    def _tree_clearance(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`clearance_cells` of points ``q`` of the grid (cells) from the k-d tree of
+        the obstacle boundary (the value at points inside an obstacle cell is to be
+        overwritten by the caller)."""
         tree, pts = self._boundary_tree()
         if tree is None:  # no obstacle at all cannot happen (outside ring); keep safe
-            return out
+            return np.zeros(len(q))
 
         def sqdist(points, centres):
             d = np.maximum(np.abs(points - centres) - 0.5, 0.0)
@@ -283,9 +313,83 @@ class GridMap:
         for i in unsure:  # rare: dense obstacle boundaries; exact ball query
             cand = tree.query_ball_point(q[i], bound[i] + 1e-9)
             best[i] = sqdist(q[i][None, :], pts[cand]).min()
-        best[inside_occ] = 0.0
-        out[idx] = best
-        return out
+        return best
+
+    def _window_clearance(self, q: np.ndarray, cell: np.ndarray) -> np.ndarray:
+        """:meth:`clearance_cells` of points ``q`` of the grid (cells) that do not lie in an
+        obstacle cell (``cell`` their clipped cell indices ``(x, y)``), from the obstacle
+        cells in a window of the grid around each point.
+
+        The window of radius ``R`` holds the cells ``(cx + i, cy + j)``, ``|i|, |j| <= R``,
+        cells outside the grid counting as obstacles. A square outside it is at least ``R``
+        from the point along one axis, so a least distance ``< R`` over the window's obstacle
+        squares is the clearance. ``R`` starts from the distance-transform bound when the
+        grid has one (the clearance is at most that bound plus ``sqrt(2) + sqrt(1/2)``),
+        else small; an unsettled point is redone with ``R`` above the distance it found (an
+        upper bound of its clearance), or twice ``R`` when its window held no obstacle.
+
+        The values equal the k-d tree's (:meth:`_tree_clearance`) bit for bit: the same
+        formula on the same centres, and a square the tree leaves out (all 8 neighbours
+        obstacles) is at least one cell farther than one of its neighbours, so it never
+        attains the minimum.
+        """
+        n = len(q)
+        best = np.full(n, np.inf)
+        if n == 0:
+            return best
+        h, w = self.shape
+        if "bound_field" in self._cache:
+            lb = np.maximum(self.clearance_lower_bound_cells(q), 0.0)
+            radius = np.minimum(lb + 3.0, float(max(h, w) + 2)).astype(np.int64)
+        else:
+            radius = np.full(n, 4, dtype=np.int64)
+        todo = np.arange(n)
+        while len(todo):
+            again = []
+            for r in np.unique(radius[todo]):
+                group = todo[radius[todo] == r]
+                side = 2 * int(r) + 1
+                off = np.arange(-int(r), int(r) + 1, dtype=np.int64)
+                step = max(1, WINDOW_CELLS // (side * side))
+                for k in range(0, len(group), step):
+                    part = group[k : k + step]
+                    got = self._window_min(q[part], cell[part], off)
+                    best[part] = got
+                    again.append(part[~(got < r - WINDOW_SLACK)])
+            todo = np.concatenate(again) if again else todo[:0]
+            if len(todo):
+                found = np.isfinite(best[todo])
+                grown = np.where(
+                    found, np.floor(np.where(found, best[todo], 0.0)) + 2, 2 * radius[todo]
+                )
+                radius[todo] = np.minimum(grown, max(h, w) + 2).astype(np.int64)
+        return best
+
+    def _window_min(self, q: np.ndarray, cell: np.ndarray, off: np.ndarray) -> np.ndarray:
+        """Per point of ``q`` (cells; ``cell`` its cell ``(x, y)``), the least distance to the
+        obstacle squares among the cells ``cell + (i, j)``, ``i, j`` in ``off`` (outside the
+        grid: obstacles); inf where there is none."""
+        h, w = self.shape
+        n = len(q)
+        rows = cell[:, 1, None] + off[None, :]  # (n, m)
+        cols = cell[:, 0, None] + off[None, :]
+        rin = (rows >= 0) & (rows < h)
+        cin = (cols >= 0) & (cols < w)
+        occ = self.occupied[
+            np.clip(rows, 0, h - 1)[:, :, None], np.clip(cols, 0, w - 1)[:, None, :]
+        ]  # (n, m, m): row j, column i
+        occ |= ~(rin[:, :, None] & cin[:, None, :])
+        pi, rj, ci = np.nonzero(occ)
+        best = np.full(n, np.inf)
+        if len(pi) == 0:
+            return best
+        centres = np.column_stack([cols[pi, ci] + 0.5, rows[pi, rj] + 0.5])
+        d = np.maximum(np.abs(q[pi] - centres) - 0.5, 0.0)
+        dist = np.sqrt(np.sum(d * d, axis=-1))
+        # pi is sorted (row-major nonzero): the minimum of each point's run
+        starts = np.flatnonzero(np.r_[True, pi[1:] != pi[:-1]])
+        best[pi[starts]] = np.minimum.reduceat(dist, starts)
+        return best
 
     def _centre_bound_field(self) -> np.ndarray:
         """(H + 2, W + 2) read-only float: for the centre of each cell of the grid padded with

@@ -46,7 +46,14 @@ from scipy.sparse.csgraph import dijkstra
 from ..errors import NoSequenceError
 from .mesh import NavigationMesh
 
-__all__ = ["SearchResult", "remove_loops", "search_corridor", "search_midpoint", "search_shortest"]
+__all__ = [
+    "SearchResult",
+    "inherit_tables",
+    "remove_loops",
+    "search_corridor",
+    "search_midpoint",
+    "search_shortest",
+]
 
 # relative tolerance of the search's cost comparisons (root pruning)
 _REL_EPS = 1e-9
@@ -421,6 +428,13 @@ class _EdgeTable:
         self._graph_arrays = None
         #: searches on the mesh that reached ``_BOUNDS_AFTER`` expansions (see ``_BOUNDS_FROM``)
         self.long_searches = 0
+        #: ``(table, back)``: the table of the mesh this one's map was updated from and per
+        #: polytope its index there (-1: none), whose entries :meth:`fill` carries over
+        #: (:func:`inherit_tables`); None
+        self.source = None
+        #: polytopes whose entries were carried from ``source``, and made here
+        self.carried = 0
+        self.made = 0
 
     def rows_of(self, poly: int) -> tuple:
         """The portal sub-edges of ``poly`` (see the class)."""
@@ -432,7 +446,11 @@ class _EdgeTable:
 
     def fill(self, poly: int, entry: int):
         """Make the rows and slots of ``poly``; the slot of flat sub-edge ``entry`` (a portal
-        sub-edge of ``poly``, else None)."""
+        sub-edge of ``poly``, else None). Carried from :attr:`source` when its entries are
+        the same (:meth:`_carry`)."""
+        source = self.source  # read once: an update may drop it meanwhile
+        if source is not None and self._carry(source, poly):
+            return self.slots[entry] if entry >= 0 else None
         xs, ys, vs, nbs, pis, tws = self.polys[poly]
         exits, corner, first, hyp = self.exits, self.corner, self.first, math.hypot
         end = len(xs)
@@ -460,7 +478,41 @@ class _EdgeTable:
                 after = tuple(row for row in after if row[6] > _TINY)
             slots[s] = (after, vr, vl, corner[vr], corner[vl])
         self.rows[poly] = rows
+        self.made += 1
         return slots[entry] if entry >= 0 else None
+
+    def _carry(self, source, k: int) -> bool:
+        """Take polytope ``k``'s rows and slots from ``source`` (:attr:`source`) when they are what
+        :meth:`fill` would make here: the polytope there has made them, and everything they
+        are made of is the same: its sub-edges (coordinates, vertex ids, neighbours,
+        portals, twins: the same :class:`~polytope_planner.sequence.mesh.PolygonView`, or an
+        equal one), per portal sub-edge its neighbour's flat offset and whether the
+        neighbour has more than one exit, and the corner flags of the sub-edges' end points.
+        The rows hold no offset of ``k`` itself: its slots are placed at this mesh's offset.
+        Returns whether they were taken."""
+        old, back = source
+        ko = back[k] if k < len(back) else -1
+        if ko < 0:
+            return False
+        rows = old.rows[ko]
+        view = self.polys[k]
+        if rows is None or (view is not old.polys[ko] and view != old.polys[ko]):
+            return False
+        first, o_first, exits, corner = self.first, old.first, self.exits, self.corner
+        for row in rows:
+            nb = row[_NB]
+            if first[nb] != o_first[nb] or (exits[nb] > 1) != row[_LIVE]:
+                return False
+        base, size = o_first[ko], len(view[0])
+        slots = old.slots[base : base + size]
+        for slot in slots:
+            if slot is not None and (corner[slot[1]] != slot[3] or corner[slot[2]] != slot[4]):
+                return False
+        base = first[k]
+        self.slots[base : base + size] = slots
+        self.rows[k] = rows
+        self.carried += 1
+        return True
 
     def lower_bounds(self, goal_set, tx: float, ty: float) -> list:
         """Per flat sub-edge ``s`` (a node's entry into its polytope ``P``), a bound ``B``
@@ -647,6 +699,50 @@ def _edge_table(mesh: NavigationMesh) -> _EdgeTable:
             if table is None:
                 table = _EDGE_TABLES[mesh] = _EdgeTable(mesh)
     return table
+
+
+def inherit_tables(old_mesh: NavigationMesh, new_mesh: NavigationMesh, kept=None) -> bool:
+    """Let the exact search on ``new_mesh``, the mesh of an update of ``old_mesh``'s map,
+    carry over the per-polytope rows and slots that the searches on ``old_mesh`` have made
+    (:class:`_EdgeTable`) wherever they are what ``new_mesh`` would make, instead of making
+    them again: the first search on a new map version then makes only the entries of the
+    polytopes near the change. Returns whether ``old_mesh`` had a table to carry from.
+
+    ``kept`` : per polytope of ``old_mesh`` its index in ``new_mesh`` (-1: none), as the
+    ``kept`` of a :class:`~polytope_planner.maps.incremental.MapUpdate`; None: the same
+    index. The entries are carried on first use (:meth:`_EdgeTable._carry` checks that
+    everything they are made of is the same), so that the update pays only for making the
+    link. The old table is held until the new mesh goes; its own link to its predecessor
+    is dropped (it then fills what it lacks itself), so that no chain of versions is held,
+    except when nothing was searched on the old mesh: the new one then carries from the
+    old one's predecessor directly. Neither mesh is modified.
+    """
+    old = _EDGE_TABLES.get(old_mesh)
+    if old is None or old_mesh is new_mesh:
+        return False
+    table = _edge_table(new_mesh)
+    n_old = len(old.rows)
+    if kept is None:
+        back = np.arange(len(table.rows), dtype=np.int64)
+        back[back >= n_old] = -1
+    else:
+        kept = np.asarray(kept, dtype=np.int64)
+        back = np.full(len(table.rows), -1, dtype=np.int64)
+        ok = np.flatnonzero((kept >= 0) & (kept < len(table.rows)))
+        back[kept[ok]] = ok
+    source = old.source
+    if source is not None and old.made == 0 and old.carried == 0:
+        # an intermediate version nothing was searched on (several windows in one update):
+        # carry from its own source, through both mappings (``_carry`` compares with the
+        # source's own entries, so skipping a version is as exact)
+        older, old_back = source
+        old_back = np.asarray(old_back + [-1], dtype=np.int64)  # -1 stays -1
+        back = old_back[back]
+        old = older
+    else:
+        old.source = None
+    table.source = (old, back.tolist())
+    return True
 
 
 def _chain_to(nodes: list, final: int) -> Chain:
