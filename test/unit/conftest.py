@@ -12,8 +12,15 @@ try:  # the catkin devel space (sourced) also provides the generated messages
 except ImportError:  # plain checkout: the core from src/
     sys.path.insert(0, os.path.join(REPO, "src"))
 
+# "ci" (the test command's): the same examples on every run (derandomize), so that a CI run
+# is reproducible and a defect Hypothesis finds is kept as a plain regression test (e.g.
+# test_builder_properties' pinch case); "long" (tools/dev.sh fuzz) searches at random
 settings.register_profile(
-    "ci", max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+    "ci",
+    max_examples=25,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
 )
 settings.register_profile(
     "long", max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.too_slow]

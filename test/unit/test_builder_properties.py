@@ -102,3 +102,22 @@ def test_collinear_hole_corners_stay_edge_to_edge():
     pm = build_polytope_map(grid, opts)
     assert pm.stats["n_portals_by_tolerance"] == 0
     check_all(pm, grid, opts)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="known defect (session 8): at an exactly 2 o_p wide pinch between an obstacle "
+    "corner's arc and a wall, one polytope vertex lies 4e-6 m (8e-5 cells) beyond o_p, above "
+    "the exact map's 2e-5 cells of round-off (the certificate's 1 mm still holds)",
+)
+def test_pinch_of_exactly_twice_the_offset_keeps_the_offset():
+    """Found by Hypothesis in test_random_maps: a 10-cell gap (0.5 m = 2 o_p) between a block
+    and the border. Strict: when the defect is fixed this test fails as XPASS, and the marker
+    must go."""
+    occ = np.zeros((52, 44), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[1:7, 29:33] = occ[3:5, 8:19] = occ[18:22, 14:22] = occ[18:27, 25:31] = True
+    grid = GridMap(occ, np.zeros_like(occ), 0.05, (0.0, 0.0, 0.0))
+    opts = MapBuildOptions(safety_offset=0.25, unknown_as_obstacle=False)
+    check_all(build_polytope_map(grid, opts), grid, opts)
