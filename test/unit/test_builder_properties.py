@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import shapely
 from hypothesis import given
 from hypothesis import strategies as st
 from polytope_checks import check_all
@@ -105,16 +106,19 @@ def test_collinear_hole_corners_stay_edge_to_edge():
 
 
 @pytest.mark.xfail(
+    shapely.geos_version >= (3, 12),
     strict=True,
     raises=AssertionError,
-    reason="known defect (session 8): at an exactly 2 o_p wide pinch between an obstacle "
-    "corner's arc and a wall, one polytope vertex lies 4e-6 m (8e-5 cells) beyond o_p, above "
-    "the exact map's 2e-5 cells of round-off (the certificate's 1 mm still holds)",
+    reason="known defect (session 8) with GEOS 3.14 (shapely 2.2; GEOS 3.11 is exact here): at "
+    "an exactly 2 o_p wide pinch between an obstacle corner's arc and a wall, one polytope "
+    "vertex lies 4e-6 m (8e-5 cells) beyond o_p, above the exact map's 2e-5 cells of round-off "
+    "(the certificate's 1 mm still holds)",
 )
 def test_pinch_of_exactly_twice_the_offset_keeps_the_offset():
     """Found by Hypothesis in test_random_maps: a 10-cell gap (0.5 m = 2 o_p) between a block
-    and the border. Strict: when the defect is fixed this test fails as XPASS, and the marker
-    must go."""
+    and the border. With GEOS 3.11 (Noetic's shapely 2.0.7, noble's 2.0.3) the map keeps the
+    offset; with GEOS 3.14 it does not yet. Strict: when the defect is fixed this test fails
+    as XPASS there, and the marker must go."""
     occ = np.zeros((52, 44), dtype=bool)
     occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
     occ[1:7, 29:33] = occ[3:5, 8:19] = occ[18:22, 14:22] = occ[18:27, 25:31] = True
