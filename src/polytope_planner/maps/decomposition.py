@@ -174,7 +174,7 @@ def _neighbours(tris: np.ndarray, n_vertices: int):
     return nb, slot
 
 
-def delaunay_flips(coords: np.ndarray, tris: np.ndarray, seeds=None) -> np.ndarray:
+def delaunay_flips(coords: np.ndarray, tris: np.ndarray) -> np.ndarray:
     """Lawson's flips: turn a triangulation into the constrained Delaunay triangulation.
 
     ``tris`` (t, 3) are ccw vertex ids; an edge shared by two triangles may be flipped, an
@@ -187,8 +187,7 @@ def delaunay_flips(coords: np.ndarray, tris: np.ndarray, seeds=None) -> np.ndarr
     Geometry*, Thm. 9.8; Chew 1989 for the constrained case). Flips are done in rounds,
     vectorised: an illegal edge is flipped in the round where it is the most illegal edge of
     both its triangles, and a round looks only at the edges of the triangles flipped in the
-    round before. ``seeds`` (optional, triangle indices): the first round looks only at
-    their edges (the others are known to be legal); default all.
+    round before.
     """
     tris = np.array(tris, dtype=np.int64, copy=True)
     n_tri = len(tris)
@@ -201,13 +200,8 @@ def delaunay_flips(coords: np.ndarray, tris: np.ndarray, seeds=None) -> np.ndarr
     nxt = np.array([1, 2, 0])
     prv = np.array([2, 0, 1])
     partner = np.full(n_tri, -1, dtype=np.int64)
-    if seeds is None:
-        is_dirty = np.ones(n_tri, dtype=bool)
-        dirty = np.arange(n_tri)
-    else:
-        is_dirty = np.zeros(n_tri, dtype=bool)
-        is_dirty[np.asarray(seeds, dtype=np.int64)] = True
-        dirty = np.nonzero(is_dirty)[0]
+    is_dirty = np.ones(n_tri, dtype=bool)
+    dirty = np.arange(n_tri)
     for _ in range(MAX_FLIP_ROUNDS):
         # candidate edges: those of the dirty triangles with a neighbour, each once
         t_idx = np.repeat(dirty, 3)
@@ -284,11 +278,6 @@ def delaunay_flips(coords: np.ndarray, tris: np.ndarray, seeds=None) -> np.ndarr
     return tris
 
 
-#: up to this many triangles, :func:`_sequential_flips` converts the arrays' rows to lists
-#: at once (one ``tolist`` per array instead of one per row touched; the same flips)
-EAGER_ROWS = 1_000
-
-
 class _LazyRows(dict):
     """Rows of a 2-d array as lists, each converted when first asked for (the sequential
     flips touch a few hundred of tens of thousands)."""
@@ -308,10 +297,7 @@ def _sequential_flips(X, Y, weight, tris, nb, slot, seed_t, seed_i) -> None:
     the same predicate as :func:`_incircle` and the same flips as :func:`delaunay_flips`
     (``tris`` is updated in place). A round of vectorised flips costs ~0.1 ms of array calls
     whatever its size; with few candidate edges left, plain Python is faster."""
-    if len(tris) <= EAGER_ROWS:  # small (a local update's zone): all rows as lists at once
-        T, NB, SL = tris.tolist(), nb.tolist(), slot.tolist()
-    else:
-        T, NB, SL = _LazyRows(tris), _LazyRows(nb), _LazyRows(slot)
+    T, NB, SL = _LazyRows(tris), _LazyRows(nb), _LazyRows(slot)
     Xs, Ys, Ws = X.tolist(), Y.tolist(), weight.tolist()
     tol = INCIRCLE_TOL
     stack = list(zip(seed_t.tolist(), seed_i.tolist()))
@@ -501,7 +487,7 @@ def _delaunay_start(polys, uniq, ring_ids, ring_poly, ring_next):
     return ids[inside], owner[inside], done
 
 
-def triangulate(polygons, trust_start: bool = False) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+def triangulate(polygons) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Constrained Delaunay triangulation of an array of polygons (with holes).
 
     No Steiner points: every triangle vertex is an input vertex, bit for bit. A polygon whose
@@ -510,15 +496,6 @@ def triangulate(polygons, trust_start: bool = False) -> Tuple[np.ndarray, np.nda
     :func:`delaunay_flips`, the polygon's edges being the constraints. Returns ``(coords (n,
     2), triangles (t, 3) vertex ids ccw, part (t,) index of the input polygon)``. Vertex ids
     identify equal coordinates exactly.
-
-    ``trust_start`` (the local update's fast path): GEOS's own constrained Delaunay
-    triangulation (shapely >= 2.1, :func:`_geos_constrained`) where it tiles every polygon
-    with its own vertices; else (older shapely, or GEOS added or skipped a vertex) as above,
-    but the flips look at the ear-clipped polygons' triangles only, those from GEOS's
-    Delaunay triangulation are kept as GEOS made them (unless a triangle had to be split).
-    Either way, where four vertices are cocircular (or GEOS's inexact incircle test decides
-    a near tie), GEOS's choice stays: a constrained Delaunay triangulation that may differ
-    from the canonical one. Default False: canonical, as full builds need it.
     """
     polys = np.asarray(polygons, dtype=object).ravel()
     empty = np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64)
@@ -539,10 +516,6 @@ def triangulate(polygons, trust_start: bool = False) -> Tuple[np.ndarray, np.nda
     ring_poly = np.repeat(
         np.repeat(np.arange(len(polys)), last_ring - first_ring), ring_end - ring_start
     )
-    if trust_start and _HAS_GEOS_CDT:
-        out = _geos_constrained(polys, uniq, coords, ring_poly, last_ring - first_ring)
-        if out is not None:
-            return out
     # small polygons start from GEOS's Delaunay triangulation (fewer flip rounds than from
     # ear clipping); on large ones GEOS's triangulation and the inside test cost more than
     # the flips they save
@@ -585,67 +558,17 @@ def triangulate(polygons, trust_start: bool = False) -> Tuple[np.ndarray, np.nda
     # test is not exact): such an edge has no twin
     ra, rb = ring_ids, ring_ids[ring_next]
     boundary = np.unique(np.minimum(ra, rb) * n + np.maximum(ra, rb))
-    n_before = len(ids)
     ids, owner = _split_t_junctions(coords, ids, owner, boundary)
-    seeds = None
-    if trust_start and len(ids) == n_before and done.any():  # (no triangle was split)
-        seeds = np.nonzero(~done[owner])[0]
-    ids = delaunay_flips(coords, ids, seeds)
+    ids = delaunay_flips(coords, ids)
     cross = _orient(X, Y, ids[:, 0], ids[:, 1], ids[:, 2])
     keep = cross > 0
-    return (coords,) + _canonical_order(ids[keep], owner[keep])
-
-
-def _canonical_order(ids: np.ndarray, owner: np.ndarray):
-    """Canonical order (vertex ids follow the coordinates): each triangle from its smallest
-    id, triangles sorted, so that what comes next does not depend on how the flips
-    started."""
+    ids, owner = ids[keep], owner[keep]
+    # canonical order (vertex ids follow the coordinates): each triangle from its smallest id,
+    # triangles sorted, so that what comes next does not depend on how the flips started
     first = np.argmin(ids, axis=1)
     ids = ids[np.arange(len(ids))[:, None], (first[:, None] + np.arange(3)) % 3]
     order = np.lexsort((ids[:, 2], ids[:, 1], ids[:, 0]))
-    return ids[order], owner[order]
-
-
-#: shapely >= 2.1 has GEOS's constrained Delaunay triangulation of polygons
-_HAS_GEOS_CDT = hasattr(shapely, "constrained_delaunay_triangles")
-
-
-def _geos_constrained(polys, uniq, coords, ring_poly, n_rings):
-    """GEOS's constrained Delaunay triangulation of each of ``polys`` (``uniq``: the sorted
-    vertices as complex numbers, ``coords`` the same as rows, ``ring_poly`` the polygon of
-    each ring vertex, ``n_rings`` per polygon) in :func:`triangulate`'s form, or None unless
-    it tiles each polygon with exactly its own vertices: every triangle vertex one of them
-    bit for bit, no zero-area triangle, ``n + 2 h - 2`` triangles (n vertices, h holes: all
-    vertices used, no edge through one) of the polygon's area."""
-    try:
-        tri_geoms, owner = get_parts(shapely.constrained_delaunay_triangles(polys))
-    except shapely.errors.GEOSException:  # pragma: no cover - GEOS gave up
-        return None
-    xy = shapely.get_coordinates(tri_geoms)
-    if len(xy) != 4 * len(tri_geoms):
-        return None
-    cz = np.ascontiguousarray(xy.reshape(-1, 4, 2)[:, :3, :]).reshape(-1, 2)
-    cz = cz.view(np.complex128).ravel()
-    pos = np.minimum(np.searchsorted(uniq, cz), len(uniq) - 1)
-    if not np.array_equal(uniq[pos], cz):  # a vertex of GEOS's own
-        return None
-    ids = pos.reshape(-1, 3).astype(np.int64)
-    owner = np.asarray(owner, dtype=np.int64)
-    n = len(polys)
-    expected = np.bincount(ring_poly, minlength=n) + 2 * (n_rings - 1) - 2
-    expected[n_rings == 0] = 0
-    if not np.array_equal(np.bincount(owner, minlength=n), expected):
-        return None
-    X, Y = coords[:, 0], coords[:, 1]
-    cross = _orient(X, Y, ids[:, 0], ids[:, 1], ids[:, 2])
-    if not np.all(cross != 0):
-        return None
-    cw = cross < 0
-    ids[cw] = ids[cw][:, ::-1]
-    area = np.bincount(owner, weights=0.5 * np.abs(cross), minlength=n)
-    if not np.allclose(area, shapely.area(polys), rtol=1e-9, atol=0.0):
-        return None
-    return (coords,) + _canonical_order(ids, owner)
+    return coords, ids[order], owner[order]
 
 
 def _interior_edges(tris: np.ndarray, n_vertices: int):
@@ -761,15 +684,14 @@ def hertel_mehlhorn(
     return [polys[i] for i in roots]
 
 
-def convex_partition(polygons, method: str = "hm", sin_tol: float = 1e-9, trust_start=False):
+def convex_partition(polygons, method: str = "hm", sin_tol: float = 1e-9):
     """Convex partition of an array of polygons (with holes).
 
     Returns ``(coords (n, 2), pieces: list of ccw vertex-id lists, part: (len(pieces),) index of
-    the input polygon of each piece)``. ``trust_start``: see :func:`triangulate` (the local
-    update's fast path; full builds keep the default).
+    the input polygon of each piece)``.
     """
     choice(method, "decomposition", DECOMPOSITIONS)
-    coords, tris, owner = triangulate(polygons, trust_start)
+    coords, tris, owner = triangulate(polygons)
     if method == "triangles":
         pieces = [list(tr) for tr in tris.tolist()]
         return coords, pieces, owner

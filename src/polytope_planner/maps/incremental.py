@@ -30,9 +30,7 @@ box) and ``r = o_p`` in cells:
    polytopes' boundary there may be simplified: ``Z`` is rebuilt;
 4. *partition* and *adjacency*: ``N`` is partitioned as in a full build
    (:func:`~polytope_planner.maps.decomposition.convex_partition`, slivers dropped,
-   :func:`~polytope_planner.maps.adjacency.find_portals`), but by its fast path
-   (``trust_start``: GEOS's constrained Delaunay triangulation, without the canonical
-   tie-break among cocircular vertices that a full build needs); the boundary between rebuilt and
+   :func:`~polytope_planner.maps.adjacency.find_portals`); the boundary between rebuilt and
    kept polytopes is an edge of a kept polytope on both sides (its vertices are vertices of
    ``N``, matched by their lattice coordinates), so the portals across it are found by
    vertex pairs and the partition stays edge-to-edge;
@@ -105,7 +103,6 @@ first update of a map builds them (a few ms on willow_2010).
 """
 
 import dataclasses
-import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -218,27 +215,12 @@ class MapUpdate:
         return int(len(self.changed))
 
 
-@functools.lru_cache(maxsize=16)
-def _cached_resolved(options: MapBuildOptions, resolution: float) -> Dict:
-    return options.resolved(resolution)
-
-
-def _resolved(options: MapBuildOptions, resolution: float) -> Dict:
-    """``options.resolved(resolution)``, for reading only: the same dict for equal options
-    (``asdict`` costs ~20 us, and an update reads the options four times); computed afresh
-    when the options do not hash."""
-    try:
-        return _cached_resolved(options, float(resolution))
-    except TypeError:  # a field that does not hash
-        return options.resolved(resolution)
-
-
 def margin_cells(options: MapBuildOptions, resolution: float) -> int:
     """The margin (whole cells) by which the change is grown into the rebuilt box ``Z``,
     and ``Z`` into the sub-grid ``S`` (see the module docstring): the offset ``r``, the
     simplification's reach (``SIMPLIFY_CELLS + PUSH_CELLS``), the coarse arcs
     (``COARSE_ARC r``) and the arc tolerance, rounded up, plus one cell."""
-    prm = _resolved(options, resolution)
+    prm = options.resolved(resolution)
     r = prm["safety_offset"] / resolution
     arc = prm["arc_tolerance"] / resolution
     return int(math.ceil(r * (1.0 + COARSE_ARC) + SIMPLIFY_CELLS + PUSH_CELLS + arc)) + 1
@@ -392,7 +374,7 @@ def _incompatible(pmap, old_grid, new_grid, options) -> str:
         return "the grid's frame changed (%r -> %r)" % (old_grid.frame_id, new_grid.frame_id)
     if options.free_space != "exact":
         return "free_space %r has no local update (only 'exact')" % (options.free_space,)
-    if pmap.params and pmap.params != _resolved(options, new_grid.resolution):
+    if pmap.params and pmap.params != options.resolved(new_grid.resolution):
         return "the options differ from those the map was built with"
     if pmap.stats.get("n_portals_by_tolerance", 0):
         return "the map is not edge-to-edge (portals found by tolerance)"
@@ -716,7 +698,7 @@ def _exact_window(grid: GridMap, options: MapBuildOptions, z) -> np.ndarray:
     a neck through ``Z`` stays open exactly as wide as it is. Costs a few unions of small
     polygons, a fraction of the full construction of the sub-grid (whose cost is mostly
     fixed, whatever its size)."""
-    prm = _resolved(options, grid.resolution)
+    prm = options.resolved(grid.resolution)
     res = grid.resolution
     r = prm["safety_offset"] / res
     h, w = grid.shape
@@ -866,9 +848,7 @@ def _local(pmap, old_grid, grid: GridMap, options, window, z, s, arrays, t0) -> 
     part = seg = None
     n_new = 0
     if len(parts):
-        # the fast path (GEOS's constrained Delaunay triangulation, no flips): the zone's
-        # own partition, unlike a full build's, needs no canonical tie-break
-        coords, pieces, part_of = convex_partition(parts, options.decomposition, trust_start=True)
+        coords, pieces, part_of = convex_partition(parts, options.decomposition)
         if len(pieces):
             part = _without_slivers(parts, coords, pieces, part_of)
             seg = find_portals(
